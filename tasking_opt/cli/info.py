@@ -1,0 +1,88 @@
+"""``tasking-opt info FILE``: sizes, horizon and probabilities, in a table."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..instance import EvaluationSet, Instance
+from ..io import read
+from ..plan import Plan
+from ._table import table
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "info",
+        help="summarise an instance, evaluation set or plan file",
+        description="Print sizes, horizon and a summary of the feasibility "
+        "probabilities of an instance (or the size of an evaluation set or "
+        "plan).",
+    )
+    p.add_argument("file", nargs="+", help="instance .npz, evaluation .npz "
+                   "or plan .json")
+    p.set_defaults(func=run)
+
+
+def instance_rows(inst: Instance) -> list[tuple[str, object]]:
+    c, w = inst.collects, inst.windows
+    wd = w.end - w.start if len(w) else np.zeros(1)
+    p = inst.p
+    has_window = np.unique(w.target).size
+    rows: list[tuple[str, object]] = [
+        ("name", inst.name),
+        ("epoch (UTC)", inst.meta.epoch),
+        ("horizon", f"{inst.meta.horizon:,.0f} s "
+                    f"({inst.meta.horizon / 3600:.1f} h)"),
+        ("seed", inst.meta.seed),
+        ("targets", inst.num_targets),
+        ("targets with a window", has_window),
+        ("windows", inst.num_windows),
+        ("window duration mean / min / max",
+         f"{wd.mean():.1f} / {wd.min():.1f} / {wd.max():.1f} s"),
+        ("collects", inst.num_collects),
+        ("collect duration", f"{float(np.median(c.duration)):.1f} s"
+         if len(c) else "-"),
+        ("slew rate / settle",
+         f"{inst.slew.rate:g} deg/s / {inst.slew.settle:g} s"),
+        ("transition entries", inst.transitions.num_entries),
+        ("planning scenarios (K)", inst.num_scenarios),
+    ]
+    if len(c):
+        q = np.quantile(p, [0.05, 0.5, 0.95])
+        rows += [
+            ("p(collect) mean", f"{p.mean():.3f}"),
+            ("p(collect) 5/50/95 %", f"{q[0]:.2f} / {q[1]:.2f} / {q[2]:.2f}"),
+            ("p = 1 / p = 0", f"{(p == 1).mean():.1%} / {(p == 0).mean():.1%}"),
+        ]
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    for i, path in enumerate(args.file):
+        obj = read(path)
+        if i:
+            print()
+        print(f"{path}")
+        if isinstance(obj, Instance):
+            rows = instance_rows(obj)
+        elif isinstance(obj, EvaluationSet):
+            rows = [
+                ("kind", "evaluation set"),
+                ("name", obj.meta.name),
+                ("instance", obj.instance_fingerprint[:16]),
+                ("collects", obj.feasible.shape[0]),
+                ("evaluation scenarios (M)", obj.num_scenarios),
+                ("p(collect) mean", f"{obj.feasible.mean():.3f}"),
+            ]
+        else:
+            assert isinstance(obj, Plan)
+            rows = [
+                ("kind", "plan"),
+                ("solver", obj.solver),
+                ("collects", len(obj)),
+                ("instance", (obj.instance_fingerprint or "-")[:16]),
+            ]
+        print(table([(k, "-" if v is None else v) for k, v in rows]))
+    return 0

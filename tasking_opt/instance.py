@@ -1,0 +1,646 @@
+"""Problem data: targets, windows, collects, agility and planning scenarios.
+
+Everything is held as frozen numpy arrays, checked once on construction.
+Arrays are indexed by target ``0..num_targets-1``, window
+``0..num_windows-1`` and collect ``0..num_collects-1``. Times are seconds
+since the instance epoch (UTC); angles are degrees; line-of-sight vectors are
+unit vectors from satellite to target in GCRF (the inertial frame in which a
+slew is a rotation).
+
+The file format lives in :mod:`tasking_opt.io`; this module only knows the
+domain rules, so an instance built in memory is checked exactly like one read
+from disk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from datetime import datetime
+from functools import cached_property
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .agility import SlewModel, Transitions
+from .exceptions import InvalidInstanceError
+
+__all__ = [
+    "Collect",
+    "Collects",
+    "EvaluationSet",
+    "Instance",
+    "Metadata",
+    "Targets",
+    "Windows",
+]
+
+FORMAT_VERSION = 1
+
+
+def _fail(name: str, problem: str) -> None:
+    raise InvalidInstanceError(name, problem)
+
+
+def _array(
+    name: str,
+    value: ArrayLike,
+    kind: str,
+    ndim: int,
+    cols: int | None = None,
+) -> NDArray:
+    """Coerce ``value`` to a read-only array of a given kind and check it.
+
+    ``kind`` is ``"f"`` (float64), ``"i"`` (int32), ``"I"`` (int64) or ``"b"``
+    (bool). Integer and bool data are never silently made from floats.
+    """
+    arr = np.asarray(value)
+    if arr.dtype == object:
+        _fail(name, "must be a numeric array, got objects")
+    want = {"f": np.float64, "i": np.int32, "I": np.int64, "b": np.bool_}[kind]
+    if arr.size == 0:
+        arr = arr.astype(want)
+    elif kind == "f":
+        if arr.dtype.kind not in "fiu":
+            _fail(name, f"must be float, got dtype {arr.dtype}")
+    elif kind in "iI":
+        if arr.dtype.kind not in "iu":
+            _fail(name, f"must be integer, got dtype {arr.dtype}")
+    elif arr.dtype.kind != "b":
+        _fail(name, f"must be boolean, got dtype {arr.dtype}")
+    if arr.ndim != ndim:
+        _fail(name, f"must have {ndim} dimension(s), got shape {arr.shape}")
+    if cols is not None and arr.shape[1] != cols:
+        _fail(name, f"must have {cols} columns, got shape {arr.shape}")
+    if kind in "iI" and arr.size:
+        info = np.iinfo(want)
+        if arr.min() < info.min or arr.max() > info.max:
+            _fail(name, f"values overflow {np.dtype(want)}")
+    out = np.array(arr, dtype=want, copy=True, order="C")
+    if kind == "f" and not np.all(np.isfinite(out)):
+        bad = int(np.flatnonzero(~np.isfinite(out.reshape(-1)))[0])
+        _fail(name, f"contains NaN or infinity (first at flat index {bad})")
+    out.setflags(write=False)
+    return out
+
+
+def _check_len(name: str, arr: NDArray, n: int, what: str) -> None:
+    if arr.shape[0] != n:
+        _fail(name, f"must have one row per {what} ({n}), got {arr.shape[0]}")
+
+
+def _check_index(name: str, arr: NDArray, n: int, what: str) -> None:
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        bad = int(np.flatnonzero((arr < 0) | (arr >= n))[0])
+        _fail(
+            name,
+            f"index {int(arr[bad])} at row {bad} is not a valid {what} "
+            f"(0..{n - 1})",
+        )
+
+
+def _first_bad(mask: NDArray) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+def _equal_arrays(a: Any, b: Any) -> bool:
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            if not (
+                isinstance(y, np.ndarray)
+                and x.dtype == y.dtype
+                and np.array_equal(x, y)
+            ):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+@dataclass(frozen=True, eq=False)
+class Targets:
+    """Ground targets (image requests).
+
+    Parameters
+    ----------
+    id
+        Unique, non-empty identifiers.
+    lat, lon
+        Geodetic latitude in [-90, 90] and longitude in [-180, 180], deg.
+    alt
+        Height above the WGS84 ellipsoid, m.
+    reward
+        Reward for imaging the target once, >= 0.
+    """
+
+    id: tuple[str, ...]
+    lat: NDArray[np.float64]
+    lon: NDArray[np.float64]
+    alt: NDArray[np.float64]
+    reward: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        ids = tuple(self.id)
+        if not all(isinstance(i, str) and i for i in ids):
+            _fail("targets.id", "every id must be a non-empty string")
+        if len(set(ids)) != len(ids):
+            seen: set[str] = set()
+            dup = next(i for i in ids if i in seen or seen.add(i))  # type: ignore[func-returns-value]
+            _fail("targets.id", f"ids must be unique, {dup!r} repeats")
+        object.__setattr__(self, "id", ids)
+        n = len(ids)
+        for name in ("lat", "lon", "alt", "reward"):
+            arr = _array(f"targets.{name}", getattr(self, name), "f", 1)
+            _check_len(f"targets.{name}", arr, n, "target")
+            object.__setattr__(self, name, arr)
+        if n and (np.abs(self.lat) > 90).any():
+            i = _first_bad(np.abs(self.lat) > 90)
+            _fail("targets.lat", f"{self.lat[i]} at row {i} not in [-90, 90]")
+        if n and (np.abs(self.lon) > 180).any():
+            i = _first_bad(np.abs(self.lon) > 180)
+            _fail(
+                "targets.lon", f"{self.lon[i]} at row {i} not in [-180, 180]"
+            )
+        if n and (self.reward < 0).any():
+            i = _first_bad(self.reward < 0)
+            _fail("targets.reward", f"{self.reward[i]} at row {i} is < 0")
+
+    def __len__(self) -> int:
+        return len(self.id)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Targets) and _equal_arrays(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Windows:
+    """Visibility windows of the nominal trajectory, sorted by start.
+
+    Parameters
+    ----------
+    target
+        Target of each window.
+    start, end
+        Window opening and closing, s since epoch, ``start < end``.
+    """
+
+    target: NDArray[np.int32]
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "target", _array("windows.target", self.target, "i", 1)
+        )
+        n = self.target.shape[0]
+        for name in ("start", "end"):
+            arr = _array(f"windows.{name}", getattr(self, name), "f", 1)
+            _check_len(f"windows.{name}", arr, n, "window")
+            object.__setattr__(self, name, arr)
+        if n and (self.start >= self.end).any():
+            i = _first_bad(self.start >= self.end)
+            _fail(
+                "windows.end",
+                f"window {i} ends ({self.end[i]}) at or before it starts "
+                f"({self.start[i]})",
+            )
+        if n > 1 and (np.diff(self.start) < 0).any():
+            i = _first_bad(np.diff(self.start) < 0) + 1
+            _fail("windows.start", f"not sorted: window {i} starts earlier")
+
+    def __len__(self) -> int:
+        return int(self.target.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Windows) and _equal_arrays(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+class Collect(NamedTuple):
+    """Read-only view of one collect."""
+
+    index: int
+    target: int
+    window: int
+    start: float
+    end: float
+    los_start: tuple[float, float, float]
+    los_end: tuple[float, float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class Collects:
+    """Candidate imaging actions inside nominal windows.
+
+    Collects are grouped by window (``window`` nondecreasing) and their start
+    times increase within a window.
+
+    Parameters
+    ----------
+    target, window
+        Target and nominal window of each collect.
+    start, end
+        Collect interval, s since epoch.
+    los_start, los_end
+        ``(n, 3)`` unit line-of-sight vectors, satellite to target, GCRF.
+    """
+
+    target: NDArray[np.int32]
+    window: NDArray[np.int32]
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+    los_start: NDArray[np.float64]
+    los_end: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name in ("target", "window"):
+            arr = _array(f"collects.{name}", getattr(self, name), "i", 1)
+            object.__setattr__(self, name, arr)
+        n = self.target.shape[0]
+        _check_len("collects.window", self.window, n, "collect")
+        for name in ("start", "end"):
+            arr = _array(f"collects.{name}", getattr(self, name), "f", 1)
+            _check_len(f"collects.{name}", arr, n, "collect")
+            object.__setattr__(self, name, arr)
+        for name in ("los_start", "los_end"):
+            raw = getattr(self, name)
+            if np.asarray(raw).size == 0:
+                raw = np.zeros((0, 3))
+            arr = _array(f"collects.{name}", raw, "f", 2, cols=3)
+            _check_len(f"collects.{name}", arr, n, "collect")
+            norm = np.linalg.norm(arr, axis=1)
+            if n and (np.abs(norm - 1.0) > 1e-6).any():
+                i = _first_bad(np.abs(norm - 1.0) > 1e-6)
+                _fail(
+                    f"collects.{name}",
+                    f"row {i} is not a unit vector (norm {norm[i]:.6g})",
+                )
+            object.__setattr__(self, name, arr)
+        if n and (self.start >= self.end).any():
+            i = _first_bad(self.start >= self.end)
+            _fail("collects.end", f"collect {i} ends at or before it starts")
+        if n > 1 and (np.diff(self.window) < 0).any():
+            i = _first_bad(np.diff(self.window) < 0) + 1
+            _fail(
+                "collects.window",
+                f"collects must be grouped by window; row {i} goes back",
+            )
+        if n > 1:
+            same = np.diff(self.window) == 0
+            back = same & (np.diff(self.start) <= 0)
+            if back.any():
+                i = _first_bad(back) + 1
+                _fail(
+                    "collects.start",
+                    f"not increasing within window {self.window[i]} "
+                    f"(row {i})",
+                )
+
+    def __len__(self) -> int:
+        return int(self.target.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Collects) and _equal_arrays(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @property
+    def duration(self) -> NDArray[np.float64]:
+        return self.end - self.start
+
+
+@dataclass(frozen=True)
+class Metadata:
+    """What an instance is and how it was made.
+
+    Parameters
+    ----------
+    name
+        Short name of the instance.
+    epoch
+        ISO-8601 UTC epoch, e.g. ``"2024-06-01T00:00:00Z"``.
+    horizon
+        Planning horizon, s after the epoch.
+    seed
+        Seed the generator used (``None`` for hand-made data).
+    generator
+        Producer and version, e.g. ``{"package": "tasking_opt",
+        "version": "0.1.0"}``.
+    scenario
+        The settings that produced the instance (free-form, JSON-able).
+    format_version
+        Format version of the file it was read from or will be written in.
+    """
+
+    name: str
+    epoch: str
+    horizon: float
+    seed: int | None = None
+    generator: Mapping[str, Any] = field(default_factory=dict)
+    scenario: Mapping[str, Any] = field(default_factory=dict)
+    format_version: int = FORMAT_VERSION
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            _fail("meta.name", "must be a non-empty string")
+        parse_epoch(self.epoch)
+        if not (
+            isinstance(self.horizon, int | float)
+            and math.isfinite(self.horizon)
+            and self.horizon > 0
+        ):
+            _fail("meta.horizon", f"must be a positive number of seconds, "
+                  f"got {self.horizon!r}")
+        if self.seed is not None and (
+            not isinstance(self.seed, int) or isinstance(self.seed, bool)
+        ):
+            _fail("meta.seed", f"must be an integer or null, got {self.seed!r}")
+        if self.format_version != FORMAT_VERSION:
+            _fail(
+                "meta.format_version",
+                f"version {self.format_version} is not supported "
+                f"(this is version {FORMAT_VERSION})",
+            )
+        object.__setattr__(self, "horizon", float(self.horizon))
+        object.__setattr__(self, "generator", dict(self.generator))
+        object.__setattr__(self, "scenario", dict(self.scenario))
+
+
+def parse_epoch(epoch: str) -> datetime:
+    """Parse an ISO-8601 UTC epoch string (must say UTC: ``Z`` or +00:00)."""
+    if not isinstance(epoch, str):
+        _fail("meta.epoch", f"must be an ISO-8601 string, got {epoch!r}")
+    try:
+        dt = datetime.fromisoformat(epoch.replace("Z", "+00:00"))
+    except ValueError:
+        _fail("meta.epoch", f"{epoch!r} is not an ISO-8601 time")
+    if dt.utcoffset() is None or dt.utcoffset().total_seconds() != 0:
+        _fail("meta.epoch", f"{epoch!r} must be UTC (end it with Z)")
+    return dt
+
+
+@dataclass(frozen=True, eq=False)
+class Instance:
+    """A satellite tasking instance: everything a planner may see.
+
+    Parameters
+    ----------
+    targets, windows, collects
+        The problem data.
+    slew
+        Slew model that produced ``transitions``.
+    transitions
+        Exact compact transition structure (see :mod:`tasking_opt.agility`).
+    feasible
+        ``(num_collects, K)`` bool: collect feasible in planning scenario k.
+    meta
+        Metadata.
+
+    Examples
+    --------
+    >>> from tasking_opt.synthetic import chain_instance
+    >>> inst = chain_instance(4)
+    >>> inst.num_collects, inst.num_scenarios
+    (4, 10)
+    """
+
+    targets: Targets
+    windows: Windows
+    collects: Collects
+    slew: SlewModel
+    transitions: Transitions
+    feasible: NDArray[np.bool_]
+    meta: Metadata
+
+    def __post_init__(self) -> None:
+        nt, nw, n = len(self.targets), len(self.windows), len(self.collects)
+        w, c = self.windows, self.collects
+        _check_index("windows.target", w.target, nt, "target")
+        _check_index("collects.window", c.window, nw, "window")
+        _check_index("collects.target", c.target, nt, "target")
+        if n and (w.target[c.window] != c.target).any():
+            i = _first_bad(w.target[c.window] != c.target)
+            _fail(
+                "collects.target",
+                f"collect {i} targets {c.target[i]} but its window "
+                f"{c.window[i]} belongs to target {w.target[c.window[i]]}",
+            )
+        tol = 1e-9
+        outside = (c.start < w.start[c.window] - tol) | (
+            c.end > w.end[c.window] + tol
+        )
+        if n and outside.any():
+            i = _first_bad(outside)
+            _fail(
+                "collects.start",
+                f"collect {i} [{c.start[i]}, {c.end[i]}] is not inside its "
+                f"window {c.window[i]}",
+            )
+        if nw and (w.start.min() < 0 or w.end.max() > self.meta.horizon):
+            _fail(
+                "windows.end",
+                f"windows must lie in [0, horizon={self.meta.horizon}] s",
+            )
+        feas = _array("scenarios.feasible", self.feasible, "b", 2)
+        _check_len("scenarios.feasible", feas, n, "collect")
+        if feas.shape[1] < 1:
+            _fail("scenarios.feasible", "needs at least one scenario column")
+        object.__setattr__(self, "feasible", feas)
+        _check_transitions(self.transitions, n, nw, c.window)
+
+    # -- sizes ---------------------------------------------------------------
+    @property
+    def num_targets(self) -> int:
+        return len(self.targets)
+
+    @property
+    def num_windows(self) -> int:
+        return len(self.windows)
+
+    @property
+    def num_collects(self) -> int:
+        return len(self.collects)
+
+    @property
+    def num_scenarios(self) -> int:
+        return int(self.feasible.shape[1])
+
+    @property
+    def name(self) -> str:
+        return self.meta.name
+
+    # -- derived -------------------------------------------------------------
+    @cached_property
+    def p(self) -> NDArray[np.float64]:
+        """Feasibility probability of each collect (share of scenarios)."""
+        out = self.feasible.mean(axis=1)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def collect_reward(self) -> NDArray[np.float64]:
+        """Reward of each collect's target."""
+        out = self.targets.reward[self.collects.target]
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """SHA-256 of the collects and targets: ties evaluation sets and
+        plans to the instance they belong to."""
+        h = hashlib.sha256()
+        h.update("\x1f".join(self.targets.id).encode())
+        c = self.collects
+        for arr in (self.targets.reward, c.target, c.window, c.start, c.end):
+            h.update(np.ascontiguousarray(arr).tobytes())
+        return h.hexdigest()
+
+    def collect(self, idx: int) -> Collect:
+        """Read-only view of collect ``idx``."""
+        c = self.collects
+        i = int(idx)
+        if not 0 <= i < self.num_collects:
+            raise IndexError(f"collect {idx} out of range")
+        return Collect(
+            i,
+            int(c.target[i]),
+            int(c.window[i]),
+            float(c.start[i]),
+            float(c.end[i]),
+            tuple(map(float, c.los_start[i])),  # type: ignore[arg-type]
+            tuple(map(float, c.los_end[i])),  # type: ignore[arg-type]
+        )
+
+    def may_follow(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.bool_]:
+        """Whether collect ``b`` may follow collect ``a`` (vectorised)."""
+        return self.transitions.may_follow(a, b)
+
+    def successors(self, a: int) -> NDArray[np.int64]:
+        """Collects that may follow collect ``a``, sorted."""
+        return self.transitions.successors(a)
+
+    def replace(self, **changes: Any) -> Instance:
+        """A copy with some fields replaced (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Instance):
+            return False
+        return (
+            self.targets == other.targets
+            and self.windows == other.windows
+            and self.collects == other.collects
+            and self.slew == other.slew
+            and _equal_arrays(self.transitions, other.transitions)
+            and np.array_equal(self.feasible, other.feasible)
+            and self.meta == other.meta
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _check_transitions(
+    t: Transitions, n: int, nw: int, collect_window: NDArray
+) -> None:
+    far = _array("transitions.far", t.far, "i", 1)
+    ptr = _array("transitions.ptr", t.ptr, "I", 1)
+    win = _array("transitions.window", t.window, "i", 1)
+    first = _array("transitions.first", t.first, "i", 1)
+    wptr = _array("transitions.window_ptr", t.window_ptr, "I", 1)
+    _check_len("transitions.far", far, n, "collect")
+    if ptr.shape[0] != n + 1 or ptr[0] != 0 or (np.diff(ptr) < 0).any():
+        _fail("transitions.ptr", "must be n+1 nondecreasing offsets from 0")
+    if ptr[-1] != win.shape[0] or win.shape != first.shape:
+        _fail(
+            "transitions.window",
+            f"ptr ends at {ptr[-1]} but window/first have "
+            f"{win.shape[0]}/{first.shape[0]} entries",
+        )
+    expect = np.concatenate(
+        [[0], np.cumsum(np.bincount(collect_window, minlength=nw))]
+    )
+    if wptr.shape[0] != nw + 1 or not np.array_equal(wptr, expect):
+        _fail("transitions.window_ptr", "does not match collects.window")
+    if n and (far.min() < 0 or far.max() > n):
+        _fail("transitions.far", f"values must lie in [0, {n}]")
+    _check_index("transitions.window", win, nw, "window")
+    if win.size:
+        row = np.repeat(np.arange(n), np.diff(ptr))
+        same = np.diff(row) == 0
+        if (same & (np.diff(win) <= 0)).any():
+            _fail("transitions.window", "windows must increase within a row")
+        lo, hi = wptr[win], np.minimum(wptr[win + 1], far[row])
+        bad = (first < lo) | (first >= hi)
+        if bad.any():
+            i = _first_bad(bad)
+            _fail(
+                "transitions.first",
+                f"entry {i} (collect {row[i]}, window {win[i]}) points to "
+                f"collect {first[i]} outside [{lo[i]}, {hi[i]})",
+            )
+    object.__setattr__(t, "far", far)
+    object.__setattr__(t, "ptr", ptr)
+    object.__setattr__(t, "window", win)
+    object.__setattr__(t, "first", first)
+    object.__setattr__(t, "window_ptr", wptr)
+
+
+@dataclass(frozen=True, eq=False)
+class EvaluationSet:
+    """Held-out scenarios of one instance; planners never receive it.
+
+    Parameters
+    ----------
+    instance_fingerprint
+        :attr:`Instance.fingerprint` of the instance it belongs to.
+    feasible
+        ``(num_collects, M)`` bool: collect feasible in held-out scenario m.
+    meta
+        Metadata (same epoch and horizon as the instance).
+    """
+
+    instance_fingerprint: str
+    feasible: NDArray[np.bool_]
+    meta: Metadata
+
+    def __post_init__(self) -> None:
+        fp = self.instance_fingerprint
+        if not (isinstance(fp, str) and len(fp) == 64):
+            _fail("instance_fingerprint", "must be a 64-hex-digit SHA-256")
+        feas = _array("scenarios.feasible", self.feasible, "b", 2)
+        if feas.shape[1] < 1:
+            _fail("scenarios.feasible", "needs at least one scenario column")
+        object.__setattr__(self, "feasible", feas)
+
+    @property
+    def num_scenarios(self) -> int:
+        return int(self.feasible.shape[1])
+
+    def check_matches(self, instance: Instance) -> None:
+        """Raise unless this set belongs to ``instance``."""
+        if self.instance_fingerprint != instance.fingerprint:
+            _fail(
+                "instance_fingerprint",
+                f"evaluation set belongs to another instance "
+                f"({self.instance_fingerprint[:12]}, not "
+                f"{instance.fingerprint[:12]})",
+            )
+        if self.feasible.shape[0] != instance.num_collects:
+            _fail(
+                "scenarios.feasible",
+                f"has {self.feasible.shape[0]} rows, instance has "
+                f"{instance.num_collects} collects",
+            )
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, EvaluationSet) and _equal_arrays(self, other)
+
+    __hash__ = None  # type: ignore[assignment]

@@ -1,0 +1,131 @@
+"""Solvers: one entry point, :func:`solve`, over a registry of formulations.
+
+>>> from tasking_opt.synthetic import chain_instance
+>>> res = solve(chain_instance(5), solver="greedy")
+>>> res.status.value, res.objective
+('feasible', 5.0)
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from ..exceptions import SolverError
+from ..instance import Instance
+from ..plan import Plan
+from .base import (
+    SOLVERS,
+    Option,
+    Result,
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    register,
+)
+
+__all__ = [
+    "SOLVERS",
+    "Option",
+    "Result",
+    "SolutionStatus",
+    "SolveParams",
+    "Termination",
+    "register",
+    "solve",
+    "solver_names",
+]
+
+# Modules that register solvers; each imports its heavy backend lazily.
+_MODULES = (
+    "greedy",
+    "milp",
+    "graph",
+    "mdp",
+)
+_COMMON = {"time_limit", "seed", "threads", "gap", "verbose", "initial_plan"}
+
+
+def _load() -> None:
+    for mod in _MODULES:
+        try:
+            importlib.import_module(f"{__name__}.{mod}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{mod}":
+                raise
+
+
+def solver_names() -> list[str]:
+    """Names of all registered solvers, sorted."""
+    _load()
+    return sorted(SOLVERS)
+
+
+def get_solver(name: str) -> Any:
+    """The solver class registered as ``name``."""
+    _load()
+    if name not in SOLVERS:
+        raise SolverError(
+            f"unknown solver {name!r} (known: {', '.join(sorted(SOLVERS))})"
+        )
+    return SOLVERS[name]
+
+
+def make_params(name: str, **kw: Any) -> SolveParams:
+    """Split and check common and solver-specific options."""
+    cls = get_solver(name)
+    common = {k: v for k, v in kw.items() if k in _COMMON and v is not None}
+    own = {k: v for k, v in kw.items() if k not in _COMMON}
+    spec = cls.options
+    unknown = sorted(set(own) - set(spec))
+    if unknown:
+        known = ", ".join(sorted(set(spec) | _COMMON)) or "none"
+        raise SolverError(
+            f"unknown option {unknown[0]!r} for solver {name!r} "
+            f"(known: {known})"
+        )
+    opts = {k: o.default for k, o in spec.items()}
+    for k, v in own.items():
+        if v is not None:
+            opts[k] = spec[k].convert(name, k, v)
+    if "time_limit" in common:
+        try:
+            common["time_limit"] = float(common["time_limit"])
+        except (TypeError, ValueError):
+            raise SolverError(
+                f"time limit must be a number, got {common['time_limit']!r}"
+            ) from None
+    init = common.get("initial_plan")
+    if init is not None and not isinstance(init, Plan):
+        raise SolverError("initial_plan must be a Plan")
+    return SolveParams(options=opts, **common)
+
+
+def solve(instance: Instance, solver: str = "milp", **options: Any) -> Result:
+    """Solve ``instance`` with a registered solver.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    solver
+        Registered name (see :func:`solver_names`).
+    **options
+        Common options (``time_limit``, ``seed``, ``threads``, ``gap``,
+        ``verbose``, ``initial_plan``) and the solver's own.
+
+    Returns
+    -------
+    Result
+        With the plan re-scored by the shared scorer.
+
+    Raises
+    ------
+    SolverError
+        Unknown solver, bad option, unavailable backend.
+    """
+    params = make_params(solver, **options)
+    impl = get_solver(solver)()
+    if not impl.available():
+        raise SolverError(f"solver {solver!r} is not available here")
+    return impl.solve(instance, params)

@@ -1,0 +1,343 @@
+"""The solver interface: options, the Result type and the registry.
+
+Every solver is a class with a ``name``, a one-line ``description``, a table
+of its own :class:`Option` s and a ``solve(instance, params)`` method. It is
+registered with :func:`register` and reached through
+:func:`tasking_opt.solvers.solve`. Whatever a backend says its objective is,
+:func:`make_result` re-scores the plan with the shared scorer and refuses an
+infeasible plan, so all solvers are comparable.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol
+
+from ..evaluate import Score, score
+from ..exceptions import SolverError
+from ..instance import Instance
+from ..plan import Plan
+
+__all__ = [
+    "OBJECTIVES",
+    "Option",
+    "Result",
+    "SolutionStatus",
+    "SolveParams",
+    "Solver",
+    "Termination",
+    "Timer",
+    "make_result",
+    "register",
+]
+
+OBJECTIVES = ("nominal", "expected", "scenario")
+
+
+class Termination(enum.Enum):
+    """Why the solver stopped."""
+
+    OPTIMAL = "optimal"
+    TIME_LIMIT = "time_limit"
+    ITERATION_LIMIT = "iteration_limit"
+    GAP = "gap"  # stopped at the requested relative gap
+    HEURISTIC = "heuristic"  # a method with no optimality notion finished
+    INFEASIBLE = "infeasible"
+    ERROR = "error"
+    UNKNOWN = "unknown"
+
+
+class SolutionStatus(enum.Enum):
+    """What the solver holds."""
+
+    NONE = "none"
+    FEASIBLE = "feasible"
+    OPTIMAL = "optimal"
+
+
+@dataclass(frozen=True)
+class Option:
+    """A solver-specific option.
+
+    Parameters
+    ----------
+    type
+        Python type the value is converted to (``int``, ``float``, ``str``,
+        ``bool``).
+    default
+        Default value.
+    help
+        One line for ``tasking-opt solvers``.
+    choices
+        Allowed values, if a fixed set.
+    check
+        Predicate on the converted value, with ``check_msg`` saying the rule.
+    """
+
+    type: type
+    default: Any
+    help: str
+    choices: tuple[Any, ...] | None = None
+    check: Callable[[Any], bool] | None = None
+    check_msg: str = ""
+
+    def convert(self, solver: str, name: str, value: Any) -> Any:
+        try:
+            if self.type is bool and isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(value)
+                out: Any = value.lower() in ("true", "1")
+            elif self.type in (int, float) and isinstance(value, bool):
+                raise ValueError(value)
+            else:
+                out = self.type(value)
+            if self.type is int and isinstance(value, float) and value != out:
+                raise ValueError(value)
+        except (TypeError, ValueError):
+            raise SolverError(
+                f"option {name!r} of solver {solver!r} must be "
+                f"{self.type.__name__}, got {value!r}"
+            ) from None
+        if self.type is float and math.isnan(out):
+            raise SolverError(f"option {name!r} of solver {solver!r} is NaN")
+        if self.choices is not None and out not in self.choices:
+            raise SolverError(
+                f"option {name!r} of solver {solver!r} must be one of "
+                f"{', '.join(map(str, self.choices))}; got {value!r}"
+            )
+        if self.check is not None and not self.check(out):
+            raise SolverError(
+                f"option {name!r} of solver {solver!r} {self.check_msg}; "
+                f"got {value!r}"
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class SolveParams:
+    """Options common to every solver, plus the solver's own.
+
+    Parameters
+    ----------
+    time_limit
+        Wall-clock limit, s (inf: none).
+    seed
+        Seed for any randomness.
+    threads
+        Threads a backend may use (None: its default).
+    gap
+        Relative optimality gap at which exact methods stop.
+    verbose
+        Print the backend's log.
+    initial_plan
+        Warm start, where the method can use one.
+    options
+        Solver-specific options, already converted and checked.
+    """
+
+    time_limit: float = math.inf
+    seed: int = 0
+    threads: int | None = None
+    gap: float = 1e-4
+    verbose: bool = False
+    initial_plan: Plan | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        tl = self.time_limit
+        if not isinstance(tl, int | float) or math.isnan(tl) or tl <= 0:
+            raise SolverError(f"time limit must be > 0 s, got {tl!r}")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise SolverError(f"seed must be an integer, got {self.seed!r}")
+        if self.threads is not None and (
+            not isinstance(self.threads, int) or self.threads < 1
+        ):
+            raise SolverError(f"threads must be >= 1, got {self.threads!r}")
+        if not isinstance(self.gap, int | float) or not 0 <= self.gap < 1:
+            raise SolverError(f"gap must be in [0, 1), got {self.gap!r}")
+
+    def settings(self) -> dict[str, Any]:
+        """JSON-able record of these settings, for the plan file."""
+        out: dict[str, Any] = {
+            "time_limit": None if math.isinf(self.time_limit)
+            else self.time_limit,
+            "seed": self.seed,
+            "threads": self.threads,
+            "gap": self.gap,
+        }
+        out.update(self.options)
+        return out
+
+
+@dataclass(frozen=True)
+class Result:
+    """What a solver returns.
+
+    Attributes
+    ----------
+    solver
+        Registered solver name.
+    termination
+        Why it stopped.
+    status
+        What it holds (none, feasible, optimal).
+    plan
+        The plan (empty when ``status`` is NONE).
+    objective_kind
+        Which objective the solver optimised: nominal, expected, scenario.
+    objective
+        That objective for ``plan``, computed by the shared scorer.
+    bound
+        Upper bound on the objective, where the method has one.
+    runtime
+        Wall-clock seconds, model building included.
+    score
+        The shared scorer's full verdict on the plan.
+    solver_version
+        Backend version string.
+    details
+        Anything else (node count, iterations, log lines, gap...).
+    """
+
+    solver: str
+    termination: Termination
+    status: SolutionStatus
+    plan: Plan
+    objective_kind: str
+    objective: float
+    bound: float | None
+    runtime: float
+    score: Score
+    solver_version: str = ""
+    details: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def gap(self) -> float | None:
+        """Relative gap ``(bound - objective) / bound``, if a bound exists."""
+        if self.bound is None:
+            return None
+        if self.bound <= 0:
+            return 0.0
+        return max(0.0, (self.bound - self.objective) / abs(self.bound))
+
+    def summary(self) -> str:
+        """A short fixed-width block for the CLI."""
+        rows = [
+            ("solver", self.solver),
+            ("termination", self.termination.value),
+            ("status", self.status.value),
+            ("collects", str(len(self.plan))),
+            (f"objective ({self.objective_kind})", f"{self.objective:.4f}"),
+            ("bound", "-" if self.bound is None else f"{self.bound:.4f}"),
+            ("gap", "-" if self.gap is None else f"{100 * self.gap:.3f} %"),
+            ("nominal reward", f"{self.score.nominal:.4f}"),
+            ("expected reward", f"{self.score.expected:.4f}"),
+            ("runtime", f"{self.runtime:.2f} s"),
+        ]
+        width = max(len(k) for k, _ in rows)
+        return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+class Solver(Protocol):  # pragma: no cover - protocol
+    """What every registered solver provides."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    options: ClassVar[Mapping[str, Option]]
+
+    def available(self) -> bool: ...
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result: ...
+
+
+SOLVERS: dict[str, type] = {}
+
+
+def register(cls: type) -> type:
+    """Class decorator: add a solver to the registry under ``cls.name``."""
+    name = cls.name  # type: ignore[attr-defined]
+    if name in SOLVERS and SOLVERS[name] is not cls:
+        raise SolverError(f"solver {name!r} registered twice")
+    SOLVERS[name] = cls
+    return cls
+
+
+class Timer:
+    """Wall clock since construction, and the time left of a limit."""
+
+    def __init__(self, limit: float = math.inf) -> None:
+        self.t0 = time.perf_counter()
+        self.limit = limit
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    @property
+    def remaining(self) -> float:
+        return self.limit - self.elapsed
+
+    def expired(self) -> bool:
+        return self.elapsed >= self.limit
+
+
+def objective_of(s: Score, kind: str) -> float:
+    """The value of objective ``kind`` in a score."""
+    return {
+        "nominal": s.nominal,
+        "expected": s.expected,
+        "scenario": s.planning_mean,
+    }[kind]
+
+
+def make_result(
+    name: str,
+    instance: Instance,
+    plan: Plan,
+    *,
+    objective_kind: str,
+    termination: Termination,
+    status: SolutionStatus,
+    bound: float | None,
+    runtime: float,
+    params: SolveParams,
+    solver_version: str = "",
+    details: Mapping[str, Any] | None = None,
+) -> Result:
+    """Score ``plan`` with the shared scorer and wrap it in a Result.
+
+    Raises
+    ------
+    SolverError
+        If the plan is infeasible (a solver bug, never passed on).
+    """
+    if objective_kind not in OBJECTIVES:
+        raise SolverError(f"unknown objective {objective_kind!r}")
+    plan = Plan(
+        plan.collects,
+        solver=name,
+        settings=params.settings(),
+        instance_fingerprint=instance.fingerprint,
+    )
+    s = score(plan, instance)
+    if not s.feasible:
+        raise SolverError(
+            f"solver {name!r} returned an infeasible plan: {s.reason}"
+        )
+    return Result(
+        solver=name,
+        termination=termination,
+        status=status,
+        plan=plan,
+        objective_kind=objective_kind,
+        objective=objective_of(s, objective_kind),
+        bound=bound,
+        runtime=runtime,
+        score=s,
+        solver_version=solver_version,
+        details=dict(details or {}),
+    )
