@@ -1,0 +1,1 @@
+"""Orbit engine: brahe propagation to Earth-fixed grids, ensembles."""

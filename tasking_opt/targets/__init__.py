@@ -1,0 +1,1 @@
+"""Ground targets: WRS-2 scene grid, land filter, target files."""
