@@ -306,9 +306,10 @@ def build_transitions(
     lo = np.minimum(lo, far)
     counts = far - lo
 
-    rows_w: list[NDArray] = []
-    rows_a: list[NDArray] = []
-    rows_f: list[NDArray] = []
+    none = np.zeros(0, dtype=np.int64)
+    rows_w: list[NDArray] = [none]
+    rows_a: list[NDArray] = [none]
+    rows_f: list[NDArray] = [none]
     dropped = 0
     cum = np.concatenate([[0], np.cumsum(counts)])
     a0 = 0
@@ -341,7 +342,7 @@ def build_transitions(
             rows_f.append(f[keep])
         a0 = a1
 
-    ra = np.concatenate(rows_a) if rows_a else np.zeros(0, np.int64)
+    ra = np.concatenate(rows_a)
     ptr = np.concatenate(
         [[0], np.cumsum(np.bincount(ra, minlength=n))]
     ).astype(np.int64)

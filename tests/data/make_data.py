@@ -1,0 +1,138 @@
+"""Regenerate the tiny instances and bad files in tests/data.
+
+Run from the repository root: ``python tests/data/make_data.py``. The files
+are committed; this script documents exactly how each was made. Good files
+are named after what they hold, bad files (in bad/) after their defect.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from tasking_opt import io
+from tasking_opt.agility import SlewModel, build_transitions
+from tasking_opt.instance import Collects, Instance, Metadata, Targets, Windows
+from tasking_opt.plan import Plan
+from tasking_opt.synthetic import chain_instance, random_instance
+
+HERE = Path(__file__).parent
+BAD = HERE / "bad"
+EPOCH = "2024-06-01T00:00:00Z"
+
+
+def two_targets_overlapping() -> Instance:
+    """Two targets whose only collects overlap in time: take one of them."""
+    start = np.array([0.0, 1.0])
+    end = start + 3.0
+    los = np.array([[0.0, 0.0, -1.0], [0.0, 0.6, -0.8]])
+    slew = SlewModel(1.0, 1.0)
+    tr, _ = build_transitions([0, 1], start, end, los, los, slew, 2)
+    return Instance(
+        Targets(("A", "B"), np.zeros(2), np.array([0.0, 1.0]), np.zeros(2),
+                np.array([1.0, 2.0])),
+        Windows(np.array([0, 1]), np.array([0.0, 1.0]), np.array([3.0, 4.0])),
+        Collects([0, 1], [0, 1], start, end, los, los),
+        slew, tr, np.array([[True, False], [True, True]]),
+        Metadata("two-targets-overlapping", EPOCH, 100.0),
+    )
+
+
+def one_target_two_windows() -> Instance:
+    """One target seen on two passes, two collects each; and one other."""
+    cw = np.array([0, 0, 1, 2, 2])
+    start = np.array([0.0, 10.0, 50.0, 600.0, 610.0])
+    end = start + 3.0
+    los = np.tile([0.0, 0.0, -1.0], (5, 1))
+    slew = SlewModel(1.0, 2.0)
+    tr, _ = build_transitions(cw, start, end, los, los, slew, 3)
+    feas = np.ones((5, 4), dtype=bool)
+    feas[0, :2] = False
+    return Instance(
+        Targets(("X", "Y"), np.array([10.0, 20.0]), np.array([5.0, 6.0]),
+                np.zeros(2), np.ones(2)),
+        Windows(np.array([0, 1, 0]), np.array([0.0, 50.0, 600.0]),
+                np.array([20.0, 60.0, 620.0])),
+        Collects(np.array([0, 0, 1, 0, 0]), cw, start, end, los, los),
+        slew, tr, feas, Metadata("one-target-two-windows", EPOCH, 1000.0),
+    )
+
+
+def write_zip(path: Path, members: dict[str, bytes]) -> None:
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(zipfile.ZipInfo(name, (1980, 1, 1, 0, 0, 0)), data)
+
+
+def write_bad(name: str, header: dict, arrays: dict) -> None:
+    io._write_container(BAD / name, header, arrays)
+
+
+def main() -> None:
+    BAD.mkdir(exist_ok=True)
+    io.write(chain_instance(3), HERE / "chain3.npz")
+    io.write(two_targets_overlapping(), HERE / "two_targets_overlapping.npz")
+    io.write(one_target_two_windows(), HERE / "one_target_two_windows.npz")
+    inst, ev = random_instance(8, horizon=3 * 3600.0, seed=3)
+    io.write(inst, HERE / "random8.npz")
+    io.write(ev, HERE / "random8.eval.npz")
+    io.write(Plan([0, 2], solver="hand"), HERE / "chain3.plan.json")
+
+    good = io.instance_to_dict(one_target_two_windows())
+
+    def mutate(name: str, *, header=None, arrays=None, drop=None) -> None:
+        h = json.loads(json.dumps(good["header"]))
+        a = {k: np.array(v) for k, v in good["arrays"].items()}
+        if header:
+            header(h)
+        if arrays:
+            arrays(a)
+        for k in drop or ():
+            a.pop(k)
+        write_bad(name, h, a)
+
+    (BAD / "not_a_zip.npz").write_text("this is not a zip file\n")
+    write_zip(BAD / "missing_header.npz", {"x.npy": b""})
+    write_zip(BAD / "header_not_json.npz", {"header.json": b"{nope"})
+    mutate("format_version_99.npz",
+           header=lambda h: h.update(format_version=99))
+    mutate("wrong_format_name.npz", header=lambda h: h.update(format="csv"))
+    mutate("missing_collects_start.npz", drop=["collects.start"])
+    mutate("unknown_array.npz",
+           arrays=lambda a: a.update({"collects.colour": np.zeros(5)}))
+    mutate("nan_in_collect_start.npz",
+           arrays=lambda a: a["collects.start"].__setitem__(1, np.nan))
+    mutate("collect_ends_before_start.npz",
+           arrays=lambda a: a["collects.end"].__setitem__(2, 40.0))
+    mutate("window_index_out_of_range.npz",
+           arrays=lambda a: a["windows.target"].__setitem__(1, 7))
+    mutate("feasible_not_boolean.npz",
+           arrays=lambda a: a.update({"scenarios.feasible":
+                                      a["scenarios.feasible"] * 0.5}))
+    mutate("windows_not_sorted.npz",
+           arrays=lambda a: a["windows.start"].__setitem__(2, 10.0))
+    mutate("duplicate_target_id.npz",
+           header=lambda h: h["targets"].update(id=["X", "X"]))
+    mutate("los_not_unit.npz",
+           arrays=lambda a: a["collects.los_start"].__setitem__(0, [0, 0, 2]))
+    mutate("latitude_out_of_range.npz",
+           arrays=lambda a: a["targets.lat"].__setitem__(0, 91.0))
+    mutate("transition_points_outside_window.npz",
+           arrays=lambda a: a["transitions.first"].__setitem__(0, 4))
+    mutate("epoch_not_utc.npz",
+           header=lambda h: h["meta"].update(epoch="2024-06-01T00:00:00"))
+    mutate("negative_slew_rate.npz",
+           header=lambda h: h["agility"].update(slew_rate=-1.0))
+    mutate("collect_outside_window.npz",
+           arrays=lambda a: a["collects.start"].__setitem__(2, 45.0))
+    (BAD / "plan_not_json.plan.json").write_text("[1, 2,\n")
+    (BAD / "plan_collects_not_integers.plan.json").write_text(json.dumps(
+        {"format": "tasking-opt-plan", "format_version": 1,
+         "collects": [0, 1.5]}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,72 @@
+"""The compact transition structure against the pairwise rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.agility import SlewModel, build_transitions, physical_may_follow
+from tasking_opt.exceptions import InvalidInstanceError
+from tasking_opt.synthetic import random_instance
+
+
+def brute_force_matrix(inst) -> np.ndarray:
+    c = inst.collects
+    a, b = np.meshgrid(np.arange(inst.num_collects),
+                       np.arange(inst.num_collects), indexing="ij")
+    return physical_may_follow(inst.slew, c.end[a], c.los_end[a],
+                               c.start[b], c.los_start[b])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_structure_equals_pairwise_rule(seed):
+    inst, _ = random_instance(25, horizon=4 * 3600.0, seed=seed,
+                              window_duration=(100.0, 400.0))
+    n = inst.num_collects
+    full = brute_force_matrix(inst)
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    assert np.array_equal(inst.may_follow(a, b), full)
+    for i in range(0, n, max(1, n // 40)):
+        assert np.array_equal(inst.successors(i), np.flatnonzero(full[i]))
+    assert np.array_equal(inst.transitions.num_successors(), full.sum(1))
+
+
+def test_structure_is_compact(day1200):
+    inst, _ = day1200
+    n = inst.num_collects
+    # far fewer entries than pairs within the agility horizon
+    assert inst.transitions.num_entries < 10 * n
+    assert n > 20_000
+
+
+def test_successor_ranges_cover_successors(random8):
+    inst, _ = random8
+    for a in range(inst.num_collects):
+        ranges = inst.transitions.successor_ranges(a)
+        got = np.concatenate([np.arange(lo, hi) for lo, hi in ranges] +
+                             [np.zeros(0, int)])
+        assert np.array_equal(np.sort(got), inst.successors(a))
+
+
+def test_non_monotone_geometry_reports_dropped():
+    # collect 1 lies where the LOS has swung away: a slow slew makes it
+    # unreachable while the earlier collect 0 of the same window is reachable
+    slew = SlewModel(rate=0.1, settle=0.0)
+    cw = np.array([0, 1, 1, 1])
+    start = np.array([0.0, 10.0, 20.0, 30.0])
+    end = start + 1.0
+    x, y = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    ls = np.array([x, x, y, x])
+    tr, dropped = build_transitions(cw, start, end, ls, ls, slew, 2)
+    ok = physical_may_follow(slew, end[0], ls[0], start[1:], ls[1:])
+    assert ok.tolist() == [True, False, True]
+    # the suffix keeps only collect 3: collect 1 is dropped, plans stay safe
+    assert dropped == 1
+    assert tr.successors(0).tolist() == [3]
+
+
+def test_slew_model_rejects_bad_values():
+    with pytest.raises(InvalidInstanceError, match="slew_rate"):
+        SlewModel(0.0, 1.0)
+    with pytest.raises(InvalidInstanceError, match="settle_time"):
+        SlewModel(1.0, float("nan"))

@@ -1,0 +1,56 @@
+"""Instance construction: checks in memory, derived arrays, immutability."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.exceptions import InvalidInstanceError
+from tasking_opt.instance import Metadata, Targets, Windows
+from tasking_opt.synthetic import chain_instance
+
+
+def test_arrays_are_read_only(chain3):
+    with pytest.raises(ValueError):
+        chain3.collects.start[0] = 5.0
+    with pytest.raises(ValueError):
+        chain3.p[0] = 0.0
+
+
+def test_collect_view(two_windows):
+    c = two_windows.collect(2)
+    assert (c.target, c.window, c.start, c.end) == (1, 1, 50.0, 53.0)
+    with pytest.raises(IndexError):
+        two_windows.collect(99)
+
+
+def test_fingerprint_changes_with_data(chain3):
+    other = chain_instance(4)
+    assert chain3.fingerprint != other.fingerprint
+    assert chain3.fingerprint == chain_instance(3).fingerprint
+
+
+def test_replace_is_checked(chain3):
+    with pytest.raises(InvalidInstanceError, match="scenarios.feasible"):
+        chain3.replace(feasible=np.ones((2, 3), dtype=bool))
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: Targets(("a",), [0.0], [200.0], [0.0], [1.0]), "targets.lon"),
+        (lambda: Targets(("a",), [0.0], [0.0], [0.0], [-1.0]),
+         "targets.reward"),
+        (lambda: Targets(("",), [0.0], [0.0], [0.0], [1.0]), "targets.id"),
+        (lambda: Windows([0], [1.0], [1.0]), "windows.end"),
+        (lambda: Windows([0.5], [0.0], [1.0]), "windows.target"),
+        (lambda: Metadata("x", "2024-06-01T00:00:00Z", -5.0), "meta.horizon"),
+        (lambda: Metadata("x", "yesterday", 5.0), "meta.epoch"),
+        (lambda: Metadata("x", "2024-06-01T00:00:00Z", 5.0, format_version=2),
+         "meta.format_version"),
+    ],
+)
+def test_bad_values_name_the_field(build, field):
+    with pytest.raises(InvalidInstanceError) as info:
+        build()
+    assert info.value.field == field

@@ -1,0 +1,139 @@
+"""File format v1: round trips, determinism, atomic writes, bad files."""
+
+from __future__ import annotations
+
+import os
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tasking_opt import io
+from tasking_opt.exceptions import InvalidInstanceError
+from tasking_opt.plan import Plan
+from tasking_opt.synthetic import random_instance
+
+from .helpers import DATA
+
+GOOD = sorted(p.name for p in DATA.glob("*.npz"))
+
+
+@pytest.mark.parametrize("name", GOOD)
+def test_round_trip(tmp_path: Path, name: str):
+    obj = io.read(DATA / name)
+    out = io.write(obj, tmp_path / name)
+    again = io.read(out)
+    assert again == obj
+    # writing the read object again gives the same bytes
+    io.write(again, tmp_path / "b.npz")
+    assert (tmp_path / "b.npz").read_bytes() == out.read_bytes()
+
+
+def test_same_data_same_bytes(tmp_path: Path):
+    a, ea = random_instance(30, seed=5)
+    b, eb = random_instance(30, seed=5)
+    io.write(a, tmp_path / "a.npz")
+    time.sleep(1.1)  # zip timestamps must not leak into the bytes
+    io.write(b, tmp_path / "b.npz")
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    io.write(ea, tmp_path / "ea.npz")
+    io.write(eb, tmp_path / "eb.npz")
+    assert (tmp_path / "ea.npz").read_bytes() == (tmp_path / "eb.npz").read_bytes()
+
+
+def test_readable_without_this_package(tmp_path: Path):
+    """The container is plain npz + JSON: numpy alone reads every array."""
+    inst, _ = random_instance(10, seed=1)
+    path = io.write(inst, tmp_path / "x.npz")
+    with np.load(path) as z:
+        assert np.array_equal(z["collects.start"], inst.collects.start)
+        assert z["scenarios.feasible"].dtype == bool
+    with zipfile.ZipFile(path) as zf:
+        import json
+
+        header = json.loads(zf.read("header.json"))
+    assert header["format"] == "tasking-opt-instance"
+    assert header["format_version"] == 1
+    assert header["arrays"]["collects.los_start"]["shape"] == [
+        inst.num_collects, 3
+    ]
+
+
+def test_plan_round_trip(tmp_path: Path, chain3):
+    plan = Plan([0, 2], solver="x", settings={"a": 1},
+                instance_fingerprint=chain3.fingerprint)
+    io.write(plan, tmp_path / "p.json")
+    assert io.read_plan(tmp_path / "p.json") == plan
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path: Path):
+    target = tmp_path / "x.npz"
+    with pytest.raises(RuntimeError), io.atomic_write(target) as fh:
+        fh.write(b"half")
+        raise RuntimeError("crash")
+    assert os.listdir(tmp_path) == []
+
+
+def test_failed_write_keeps_old_file(tmp_path: Path, chain3):
+    target = io.write(chain3, tmp_path / "x.npz")
+    before = target.read_bytes()
+    with pytest.raises(RuntimeError), io.atomic_write(target) as fh:
+        fh.write(b"garbage")
+        raise RuntimeError("crash")
+    assert target.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["x.npz"]
+
+
+# bad file -> (field named in the error, words of the problem)
+BAD = {
+    "not_a_zip.npz": ("file", "not a tasking-opt"),
+    "missing_header.npz": ("header.json", "missing"),
+    "header_not_json.npz": ("header.json", "not valid JSON"),
+    "format_version_99.npz": ("format_version", "99 is not supported"),
+    "wrong_format_name.npz": ("format", "expected 'tasking-opt-instance'"),
+    "missing_collects_start.npz": ("collects.start", "missing"),
+    "unknown_array.npz": ("collects.colour", "unknown array"),
+    "nan_in_collect_start.npz": ("collects.start", "NaN"),
+    "collect_ends_before_start.npz": ("collects.end", "before it starts"),
+    "window_index_out_of_range.npz": ("windows.target", "not a valid target"),
+    "feasible_not_boolean.npz": ("scenarios.feasible", "dtype float64"),
+    "windows_not_sorted.npz": ("windows.start", "not sorted"),
+    "duplicate_target_id.npz": ("targets.id", "unique"),
+    "los_not_unit.npz": ("collects.los_start", "not a unit vector"),
+    "latitude_out_of_range.npz": ("targets.lat", "not in [-90, 90]"),
+    "transition_points_outside_window.npz": ("transitions.first", "outside"),
+    "epoch_not_utc.npz": ("meta.epoch", "must be UTC"),
+    "negative_slew_rate.npz": ("agility.slew_rate", "must be > 0"),
+    "collect_outside_window.npz": ("collects.start", "not inside its window"),
+    "plan_not_json.plan.json": ("file", "not valid JSON"),
+    "plan_collects_not_integers.plan.json": ("collects", "list of integers"),
+}
+
+
+def test_every_bad_file_is_listed():
+    assert sorted(BAD) == sorted(p.name for p in (DATA / "bad").iterdir())
+
+
+@pytest.mark.parametrize(("name", "expect"), sorted(BAD.items()))
+def test_bad_file_raises(name: str, expect: tuple[str, str]):
+    field, words = expect
+    path = DATA / "bad" / name
+    with pytest.raises(InvalidInstanceError) as info:
+        io.read(path)
+    err = info.value
+    assert err.field == field
+    assert words in err.problem
+    assert str(path) in str(err)  # the message names the file
+
+
+def test_missing_file():
+    with pytest.raises(InvalidInstanceError, match="does not exist"):
+        io.read_instance(DATA / "no_such_file.npz")
+
+
+def test_evaluation_for_wrong_instance(random8, chain3):
+    _, ev = random8
+    with pytest.raises(InvalidInstanceError, match="another instance"):
+        ev.check_matches(chain3)
