@@ -1,0 +1,206 @@
+"""Figures (PNG) a researcher wants to look at.
+
+* :func:`realised_distributions` -- realised reward per solver and case;
+* :func:`plan_timeline` -- a plan against its windows, collects coloured by
+  p(collect);
+* :func:`target_map` -- targets on a world map, coloured by whether the plan
+  images them;
+* :func:`start_time_spread` -- sd of window start times vs time since epoch
+  (the paper's Figures 1 and 2), ours beside the paper's read-off values.
+
+Every function writes one PNG atomically and returns its path. matplotlib
+runs headless (Agg).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from .instance import Instance  # noqa: E402
+from .io import atomic_write  # noqa: E402
+from .plan import Plan  # noqa: E402
+
+__all__ = [
+    "plan_timeline",
+    "realised_distributions",
+    "start_time_spread",
+    "target_map",
+]
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(path) as fh:
+        fig.savefig(fh, format="png", dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def realised_distributions(
+    data: Mapping[str, Mapping[str, NDArray]],
+    path: str | Path,
+    title: str = "Realised reward on held-out trajectories",
+) -> Path:
+    """Box plots of realised reward, one panel per case, one box per solver.
+
+    Parameters
+    ----------
+    data
+        ``{case: {solver: realised rewards (M,)}}``.
+    path
+        PNG to write.
+    """
+    cases = list(data)
+    fig, axes = plt.subplots(
+        1, len(cases), figsize=(max(4.5, 3.2 * len(cases)), 4.2),
+        squeeze=False,
+    )
+    for ax, case in zip(axes[0], cases, strict=True):
+        labels = list(data[case])
+        vals = [np.asarray(data[case][k], dtype=float) for k in labels]
+        ax.boxplot(vals, showmeans=True, meanprops={"marker": "D",
+                                                     "markersize": 4})
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=40,
+                      ha="right", fontsize=8)
+        ax.set_title(case, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("realised reward")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plan_timeline(
+    instance: Instance,
+    plan: Plan,
+    path: str | Path,
+    t0: float | None = None,
+    t1: float | None = None,
+    max_targets: int = 60,
+) -> Path:
+    """A plan against the nominal windows over ``[t0, t1]``.
+
+    Each row is a target with a window in the interval: grey bars are the
+    windows, dots the collects coloured by p(collect), black-edged stars the
+    planned collects.
+    """
+    c, w = instance.collects, instance.windows
+    if t0 is None:
+        t0 = float(c.start[plan.collects].min()) if len(plan) else 0.0
+    if t1 is None:
+        t1 = t0 + 1800.0
+    inw = np.flatnonzero((w.end >= t0) & (w.start <= t1))
+    tgts = np.unique(w.target[inw])[:max_targets]
+    row = {int(t): i for i, t in enumerate(tgts)}
+    fig, ax = plt.subplots(figsize=(11, 0.18 * len(tgts) + 2))
+    for wi in inw:
+        t = int(w.target[wi])
+        if t in row:
+            ax.barh(row[t], (w.end[wi] - w.start[wi]) / 60, left=w.start[wi] / 60,
+                    height=0.6, color="0.85", edgecolor="0.6", lw=0.5)
+    sel = np.isin(c.target, tgts) & (c.end >= t0) & (c.start <= t1)
+    ys = np.array([row[int(t)] for t in c.target[sel]])
+    sc = ax.scatter(c.start[sel] / 60, ys, c=instance.p[sel], cmap="viridis",
+                    vmin=0, vmax=1, s=10, zorder=3)
+    pl = plan.collects[np.isin(c.target[plan.collects], tgts)]
+    pl = pl[(c.end[pl] >= t0) & (c.start[pl] <= t1)]
+    if pl.size:
+        ax.scatter(c.start[pl] / 60, [row[int(t)] for t in c.target[pl]],
+                   marker="*", s=90, facecolor="none", edgecolor="k", lw=1.0,
+                   zorder=4, label=f"planned ({plan.solver or 'plan'})")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_yticks(range(len(tgts)),
+                  [instance.targets.id[int(t)] for t in tgts], fontsize=6)
+    ax.set_xlim(t0 / 60, t1 / 60)
+    ax.set_xlabel("minutes since epoch")
+    ax.set_title(f"{instance.name}: plan against nominal windows")
+    fig.colorbar(sc, ax=ax, label="p(collect)", pad=0.01)
+    return _save(fig, path)
+
+
+def _land_image(res: float = 0.5) -> tuple[NDArray, list[float]]:
+    from global_land_mask import globe
+
+    lat = np.arange(-90 + res / 2, 90, res)
+    lon = np.arange(-180 + res / 2, 180, res)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    return globe.is_land(la, lo), [-180, 180, -90, 90]
+
+
+def target_map(
+    instance: Instance, plan: Plan, path: str | Path, title: str = ""
+) -> Path:
+    """Targets on a world map: imaged by the plan, missed, or never visible."""
+    t = instance.targets
+    imaged = np.zeros(len(t), dtype=bool)
+    imaged[instance.collects.target[plan.collects]] = True
+    visible = np.zeros(len(t), dtype=bool)
+    visible[instance.windows.target] = True
+    fig, ax = plt.subplots(figsize=(11, 5.6))
+    land, ext = _land_image()
+    ax.imshow(land, origin="lower", extent=ext, cmap="Greys", vmin=0,
+              vmax=4, interpolation="nearest")
+    groups = [
+        (~visible, "no window", "lightgray", "x"),
+        (visible & ~imaged, "not imaged", "tab:red", "o"),
+        (imaged, "imaged", "tab:blue", "o"),
+    ]
+    for mask, label, color, marker in groups:
+        ax.scatter(t.lon[mask], t.lat[mask], s=9, c=color, marker=marker,
+                   label=f"{label} ({int(mask.sum())})", lw=0.6)
+    ax.set_xlim(-180, 180)
+    ax.set_ylim(-90, 90)
+    ax.set_xlabel("longitude (deg)")
+    ax.set_ylabel("latitude (deg)")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_title(title or f"{instance.name}: targets imaged by "
+                 f"{plan.solver or 'the plan'}")
+    return _save(fig, path)
+
+
+def start_time_spread(
+    hours: NDArray,
+    sd: Mapping[str, NDArray],
+    path: str | Path,
+    *,
+    paper: Mapping[str, Sequence[tuple[float, float]]] | None = None,
+    ylabel: str = "sd of window start time (s)",
+    title: str = "Window start-time spread vs time since epoch",
+    log: bool = True,
+) -> Path:
+    """Curves of a spread statistic vs hours since epoch, one per case.
+
+    Parameters
+    ----------
+    hours
+        ``(B,)`` bin centres, hours since epoch.
+    sd
+        ``{case: (B,) values}`` (NaN where a bin is empty).
+    paper
+        ``{case: [(hour, value), ...]}`` read off the paper, drawn as
+        hollow markers in the same colour.
+    """
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for i, (case, vals) in enumerate(sd.items()):
+        color = f"C{i}"
+        ax.plot(hours, vals, "-", color=color, label=f"{case} (ours)")
+        for h, v in (paper or {}).get(case, ()):
+            ax.plot([h], [v], "o", mfc="none", mec=color, ms=8, mew=1.5)
+    if paper:
+        ax.plot([], [], "o", mfc="none", mec="k", label="paper (read off)")
+    if log:
+        ax.set_yscale("log")
+    ax.set_xlabel("hours since epoch")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, ncol=2)
+    return _save(fig, path)

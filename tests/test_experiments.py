@@ -1,0 +1,71 @@
+"""Solver comparison: rows, resume, Markdown, solver specs."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from tasking_opt.exceptions import SolverError
+from tasking_opt.experiments import (
+    RunSpec,
+    markdown_table,
+    parse_solver_spec,
+    read_rows,
+    run_grid,
+)
+
+from .helpers import DATA
+
+
+def _specs():
+    inst = str(DATA / "random8.npz")
+    ev = str(DATA / "random8.eval.npz")
+    return [
+        RunSpec(inst, ev, "greedy"),
+        RunSpec(inst, ev, "greedy", {"rule": "probability"}, "greedy-p"),
+    ]
+
+
+def test_grid_rows_and_resume(tmp_path: Path):
+    out = tmp_path / "r.csv"
+    seen = []
+    rows = run_grid(_specs(), out, plan_dir=tmp_path / "plans",
+                    progress=lambda i, n, r: seen.append((i, n)))
+    assert seen == [(1, 2), (2, 2)]
+    assert [r["label"] for r in rows] == ["greedy", "greedy-p"]
+    for r in rows:
+        assert float(r["realised_mean"]) <= float(r["nominal"])
+        assert Path(r["plan"]).is_file()
+        assert int(r["num_evaluation"]) == 100
+    # a rerun skips both rows
+    seen.clear()
+    again = run_grid(_specs(), out, plan_dir=tmp_path / "plans",
+                     progress=lambda i, n, r: seen.append((i, n)))
+    assert seen == [] and len(again) == 2
+
+
+def test_torn_last_line_is_ignored(tmp_path: Path):
+    out = tmp_path / "r.csv"
+    run_grid(_specs()[:1], out)
+    with out.open("a") as fh:
+        fh.write("deadbeef,random8,,greedy")  # a crash mid-row
+    rows = read_rows(out)
+    assert len(rows) == 1
+    with out.open() as fh:
+        assert len(list(csv.reader(fh))) == 3
+
+
+def test_markdown(tmp_path: Path):
+    rows = run_grid(_specs(), tmp_path / "r.csv")
+    md = markdown_table(rows)
+    assert md.count("\n") == 3 and "greedy-p" in md
+
+
+def test_solver_spec():
+    assert parse_solver_spec("graph") == ("graph", {}, "")
+    assert parse_solver_spec("mdp:depth=3@mdp3") == ("mdp", {"depth": "3"},
+                                                     "mdp3")
+    with pytest.raises(SolverError, match="key=value"):
+        parse_solver_spec("mdp:depth")

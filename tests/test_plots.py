@@ -1,0 +1,29 @@
+"""Figures are written as real PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tasking_opt import plots
+from tasking_opt.evaluate import realised_rewards
+from tasking_opt.solvers import solve
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_figures(tmp_path: Path, random8):
+    inst, ev = random8
+    res = solve(inst, solver="greedy")
+    r = realised_rewards(res.plan, inst, ev.feasible)
+    paths = [
+        plots.plan_timeline(inst, res.plan, tmp_path / "t.png"),
+        plots.target_map(inst, res.plan, tmp_path / "m.png"),
+        plots.realised_distributions({"c": {"greedy": r}}, tmp_path / "d.png"),
+        plots.start_time_spread(np.arange(5.0), {"a": np.arange(5.0) + 1},
+                                tmp_path / "s.png", paper={"a": [(4, 5)]}),
+    ]
+    for p in paths:
+        data = Path(p).read_bytes()
+        assert data.startswith(PNG) and len(data) > 5000
