@@ -1,0 +1,188 @@
+"""Propagate many initial states with brahe onto the scenario's ECEF grid.
+
+brahe has no vectorised multi-state propagator and its ``propagate_to``
+holds the GIL, so the parallelism is over processes: local ``spawn``
+processes by default (each imports brahe and installs the same EOP), or the
+workers of a Dask cluster when a scheduler address is given. Workers return
+GCRF states on the grid; the parent rotates them all to ITRF with one set
+of grid rotations, so every trajectory sees exactly the same frames.
+Results do not depend on the number or kind of workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm.auto import tqdm
+
+from ..scenario import Scenario
+from .forces import force_config, parameters, propagation_config
+from .frames import brahe, epoch_of, grid_epochs, grid_rotations, time_grid
+from .trajectory import OMEGA_EARTH, Trajectories
+
+__all__ = ["propagate", "propagate_eci", "to_trajectories"]
+
+log = logging.getLogger("tasking_opt")
+
+
+def propagate_eci(
+    scenario: Scenario, states: NDArray, *, degree: int | None = None
+) -> NDArray[np.float64]:
+    """Propagate states in this process; ``(n, T, 6)`` GCRF on the grid.
+
+    Parameters
+    ----------
+    scenario
+        Force model, spacecraft, epoch, horizon and grid.
+    states
+        ``(n, 6)`` GCRF initial states at the scenario epoch.
+    degree
+        Override the gravity degree (e.g. for a quick check).
+    """
+    bh = brahe()
+    states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    t = time_grid(scenario.horizon, scenario.grid_step)
+    e0 = epoch_of(scenario.orbit.epoch)
+    epochs = [e0 + float(x) for x in t]
+    force = force_config(scenario.force, degree)
+    cfg = propagation_config(scenario.force)
+    params = parameters(scenario.spacecraft)
+    out = np.empty((states.shape[0], t.size, 6))
+    for k, x0 in enumerate(states):
+        prop = bh.NumericalOrbitPropagator(e0, x0, cfg, force, params)
+        prop.propagate_to(e0 + float(scenario.horizon))
+        out[k] = np.asarray(prop.states_eci(epochs))
+    return out
+
+
+def _worker_init() -> None:
+    bh = brahe()
+    # one rayon thread per process: the processes already fill the cores
+    bh.set_num_threads(1)
+
+
+def _chunk(scenario: Scenario, states: NDArray) -> NDArray:
+    """Worker entry point (module level so spawn and Dask can import it)."""
+    brahe()
+    return propagate_eci(scenario, states)
+
+
+def to_trajectories(
+    scenario: Scenario, x_eci: NDArray, rotations: NDArray | None = None
+) -> Trajectories:
+    """Rotate ``(S, T, 6)`` GCRF grid states into :class:`Trajectories`."""
+    t = time_grid(scenario.horizon, scenario.grid_step)
+    rot = grid_rotations(scenario.orbit.epoch, t) if rotations is None \
+        else rotations
+    r = np.einsum("tij,stj->sti", rot, x_eci[..., :3])
+    # Earth-fixed velocity: rotate, then remove the frame's spin
+    v = np.einsum("tij,stj->sti", rot, x_eci[..., 3:6])
+    v -= np.cross(np.array([0.0, 0.0, OMEGA_EARTH]), r)
+    return Trajectories(t, r, v, rot, scenario.orbit.epoch)
+
+
+def _split(n: int, parts: int) -> list[NDArray]:
+    return [a for a in np.array_split(np.arange(n), parts) if a.size]
+
+
+def _run_local(scenario: Scenario, states: NDArray, workers: int,
+               bar: Any) -> NDArray:
+    out = np.empty((states.shape[0], time_grid(
+        scenario.horizon, scenario.grid_step).size, 6))
+    if workers <= 1 or states.shape[0] <= 1:
+        for i in range(states.shape[0]):
+            out[i] = propagate_eci(scenario, states[i:i + 1])[0]
+            bar.update(1)
+        return out
+    idx = _split(states.shape[0], states.shape[0])  # one task a state
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=ctx,
+                             initializer=_worker_init) as pool:
+        futs = {pool.submit(_chunk, scenario, states[i]): i for i in idx}
+        for f in as_completed(futs):
+            out[futs[f]] = f.result()
+            bar.update(futs[f].size)
+    return out
+
+
+def _run_dask(scenario: Scenario, states: NDArray, scheduler: Any,
+              bar: Any) -> NDArray:
+    from distributed import Client
+    from distributed import as_completed as dask_completed
+
+    own = isinstance(scheduler, str)
+    client = Client(scheduler) if own else scheduler
+    try:
+        out = np.empty((states.shape[0], time_grid(
+            scenario.horizon, scenario.grid_step).size, 6))
+        idx = _split(states.shape[0], states.shape[0])
+        sc = client.scatter(scenario, broadcast=True)
+        futs = [client.submit(_chunk, sc, states[i], pure=False)
+                for i in idx]
+        where = {f.key: i for f, i in zip(futs, idx, strict=True)}
+        for f in dask_completed(futs):
+            i = where[f.key]
+            out[i] = f.result()
+            bar.update(i.size)
+        return out
+    finally:
+        if own:
+            client.close()
+
+
+def propagate(
+    scenario: Scenario,
+    states: NDArray,
+    *,
+    scheduler: str | Any | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    rotations: NDArray | None = None,
+) -> Trajectories:
+    """Propagate initial states with the scenario's force model.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (force model, epoch, horizon, grid).
+    states
+        ``(S, 6)`` GCRF initial states at the epoch, m and m/s.
+    scheduler
+        A Dask scheduler address (``"tcp://host:8786"``) or a
+        ``distributed.Client``; ``None`` runs local processes.
+    workers
+        Local processes (default: the number of CPU cores; 1 runs in this
+        process).
+    progress
+        Show a tqdm progress bar on stderr.
+    rotations
+        Precomputed grid rotations (:func:`~.frames.grid_rotations`).
+
+    Returns
+    -------
+    Trajectories
+        ``S`` trajectories on the scenario's grid, ITRF.
+    """
+    states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    if workers is None:
+        workers = min(os.cpu_count() or 1, states.shape[0])
+    with tqdm(total=states.shape[0], desc="propagate", unit="traj",
+              disable=not progress, leave=False) as bar:
+        if scheduler is not None:
+            x = _run_dask(scenario, states, scheduler, bar)
+        else:
+            x = _run_local(scenario, states, workers, bar)
+    return to_trajectories(scenario, x, rotations)
+
+
+def nominal_grid_epochs(scenario: Scenario) -> Sequence:
+    """brahe Epochs of the scenario grid (helper for callers)."""
+    return grid_epochs(scenario.orbit.epoch,
+                       time_grid(scenario.horizon, scenario.grid_step))
