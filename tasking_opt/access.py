@@ -311,7 +311,8 @@ def find_windows(
     >>> t = np.arange(0.0, 61.0, 10.0)
     >>> r = np.tile([6928e3, 0.0, 0.0], (t.size, 1))
     >>> rot = np.tile(np.eye(3), (t.size, 1, 1))
-    >>> traj = Trajectories(t, r, np.zeros_like(r), rot, "2024-06-01T00:00:00Z")
+    >>> v = np.zeros_like(r)
+    >>> traj = Trajectories(t, r, v, rot, "2024-06-01T00:00:00Z")
     >>> ws = find_windows(traj, [0.0, 0.0], [0.0, 90.0], max_off_nadir=50.0)
     >>> w = ws[0]
     >>> w.target.tolist(), w.start.tolist(), w.end.tolist()
