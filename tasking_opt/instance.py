@@ -573,17 +573,21 @@ def _check_transitions(
         _fail("transitions.far", f"values must lie in [0, {n}]")
     _check_index("transitions.window", win, nw, "window")
     if win.size:
-        row = np.repeat(np.arange(n), np.diff(ptr))
-        same = np.diff(row) == 0
-        if (same & (np.diff(win) <= 0)).any():
+        # windows increase within a row: a decrease may only happen where a
+        # new row starts (no per-entry row array: this runs on 10^7 entries)
+        drops = np.flatnonzero(np.diff(win) <= 0) + 1
+        if drops.size and not np.isin(drops, ptr).all():
             _fail("transitions.window", "windows must increase within a row")
-        lo, hi = wptr[win], np.minimum(wptr[win + 1], far[row])
+        w32 = wptr.astype(np.int32) if n < 2**31 else wptr
+        lo = w32[win]
+        hi = np.minimum(w32[win + 1], np.repeat(far, np.diff(ptr)))
         bad = (first < lo) | (first >= hi)
         if bad.any():
             i = _first_bad(bad)
+            row = int(np.searchsorted(ptr, i, side="right") - 1)
             _fail(
                 "transitions.first",
-                f"entry {i} (collect {row[i]}, window {win[i]}) points to "
+                f"entry {i} (collect {row}, window {win[i]}) points to "
                 f"collect {first[i]} outside [{lo[i]}, {hi[i]})",
             )
     object.__setattr__(t, "far", far)
