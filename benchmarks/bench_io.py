@@ -29,7 +29,7 @@ def main() -> None:
     targets = max(10, args.collects // 22)
     t0 = time.perf_counter()
     while True:
-        inst, ev = random_instance(targets, horizon=86400.0, seed=0)
+        inst, _ = random_instance(targets, horizon=86400.0, seed=0)
         if inst.num_collects >= args.collects:
             break
         targets = int(targets * 1.1) + 1

@@ -66,8 +66,8 @@ def is_feasible(plan: Plan, instance: Instance) -> Feasibility:
     >>> inst = chain_instance(3)
     >>> bool(is_feasible(Plan([0, 2]), inst))
     True
-    >>> is_feasible(Plan([2, 0]), inst).reason
-    'collect 0 may not follow collect 2 (starts -23.0 s after it ends, slew and settle need 1.0 s)'
+    >>> print(is_feasible(Plan([2, 0]), inst).reason)  # doctest: +ELLIPSIS
+    collect 0 may not follow collect 2 (starts -23.0 s after it ends, ...)
     """
     idx = plan.collects
     n = instance.num_collects
@@ -93,7 +93,6 @@ def is_feasible(plan: Plan, instance: Instance) -> Feasibility:
         if not ok.all():
             i = int(np.flatnonzero(~ok)[0])
             a, b = int(idx[i]), int(idx[i + 1])
-            c = instance.collects
             return Feasibility(False, _transition_reason(instance, a, b))
     return Feasibility(True)
 

@@ -31,7 +31,11 @@ import numpy as np
 
 from . import __version__
 from .agility import SlewModel, Transitions, _window_ptr
-from .exceptions import InvalidFileError, InvalidInstanceError, InvalidPlanError
+from .exceptions import (
+    InvalidFileError,
+    InvalidInstanceError,
+    InvalidPlanError,
+)
 from .instance import (
     FORMAT_VERSION,
     Collects,

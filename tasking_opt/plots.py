@@ -20,13 +20,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
 
-from .instance import Instance  # noqa: E402
-from .io import atomic_write  # noqa: E402
-from .plan import Plan  # noqa: E402
+from .instance import Instance
+from .io import atomic_write
+from .plan import Plan
 
 __all__ = [
     "plan_timeline",

@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasking_opt.agility import SlewModel, build_transitions, physical_may_follow
+from tasking_opt.agility import (
+    SlewModel,
+    build_transitions,
+    physical_may_follow,
+)
 from tasking_opt.exceptions import InvalidInstanceError
 from tasking_opt.synthetic import random_instance
 

@@ -31,7 +31,7 @@ def test_fingerprint_changes_with_data(chain3):
 
 
 def test_replace_is_checked(chain3):
-    with pytest.raises(InvalidInstanceError, match="scenarios.feasible"):
+    with pytest.raises(InvalidInstanceError, match=r"scenarios\.feasible"):
         chain3.replace(feasible=np.ones((2, 3), dtype=bool))
 
 

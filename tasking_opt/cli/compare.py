@@ -71,8 +71,8 @@ def specs_from_args(args: argparse.Namespace) -> list[RunSpec]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..solvers import get_solver, make_params
     from ..io import read_instance
+    from ..solvers import get_solver, make_params
 
     specs = specs_from_args(args)
     for s in specs:  # fail fast on a bad solver name or option

@@ -54,7 +54,7 @@ def _cases() -> list[tuple[str, dict]]:
     return out
 
 
-def pytest_generate_tests(metafunc):  # noqa: D103 - pytest hook
+def pytest_generate_tests(metafunc):
     if "case" in metafunc.fixturenames:
         chosen = metafunc.config.getoption("--solvers")
         cases = _cases()
@@ -83,7 +83,7 @@ def brute_force_optimum(inst, kind: str) -> float:
             t = c.target[b]
             if t in taken:
                 continue
-            dfs(plan + [int(b)], inst.successors(int(b)), taken | {t})
+            dfs([*plan, int(b)], inst.successors(int(b)), taken | {t})
 
     dfs([], np.arange(inst.num_collects), frozenset())
     return best
