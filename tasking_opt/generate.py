@@ -1,0 +1,251 @@
+"""Scenario -> instance and evaluation set: the whole engine, pure given the
+seed.
+
+Stages (timed in ``timings`` when a dict is passed):
+
+1. **targets**: from the scenario (WRS-2 subset, file, or random points);
+2. **propagation**: the nominal trajectory, K planning and M evaluation
+   trajectories from initial states sampled with independent streams
+   (nonlinear, in parallel; or the linearised ensemble);
+3. **access**: visibility windows of every target in every trajectory;
+4. **collects**: collects in the nominal windows, line of sight, the
+   compact transition structure, and the feasibility of every collect in
+   every planning and evaluation trajectory.
+
+Trajectory 0 is the nominal, 1..K the planning and K+1..K+M the evaluation
+trajectories. The same scenario and seed give identical arrays whatever the
+number or kind of workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .access import find_windows
+from .agility import SlewModel, build_transitions
+from .collects import feasibility, make_collects
+from .exceptions import InvalidScenarioError
+from .instance import EvaluationSet, Instance, Metadata, Targets
+from .orbit.frames import grid_rotations, time_grid
+from .orbit.initial import initial_state, sample_deviations, scenario_streams
+from .orbit.linear import linear_ensemble
+from .orbit.propagate import propagate, propagate_eci, to_trajectories
+from .orbit.trajectory import Trajectories
+from .scenario import Scenario
+
+__all__ = ["generate", "instance_name", "load_targets", "random_targets"]
+
+log = logging.getLogger("tasking_opt")
+
+#: Window edge accuracy, s (the issue asks for 0.1 s or better).
+EDGE_TOLERANCE = 0.01
+
+
+def random_targets(count: int, seed: np.random.SeedSequence | int
+                   ) -> Targets:
+    """``count`` targets uniform on the sphere, reward 1.
+
+    Examples
+    --------
+    >>> len(random_targets(5, 0))
+    5
+    """
+    rng = np.random.default_rng(seed)
+    lat = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, count)))
+    lon = rng.uniform(-180.0, 180.0, count)
+    return Targets(tuple(f"R{i:05d}" for i in range(count)), lat, lon,
+                   np.zeros(count), np.ones(count))
+
+
+def load_targets(scenario: Scenario,
+                 seed: np.random.SeedSequence | int) -> Targets:
+    """The scenario's targets (see :class:`~.scenario.TargetSource`)."""
+    src = scenario.targets
+    where = f"{scenario.file or 'scenario'}: targets"
+    if src.source == "random":
+        assert src.count is not None
+        return random_targets(src.count, seed)
+    try:
+        from . import targets as tmod
+    except ImportError as exc:  # pragma: no cover - package always present
+        raise InvalidScenarioError(f"{where}: {exc}") from None
+    if src.source == "file":
+        reader = getattr(tmod, "read_targets", None)
+        if reader is None:
+            raise InvalidScenarioError(
+                f"{where}.source: target files are not supported by this "
+                "build")
+        found = reader(src.path)
+        if src.count is not None:
+            found = _subset(found, src.count, seed, where)
+        return found
+    wrs2 = getattr(tmod, "wrs2_targets", None)
+    if wrs2 is None:
+        raise InvalidScenarioError(
+            f"{where}.source: the WRS-2 target set is not available in this "
+            "build; use source = \"random\" or a file")
+    found = wrs2()
+    return found if src.count is None else _subset(found, src.count, seed,
+                                                   where)
+
+
+def _subset(t: Targets, count: int, seed: Any, where: str) -> Targets:
+    if count > len(t):
+        raise InvalidScenarioError(
+            f"{where}.count: {count} targets asked, only {len(t)} available")
+    rng = np.random.default_rng(seed)
+    # sorted indices: the subset keeps the source order
+    idx = np.sort(rng.choice(len(t), size=count, replace=False))
+    return Targets(tuple(t.id[i] for i in idx), t.lat[idx], t.lon[idx],
+                   t.alt[idx], t.reward[idx])
+
+
+def instance_name(scenario: Scenario, num_targets: int) -> str:
+    """``<name>[-<case>]-<targets>t-s<seed>``."""
+    parts = [scenario.name]
+    if scenario.case:
+        parts.append(scenario.case)
+    parts += [f"{num_targets}t", f"s{scenario.seed}"]
+    return "-".join(parts)
+
+
+@contextmanager
+def _stage(timings: dict[str, float] | None, name: str):
+    t0 = time.perf_counter()
+    yield
+    dt = time.perf_counter() - t0
+    log.info("%s: %.2f s", name, dt)
+    if timings is not None:
+        timings[name] = timings.get(name, 0.0) + dt
+
+
+def trajectories(
+    scenario: Scenario,
+    *,
+    linear: bool = False,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> Trajectories:
+    """Nominal, K planning and M evaluation trajectories (in that order)."""
+    k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
+    plan_ss, eval_ss, _ = scenario_streams(scenario.seed)
+    x0 = initial_state(scenario)
+    dev = np.vstack([
+        sample_deviations(scenario.uncertainty, x0, k, plan_ss),
+        sample_deviations(scenario.uncertainty, x0, m, eval_ss),
+    ])
+    rot = grid_rotations(scenario.orbit.epoch,
+                         time_grid(scenario.horizon, scenario.grid_step))
+    if not linear:
+        return propagate(scenario, np.vstack([x0, x0 + dev]),
+                         scheduler=scheduler, workers=workers,
+                         progress=progress, rotations=rot)
+    nominal = propagate_eci(scenario, x0[None])
+    nom = to_trajectories(scenario, nominal, rot)
+    ens = linear_ensemble(scenario, x0, dev, nominal_eci=nominal[0],
+                          rotations=rot)
+    return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
+                        np.concatenate([nom.v, ens.v]), rot, nom.epoch)
+
+
+def generate(
+    scenario: Scenario,
+    *,
+    targets: Targets | None = None,
+    linear: bool = False,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> tuple[Instance, EvaluationSet]:
+    """Make the instance and its evaluation set for a scenario.
+
+    Parameters
+    ----------
+    scenario
+        The settings, seed included.
+    targets
+        Use these targets instead of the scenario's target source.
+    linear
+        Use the linearised (STM) ensemble for the K + M sampled
+        trajectories; the nominal is always propagated in full.
+    scheduler
+        Dask scheduler address or client for the propagation.
+    workers
+        Local propagation processes (default: all cores).
+    progress
+        Progress bars on stderr.
+    timings
+        If given, filled with the wall time of each stage, s.
+
+    Returns
+    -------
+    instance, evaluation
+        The planners' instance (K planning scenarios) and the held-out
+        evaluation set (M scenarios).
+
+    Examples
+    --------
+    >>> from tasking_opt.scenario import default_scenario_path, load_scenario
+    >>> s = load_scenario(default_scenario_path(), horizon=1800.0,
+    ...                   planning_scenarios=2, evaluation_scenarios=2,
+    ...                   targets={"source": "random", "count": 20})
+    >>> inst, ev = generate(s, progress=False, workers=1)
+    >>> inst.num_scenarios, ev.num_scenarios
+    (2, 2)
+    """
+    k = scenario.planning_scenarios
+    _, _, target_ss = scenario_streams(scenario.seed)
+    with _stage(timings, "targets"):
+        tg = load_targets(scenario, target_ss) if targets is None \
+            else targets
+    with _stage(timings, "propagation"):
+        traj = trajectories(scenario, linear=linear, scheduler=scheduler,
+                            workers=workers, progress=progress)
+    sensor = scenario.sensor
+    with _stage(timings, "access"):
+        window_sets = find_windows(
+            traj, tg.lat, tg.lon, tg.alt,
+            max_off_nadir=sensor.max_off_nadir,
+            min_elevation=sensor.min_elevation, tol=EDGE_TOLERANCE,
+            progress=progress,
+        )
+    with _stage(timings, "collects"):
+        windows = window_sets[0].to_windows()
+        collects = make_collects(
+            windows, traj, tg.lat, tg.lon, tg.alt,
+            duration=sensor.collect_duration, step=sensor.collect_step,
+        )
+        slew = SlewModel(sensor.slew_rate, sensor.settle_time)
+        trans, dropped = build_transitions(
+            collects.window, collects.start, collects.end,
+            collects.los_start, collects.los_end, slew, len(windows),
+        )
+        if dropped:
+            log.warning("agility: %d physically possible transitions "
+                        "dropped (slew rate below the line-of-sight rate)",
+                        dropped)
+        feas = feasibility(collects, window_sets[1:])
+    settings = scenario.to_dict()
+    settings["ensemble"] = "linear" if linear else "nonlinear"
+    settings["num_targets"] = len(tg)
+    settings["dropped_transitions"] = int(dropped)
+    meta = Metadata(
+        name=instance_name(scenario, len(tg)),
+        epoch=scenario.orbit.epoch,
+        horizon=float(scenario.horizon),
+        seed=int(scenario.seed),
+        generator={"package": "tasking_opt", "version": __version__,
+                   "module": "tasking_opt.generate"},
+        scenario=settings,
+    )
+    inst = Instance(tg, windows, collects, slew, trans, feas[:, :k], meta)
+    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
+    return inst, ev
