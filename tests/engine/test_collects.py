@@ -1,0 +1,99 @@
+"""Collects: discretisation, line of sight, feasibility vs brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.access import WindowSet, find_windows
+from tasking_opt.collects import collect_times, feasibility, make_collects
+from tasking_opt.instance import Collects, Windows
+from tasking_opt.orbit.initial import initial_state
+from tasking_opt.orbit.propagate import propagate
+from tasking_opt.scenario import default_scenario_path, load_scenario
+
+
+def _window_set(rng, num_targets, horizon, per_target):
+    """Random non-overlapping windows per target."""
+    tt, ss, ee = [], [], []
+    for j in range(num_targets):
+        k = rng.integers(0, per_target + 1)
+        edges = np.sort(rng.uniform(0, horizon, 2 * k))
+        tt += [j] * k
+        ss += list(edges[0::2])
+        ee += list(edges[1::2])
+    tt, ss, ee = map(np.asarray, (tt, ss, ee))
+    order = np.lexsort((tt, ss))
+    z = np.zeros(len(tt), bool)
+    return WindowSet(tt[order].astype(np.int32), ss[order].astype(float),
+                     ee[order].astype(float), z, z)
+
+
+def test_feasibility_matches_brute_force():
+    rng = np.random.default_rng(5)
+    nt, horizon = 30, 2000.0
+    sets = [_window_set(rng, nt, horizon, 4) for _ in range(6)]
+    n = 3000
+    start = np.sort(rng.uniform(0, horizon - 3, n))
+    # some collects exactly at window edges of scenario 0
+    edge = rng.choice(len(sets[0]), 20)
+    target = rng.integers(0, nt, n)
+    start[:20], target[:20] = sets[0].start[edge], sets[0].target[edge]
+    order = np.argsort(start, kind="stable")
+    start, target = start[order], target[order]
+    dur = 3.0
+    los = np.tile([0.0, 0.0, 1.0], (n, 1))
+    c = Collects(target, np.arange(n), start, start + dur, los, los)
+    got = feasibility(c, sets)
+    want = np.zeros_like(got)
+    for s, ws in enumerate(sets):
+        for i in range(n):
+            m = (ws.target == c.target[i]) & (ws.start <= c.start[i]) & (
+                c.end[i] <= ws.end)
+            want[i, s] = m.any()
+    assert np.array_equal(got, want)
+    assert want.any() and not want.all()
+
+
+def test_collect_times_fill_each_window():
+    w = Windows([0, 1, 2], [0.0, 100.0, 200.0], [183.0, 103.0, 202.0])
+    idx, start = collect_times(w, 3.0, 10.0)
+    assert idx.tolist() == [0] * 19 + [1]
+    assert start[-1] == 100.0 and start[18] == 180.0
+
+
+@pytest.fixture(scope="module")
+def nominal_case():
+    """Default scenario, 1 h: nominal trajectory and windows of 300
+    random targets."""
+    from tasking_opt.generate import random_targets
+
+    s = load_scenario(default_scenario_path(), horizon=3600.0)
+    tg = random_targets(300, 1)
+    traj = propagate(s, initial_state(s)[None], workers=1, progress=False)
+    ws = find_windows(traj, tg.lat, tg.lon, tg.alt,
+                      max_off_nadir=s.sensor.max_off_nadir)
+    return s, tg, traj, ws[0]
+
+
+def test_collects_lie_in_nominal_windows_and_see_the_target(nominal_case):
+    s, tg, traj, ws = nominal_case
+    w = ws.to_windows()
+    c = make_collects(w, traj, tg.lat, tg.lon, tg.alt,
+                      duration=3.0, step=10.0)
+    assert len(c) > 50
+    assert np.all(c.start >= w.start[c.window])
+    assert np.all(c.end <= w.end[c.window] + 1e-9)
+    # every collect is feasible in the trajectory that made it
+    assert feasibility(c, [ws]).all()
+    # line of sight within the off-nadir cone about the inertial nadir
+    for times, los in ((c.start, c.los_start), (c.end, c.los_end)):
+        r, _ = traj.state_at(0, times)
+        nadir = traj.ecef_to_eci(times, -r / np.linalg.norm(
+            r, axis=1, keepdims=True))
+        ang = np.degrees(np.arccos(np.clip((los * nadir).sum(1), -1, 1)))
+        assert ang.max() <= s.sensor.max_off_nadir + 1e-3
+    # the line of sight turns slower than the slew rate within a collect
+    turn = np.degrees(np.arccos(np.clip(
+        (c.los_start * c.los_end).sum(1), -1, 1))) / 3.0
+    assert turn.max() < s.sensor.slew_rate
