@@ -1,0 +1,192 @@
+"""Graph planners: longest paths in the transition DAG of collects.
+
+Registered as ``graph``. Two ways to keep each target at most once:
+
+* ``method="paper"`` -- the paper's planner (SatelliteTasking.jl
+  ``solve_graph``): one label per collect, a predecessor is used only if its
+  path does not hold the collect's target (:mod:`.paper`). A heuristic, no
+  bound.
+* ``method="lagrangian"`` -- a multiplier per target on "at most once",
+  subgradient steps, each iteration one longest path over the reduced DAG
+  (:mod:`.dag`, :mod:`.longest`), repaired into a plan (:mod:`.lagrangian`).
+  Returns the best plan and a proven upper bound.
+
+Edge weights are the reward (``weights="nominal"``) or reward x p
+(``"expected"``); the objective reported is the matching one.
+``backend="networkx"`` runs the longest paths with
+:func:`networkx.dag_longest_path` on the explicit reduced DAG instead of the
+own DP (same result, slower).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import networkx as nx
+import numpy as np
+
+from ...instance import Instance
+from ...plan import Plan
+from ..base import (
+    Option,
+    Result,
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    make_result,
+    register,
+)
+from .dag import ReducedDag, reduced_dag, to_networkx
+from .lagrangian import fill_gaps, lagrangian, repair
+from .longest import DagArrays, longest_path, longest_path_nx
+from .paper import paper_longest_path
+
+__all__ = [
+    "DagArrays",
+    "GraphSolver",
+    "ReducedDag",
+    "collect_weights",
+    "fill_gaps",
+    "lagrangian",
+    "longest_path",
+    "longest_path_nx",
+    "paper_longest_path",
+    "reduced_dag",
+    "repair",
+    "to_networkx",
+]
+
+
+def collect_weights(instance: Instance, kind: str) -> np.ndarray:
+    """Collect weights: reward (``nominal``) or reward x p (``expected``)."""
+    if kind == "nominal":
+        return np.asarray(instance.collect_reward, dtype=float)
+    return np.asarray(instance.collect_reward * instance.p, dtype=float)
+
+
+def _positive(v: float) -> bool:
+    return v > 0
+
+
+@register
+class GraphSolver:
+    """Longest path in the transition DAG, paper-style or Lagrangian."""
+
+    name: ClassVar[str] = "graph"
+    description: ClassVar[str] = (
+        "longest path in the reduced transition DAG; targets once per "
+        "plan by the paper's visited check or a Lagrangian relaxation"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        "weights": Option(str, "expected", "edge weights: nominal | expected",
+                          choices=("nominal", "expected")),
+        "method": Option(str, "lagrangian", "paper | lagrangian",
+                         choices=("paper", "lagrangian")),
+        "iterations": Option(int, 30, "Lagrangian: max subgradient "
+                             "iterations", check=lambda v: v >= 1,
+                             check_msg="must be >= 1"),
+        "step": Option(float, 1.0, "Lagrangian: initial Polyak factor "
+                       "theta", check=lambda v: 0 < v <= 2,
+                       check_msg="must be in (0, 2]"),
+        "init": Option(str, "max", "Lagrangian: starting multipliers, "
+                       "max (each target's best collect weight) | zero",
+                       choices=("max", "zero")),
+        "warm": Option(str, "auto", "Lagrangian: first plan, paper | "
+                       "greedy | none | auto (paper if it fits in "
+                       "max_memory, else greedy)",
+                       choices=("auto", "paper", "greedy", "none")),
+        "patience": Option(int, 3, "Lagrangian: iterations without a "
+                           "better bound before theta is halved",
+                           check=lambda v: v >= 1, check_msg="must be >= 1"),
+        "backend": Option(str, "numpy", "longest path: numpy (own DP) | "
+                          "networkx", choices=("numpy", "networkx")),
+        "max_memory": Option(float, 2.0e9, "paper: bytes allowed for the "
+                             "visited-target sets", check=_positive,
+                             check_msg="must be > 0"),
+    }
+
+    def available(self) -> bool:
+        return True
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result:
+        timer = Timer(params.time_limit)
+        o = params.options
+        w = collect_weights(instance, o["weights"])
+        details: dict[str, object] = {"method": o["method"],
+                                      "weights": o["weights"],
+                                      "backend": o["backend"]}
+        bound = None
+        termination = Termination.HEURISTIC
+        if o["method"] == "paper":
+            _, path = paper_longest_path(instance, w, o["max_memory"])
+            plan = np.asarray(path, dtype=np.int64)
+        else:
+            init = _warm_plan(instance, w, o, params, details)
+            lam0 = None
+            if o["init"] == "max":
+                lam0 = np.zeros(instance.num_targets)
+                np.maximum.at(lam0, instance.collects.target, w)
+            path_solver = None
+            if o["backend"] == "networkx":
+                dag = reduced_dag(instance.transitions)
+                details["dag_edges"] = dag.num_edges
+
+                def path_solver(x: np.ndarray) -> tuple[float, list[int]]:
+                    return longest_path_nx(instance.transitions, x, dag)
+
+            plan, _, ub, trace = lagrangian(
+                instance, w, iterations=o["iterations"], step=o["step"],
+                patience=o["patience"], gap=params.gap, timer=timer,
+                path_solver=path_solver, initial=init, multipliers=lam0,
+            )
+            bound = ub
+            termination = {
+                "gap": Termination.GAP,
+                "time_limit": Termination.TIME_LIMIT,
+            }.get(trace.stopped, Termination.ITERATION_LIMIT)
+            details.update(iterations=trace.iterations,
+                           lower=trace.lower, upper=trace.upper,
+                           stopped=trace.stopped)
+        status = SolutionStatus.FEASIBLE
+        if bound is not None and float(w[plan].sum()) >= bound - 1e-9 * max(
+                1.0, abs(bound)):
+            status, termination = SolutionStatus.OPTIMAL, Termination.OPTIMAL
+        return make_result(
+            self.name, instance, Plan(plan),
+            objective_kind=o["weights"], termination=termination,
+            status=status, bound=bound, runtime=timer.elapsed,
+            params=params, solver_version=f"networkx {nx.__version__}",
+            details=details,
+        )
+
+
+def _warm_plan(
+    instance: Instance,
+    w: np.ndarray,
+    o: dict,  # type: ignore[type-arg]
+    params: SolveParams,
+    details: dict[str, object],
+) -> np.ndarray | None:
+    """The best of the caller's plan and the requested heuristic plan."""
+    from ...evaluate import is_feasible
+    from ..greedy import greedy_plan
+
+    plans = []
+    if params.initial_plan is not None and is_feasible(
+            params.initial_plan, instance):
+        plans.append(params.initial_plan.collects)
+    warm = o["warm"]
+    if warm == "auto":
+        nt, n = instance.num_targets, instance.num_collects
+        fits = n * ((nt + 7) // 8) + n * nt <= o["max_memory"]
+        warm = "paper" if fits else "greedy"
+    if warm == "paper":
+        plans.append(np.asarray(
+            paper_longest_path(instance, w, o["max_memory"])[1], np.int64))
+    elif warm == "greedy":
+        plans.append(greedy_plan(instance, "probability").collects)
+    details["warm"] = warm
+    if not plans:
+        return None
+    return max(plans, key=lambda p: float(w[p].sum()))
