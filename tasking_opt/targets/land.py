@@ -1,0 +1,201 @@
+"""Land-or-coast filter for ground points and the WRS-2 land scene set.
+
+The land data are the 1 km GLOBE land mask of the ``global-land-mask``
+package. A point counts as *land or coast* when
+
+* some land lies within ``coast_distance`` of it (default 110 km: a
+  WRS-2 scene is about 185 km square, so its centre is 92-130 km from its
+  edges, and 110 km means "the scene holds some land"), or
+* it lies south of ``antarctic_latitude`` (default 70 deg S). The mask
+  puts Antarctica's floating ice shelves and the fast ice around them in
+  the sea; the WRS-2 scene list of the paper's authors includes nearly all
+  of those scenes, so we do too.
+
+Distances are measured on a 0.1 deg "any land" grid (a cell is land if any
+of its 144 one-km pixels is): a point in a land cell is at distance 0,
+otherwise the distance is the great-circle distance to the nearest coastal
+land cell centre. The grid costs up to ~8 km of error in the distance,
+far below the rule's own vagueness.
+
+With the defaults, :func:`land_scenes` keeps 16,868 of the 33,552 daytime
+WRS-2 scenes (the paper: 16,896; its authors' list: 16,986). See
+docs/targets-and-access.md for how the rule was chosen.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from importlib import resources
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from .wrs2 import DAYTIME_ROWS, Scenes, wrs2_scenes
+
+__all__ = [
+    "ANTARCTIC_LATITUDE",
+    "COAST_DISTANCE",
+    "land_or_coast",
+    "land_scenes",
+]
+
+COAST_DISTANCE = 110e3  # m
+ANTARCTIC_LATITUDE = -70.0  # deg
+_CELL = 12  # mask pixels (1/120 deg each) per grid cell: 0.1 deg
+_EARTH_RADIUS = 6371.0088e3  # m, mean radius for great-circle distances
+
+
+class _LandGrid:
+    """The 0.1 deg any-land grid and a k-d tree of its coastal cells."""
+
+    def __init__(self) -> None:
+        # Read the package's mask file directly instead of importing
+        # global_land_mask.globe, which keeps the 0.9 GB full-resolution
+        # array alive for the life of the process.
+        src = resources.files("global_land_mask").joinpath(
+            "globe_combined_mask_compressed.npz"
+        )
+        with resources.as_file(src) as path, np.load(path) as data:
+            water = data["mask"]  # (21600, 43200), True = water, from 90 N
+        rows, cols = water.shape[0] // _CELL, water.shape[1] // _CELL
+        land = ~water.reshape(rows, _CELL, cols, _CELL).all(axis=(1, 3))
+        del water
+        self.land = land
+        self.step = 180.0 / rows  # deg
+        # A land cell is coastal when one of its 8 neighbours is water
+        # (longitude wraps; the poles are not neighbours of anything).
+        all_land = land.copy()
+        padded = np.pad(land, ((1, 1), (0, 0)), constant_values=True)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di or dj:
+                    shifted = np.roll(padded, dj, axis=1)[
+                        1 + di : 1 + di + rows
+                    ]
+                    all_land &= shifted
+        coast = land & ~all_land
+        i, j = np.nonzero(coast)
+        lat = 90.0 - (i + 0.5) * self.step
+        lon = -180.0 + (j + 0.5) * self.step
+        self.tree = cKDTree(_unit(lat, lon))
+
+    def contains(self, lat: NDArray, lon: NDArray) -> NDArray[np.bool_]:
+        rows, cols = self.land.shape
+        i = np.clip(((90.0 - lat) / self.step).astype(np.int64), 0, rows - 1)
+        j = np.clip(((lon + 180.0) / self.step).astype(np.int64), 0, cols - 1)
+        return self.land[i, j]
+
+    def distance(self, lat: NDArray, lon: NDArray) -> NDArray[np.float64]:
+        """Great-circle distance to the nearest land, m (0 on land)."""
+        chord, _ = self.tree.query(_unit(lat, lon))
+        dist = 2.0 * np.arcsin(np.minimum(chord / 2.0, 1.0)) * _EARTH_RADIUS
+        return np.where(self.contains(lat, lon), 0.0, dist)
+
+
+@cache
+def _land_grid() -> _LandGrid:
+    return _LandGrid()
+
+
+def _unit(lat: NDArray, lon: NDArray) -> NDArray[np.float64]:
+    phi, lam = np.radians(lat), np.radians(lon)
+    return np.stack(
+        [np.cos(phi) * np.cos(lam), np.cos(phi) * np.sin(lam), np.sin(phi)],
+        axis=-1,
+    )
+
+
+def land_or_coast(
+    lat: ArrayLike,
+    lon: ArrayLike,
+    *,
+    coast_distance: float = COAST_DISTANCE,
+    antarctic_latitude: float = ANTARCTIC_LATITUDE,
+) -> NDArray[np.bool_]:
+    """Whether each point is land or within ``coast_distance`` of land.
+
+    Parameters
+    ----------
+    lat, lon
+        Geodetic latitude and longitude, deg.
+    coast_distance
+        Largest distance to land, m (0: the point's 0.1 deg cell holds
+        land).
+    antarctic_latitude
+        Points south of this latitude (deg) always count; ``-90`` turns the
+        Antarctic rule off.
+
+    Returns
+    -------
+    NDArray
+        Boolean, the shape of ``lat``.
+
+    Notes
+    -----
+    The first call reads the 1 km mask (about 3 s and 1 GB peak); the
+    0.1 deg grid it leaves behind is cached (a few tens of MB).
+
+    Examples
+    --------
+    >>> land_or_coast([48.85, 0.0, 30.0], [2.35, -30.0, -60.0]).tolist()
+    [True, False, False]
+    """
+    lat, lon = np.broadcast_arrays(
+        np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
+    )
+    if coast_distance < 0 or not math.isfinite(coast_distance):
+        raise ValueError("coast_distance must be finite and >= 0")
+    grid = _land_grid()
+    near = grid.distance(lat.ravel(), lon.ravel()) <= coast_distance
+    near |= lat.ravel() < antarctic_latitude
+    return near.reshape(lat.shape)
+
+
+@cache
+def _land_scene_index(
+    rows: tuple[int, ...], coast_distance: float, antarctic_latitude: float
+) -> NDArray[np.int64]:
+    scenes = wrs2_scenes(rows)
+    keep = land_or_coast(
+        scenes.lat,
+        scenes.lon,
+        coast_distance=coast_distance,
+        antarctic_latitude=antarctic_latitude,
+    )
+    out = np.flatnonzero(keep)
+    out.setflags(write=False)
+    return out
+
+
+def land_scenes(
+    rows: ArrayLike = DAYTIME_ROWS,
+    *,
+    coast_distance: float = COAST_DISTANCE,
+    antarctic_latitude: float = ANTARCTIC_LATITUDE,
+) -> Scenes:
+    """The WRS-2 scenes of ``rows`` whose centre is land or coast.
+
+    Parameters
+    ----------
+    rows
+        WRS-2 rows to consider (default: the daytime rows).
+    coast_distance, antarctic_latitude
+        The rule of :func:`land_or_coast`.
+
+    Returns
+    -------
+    Scenes
+        Ordered by path, then row. Cached per argument set.
+
+    Examples
+    --------
+    >>> len(land_scenes())
+    16868
+    """
+    key = tuple(int(r) for r in np.unique(np.asarray(rows)))
+    idx = _land_scene_index(
+        key, float(coast_distance), float(antarctic_latitude)
+    )
+    return wrs2_scenes(key).select(idx)
