@@ -1,0 +1,132 @@
+"""MDP planners: the paper's forward search, and Monte Carlo tree search.
+
+Registered as ``mdp`` (:mod:`.forward`) and ``mcts`` (:mod:`.mcts`). Both
+plan on the tasking MDP of Eddy & Kochenderfer -- state = last collect and
+collected targets, actions = collects that may follow within a look-ahead
+horizon, success with probability p(collect), reward on success -- and
+commit one action at a time, stepping as if it succeeded.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ...instance import Instance
+from ...plan import Plan
+from ..base import (
+    Option,
+    Result,
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    make_result,
+    register,
+)
+from .actions import ActionModel
+from .forward import ForwardSearch
+from .mcts import Mcts
+
+__all__ = ["ActionModel", "ForwardSearch", "Mcts", "MctsSolver", "MdpSolver"]
+
+
+def _common_options() -> dict[str, Option]:
+    return {
+        "horizon": Option(float, 120.0, "look-ahead: actions start at most "
+                          "this long after the last collect ends, s",
+                          check=lambda v: v >= 0 and np.isfinite(v),
+                          check_msg="must be a finite number >= 0 s"),
+        "discount": Option(float, 0.95, "discount gamma in (0, 1]: per "
+                           "decision, or per second if semi_markov",
+                           check=lambda v: 0 < v <= 1,
+                           check_msg="must be in (0, 1]"),
+        "semi_markov": Option(bool, False, "discount by elapsed time, "
+                              "gamma ** dt"),
+    }
+
+
+@register
+class MdpSolver:
+    """The paper's MDP solved by forward search of depth d."""
+
+    name: ClassVar[str] = "mdp"
+    description: ClassVar[str] = (
+        "MDP forward search (the paper's planner): depth-d look-ahead "
+        "over collects within a horizon, success probability p"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        "depth": Option(int, 3, "search depth, 1..4",
+                        check=lambda v: 1 <= v <= 4,
+                        check_msg="must be between 1 and 4"),
+        **_common_options(),
+    }
+
+    def available(self) -> bool:
+        return True
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result:
+        timer = Timer(params.time_limit)
+        o = params.options
+        model = ActionModel(instance, o["horizon"])
+        fs = ForwardSearch(model, o["depth"], o["discount"],
+                           o["semi_markov"])
+        plan, finished = fs.plan(timer)
+        return make_result(
+            self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),
+            objective_kind="expected",
+            termination=(Termination.HEURISTIC if finished
+                         else Termination.TIME_LIMIT),
+            status=SolutionStatus.FEASIBLE, bound=None,
+            runtime=timer.elapsed, params=params,
+            details={"tree_states": fs.nodes, "finished": finished},
+        )
+
+
+@register
+class MctsSolver:
+    """The paper's MDP solved by Monte Carlo tree search (UCT)."""
+
+    name: ClassVar[str] = "mcts"
+    description: ClassVar[str] = (
+        "MDP Monte Carlo tree search (UCT, sampled outcomes, greedy or "
+        "random rollouts), one committed action at a time"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        "iterations": Option(int, 64, "simulations per decision",
+                             check=lambda v: v >= 1,
+                             check_msg="must be >= 1"),
+        "depth": Option(int, 6, "simulation depth (tree + rollout), "
+                        "decisions", check=lambda v: v >= 1,
+                        check_msg="must be >= 1"),
+        "exploration": Option(float, 1.0, "UCB constant c, in units of "
+                              "the largest reward",
+                              check=lambda v: v >= 0 and np.isfinite(v),
+                              check_msg="must be a finite number >= 0"),
+        "rollout": Option(str, "greedy", "rollout policy: greedy | random",
+                          choices=("greedy", "random")),
+        **_common_options(),
+    }
+
+    def available(self) -> bool:
+        return True
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result:
+        timer = Timer(params.time_limit)
+        o = params.options
+        model = ActionModel(instance, o["horizon"])
+        mc = Mcts(model, iterations=o["iterations"], depth=o["depth"],
+                  exploration=o["exploration"], rollout=o["rollout"],
+                  discount=o["discount"], semi_markov=o["semi_markov"],
+                  seed=params.seed)
+        plan, finished = mc.plan(timer)
+        return make_result(
+            self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),
+            objective_kind="expected",
+            termination=(Termination.HEURISTIC if finished
+                         else Termination.TIME_LIMIT),
+            status=SolutionStatus.FEASIBLE, bound=None,
+            runtime=timer.elapsed, params=params,
+            details={"simulations": mc.simulations, "finished": finished},
+        )

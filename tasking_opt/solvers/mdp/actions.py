@@ -1,0 +1,155 @@
+"""Action generation of the tasking MDP.
+
+The state is the last collect taken (which fixes the time and the pointing)
+and the set of targets collected. Its actions are the collects that may
+follow the last one, start within the look-ahead horizon ``h`` after it ends,
+and image a target not yet collected (SatelliteTasking.jl ``find_actions``
+plus the transition constraints).
+
+The candidates come from the compact transition structure: each CSR entry
+of the last collect is a suffix of a window, cut at the horizon with one
+``searchsorted``; the ``far`` suffix is cut at the first window opening
+after the horizon. The per-collect candidate lists do not depend on the
+collected set, so they are cached; the collected-target mask is applied
+by the caller, vectorised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...instance import Instance
+
+__all__ = ["ActionModel"]
+
+_SCAN = 4096  # collects examined per block when skipping an idle gap
+
+
+class ActionModel:
+    """Cached action candidates of every collect within a horizon.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    horizon
+        Look-ahead ``h``, s: actions start at most ``h`` after the last
+        collect ends.
+
+    Examples
+    --------
+    >>> from tasking_opt.synthetic import chain_instance
+    >>> am = ActionModel(chain_instance(5), horizon=25.0)
+    >>> am.candidates(0).tolist()
+    [1, 2]
+    >>> am.candidates(-1).tolist()  # before the first collect
+    [0, 1, 2]
+    """
+
+    def __init__(self, instance: Instance, horizon: float) -> None:
+        c = instance.collects
+        self.instance = instance
+        self.horizon = float(horizon)
+        self.start = c.start
+        self.end = c.end
+        self.target = c.target.astype(np.int64)
+        self.n = instance.num_collects
+        self.wstart = instance.windows.start
+        self.wptr = instance.transitions.window_ptr
+        self.by_start = np.argsort(c.start, kind="stable")
+        self.start_sorted = c.start[self.by_start]
+        self._cache: dict[int, NDArray[np.int64]] = {}
+
+    def _upto(self, lo: int, t_max: float) -> int:
+        """End of the index range from ``lo`` whose windows open by t_max."""
+        w = int(np.searchsorted(self.wstart, t_max, side="right"))
+        return max(lo, int(self.wptr[w]))
+
+    def _sorted(self, idx: NDArray[np.int64]) -> NDArray[np.int64]:
+        # time order, so that "first maximum" means "earliest"
+        return idx[np.lexsort((idx, self.start[idx]))]
+
+    def candidates(self, last: int) -> NDArray[np.int64]:
+        """Collects that may follow ``last`` and start within the horizon.
+
+        ``last = -1`` is the empty start state: every collect starting
+        within ``h`` of the first collect. Sorted by start time.
+        """
+        hit = self._cache.get(last)
+        if hit is not None:
+            return hit
+        if last < 0:
+            t_max = float(self.start_sorted[0]) + self.horizon if self.n \
+                else 0.0
+            out = self.window_cut(0, t_max)
+        else:
+            t_max = float(self.end[last]) + self.horizon
+            parts = []
+            tr = self.instance.transitions
+            for lo, hi in tr.successor_ranges(last):
+                if lo >= int(tr.far[last]):
+                    parts.append(self.window_cut(lo, t_max))
+                else:
+                    # one window suffix, collects in time order
+                    k = int(np.searchsorted(self.start[lo:hi], t_max,
+                                            side="right"))
+                    parts.append(np.arange(lo, lo + k, dtype=np.int64))
+            out = (np.concatenate(parts) if parts
+                   else np.zeros(0, dtype=np.int64))
+        out = self._sorted(out)
+        self._cache[last] = out
+        return out
+
+    def window_cut(self, lo: int, t_max: float) -> NDArray[np.int64]:
+        """Collects with index >= lo that start at or before ``t_max``."""
+        hi = self._upto(lo, t_max)
+        idx = np.arange(lo, hi, dtype=np.int64)
+        return idx[self.start[idx] <= t_max]
+
+    def next_action(self, last: int, taken: NDArray[np.bool_]) -> float:
+        """Start of the earliest collect of an untaken target that may
+        follow ``last`` (inf if none): where an idle gap ends."""
+        t0 = -np.inf if last < 0 else float(self.end[last])
+        k = int(np.searchsorted(self.start_sorted, t0, side="left"))
+        while k < self.n:
+            blk = self.by_start[k:k + _SCAN]
+            ok = ~taken[self.target[blk]]
+            if last >= 0 and ok.any():
+                ok[ok] = self.instance.may_follow(last, blk[ok])
+            if ok.any():
+                return float(self.start[blk[int(np.argmax(ok))]])
+            k += _SCAN
+        return np.inf
+
+    def root_actions(
+        self, last: int, taken: NDArray[np.bool_]
+    ) -> NDArray[np.int64]:
+        """Actions of the committed state, skipping idle gaps.
+
+        The untaken candidates within the horizon; if there are none, the
+        horizon is re-anchored at the start of the earliest collect that may
+        follow (so the plan waits instead of ending). Empty only when no
+        collect of an untaken target may follow ``last`` at all.
+        """
+        cand = self.candidates(last)
+        cand = cand[~taken[self.target[cand]]]
+        if cand.size:
+            return cand
+        t1 = self.next_action(last, taken)
+        if not np.isfinite(t1):
+            return cand
+        t_max = t1 + self.horizon
+        lo = int(np.searchsorted(self.start_sorted, t1, side="left"))
+        hi = int(np.searchsorted(self.start_sorted, t_max, side="right"))
+        blk = self.by_start[lo:hi]
+        blk = blk[~taken[self.target[blk]]]
+        if last >= 0 and blk.size:
+            blk = blk[self.instance.may_follow(last, blk)]
+        return self._sorted(blk)
+
+    def forget_before(self, t: float) -> None:
+        """Drop cached lists of collects starting before ``t`` (the plan
+        never returns to them), bounding memory on long horizons."""
+        for k in [k for k in self._cache if k >= 0 and self.start[k] < t]:
+            del self._cache[k]

@@ -1,0 +1,216 @@
+"""Forward search of depth d on the tasking MDP, vectorised by level.
+
+The MDP (Eddy & Kochenderfer; SatelliteTasking.jl): state ``s = (b, C)``,
+the last collect ``b`` and the collected targets ``C``; actions from
+:class:`~.actions.ActionModel`; taking collect ``a`` succeeds with
+probability ``p(a)`` (the share of planning scenarios where it is
+feasible), adding its target to ``C`` and paying its reward; on failure the
+satellite is still at ``a`` (time and pointing move on) and ``C`` is
+unchanged. The action value of depth ``d`` is
+
+    Q_d(s, a) = p(a) r(a) + g(s, a) [p(a) U_{d-1}(a, C + t_a)
+                                     + (1 - p(a)) U_{d-1}(a, C)],
+    U_d(s) = max_a Q_d(s, a),  U_0 = 0,
+
+with ``g = gamma`` or, semi-Markov, ``g = gamma ** (start(a) - end(b))``.
+The planner commits the best root action (ties: earliest start) and steps
+as if it succeeded, as the paper's planner did. Depth 1 is the greedy rule
+"largest p x reward among the actions, ties earliest".
+
+Instead of a recursion per state, each level of the search tree is one set
+of numpy arrays. A state below the root is ``(collect, E)`` with ``E`` the
+targets collected inside the tree (at most ``d - 1``); targets of ``E``
+that are not among the collect's action candidates cannot change its value
+and are dropped, and equal states are merged, which keeps the levels small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..base import Timer
+from .actions import ActionModel
+
+__all__ = ["ForwardSearch"]
+
+
+class ForwardSearch:
+    """Depth-``d`` forward search planner.
+
+    Parameters
+    ----------
+    model
+        Action generation (holds the instance and the horizon).
+    depth
+        Search depth, 1..4 (more is allowed but grows fast).
+    discount
+        ``gamma`` in (0, 1]: per decision, or per second if semi-Markov.
+    semi_markov
+        Discount by elapsed time, ``gamma ** dt``.
+    """
+
+    def __init__(
+        self,
+        model: ActionModel,
+        depth: int,
+        discount: float,
+        semi_markov: bool,
+    ) -> None:
+        inst = model.instance
+        self.model = model
+        self.depth = int(depth)
+        self.discount = float(discount)
+        self.semi_markov = bool(semi_markov)
+        self.p = np.asarray(inst.p, dtype=float)
+        self.pv = np.asarray(inst.collect_reward * inst.p, dtype=float)
+        self.target = model.target
+        self.nt1 = inst.num_targets + 1
+        self.nodes = 0  # tree states evaluated, for the details
+
+    # -- one level ----------------------------------------------------------
+    def _gather(
+        self, sb: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Candidates of each state's collect: (state of element, action)."""
+        ub, inv = np.unique(sb, return_inverse=True)
+        lists = [self.model.candidates(int(b)) for b in ub]
+        lens = np.array([x.size for x in lists], dtype=np.int64)
+        flat = (np.concatenate(lists) if lists
+                else np.zeros(0, dtype=np.int64))
+        offs = np.concatenate([[0], np.cumsum(lens)])
+        per = lens[inv]
+        st = np.repeat(np.arange(sb.size), per)
+        pos = np.arange(st.size) - np.repeat(np.cumsum(per) - per, per)
+        return st, flat[offs[inv][st] + pos]
+
+    def _children(
+        self, act: NDArray[np.int64], e_rows: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
+               NDArray[np.int64]]:
+        """Merged child states of (element action, E + optional t_a).
+
+        Returns the child collects, their E rows, and for every element the
+        index of its failure and success child.
+        """
+        m = act.size
+        t_a = self.target[act]
+        fail = np.concatenate([e_rows, np.full((m, 1), -1)], axis=1)
+        succ = np.concatenate([e_rows, t_a[:, None]], axis=1)
+        rows = np.concatenate([fail, succ])
+        coll = np.concatenate([act, act])
+        # drop E targets that are not among the collect's candidates
+        ub, inv = np.unique(coll, return_inverse=True)
+        lists = [self.model.candidates(int(b)) for b in ub]
+        keys = np.unique(np.concatenate(
+            [np.zeros(0, np.int64)] + [
+                k * self.nt1 + self.target[x] for k, x in enumerate(lists)
+            ]))
+        if keys.size:
+            q = inv[:, None] * self.nt1 + rows
+            pos = np.minimum(np.searchsorted(keys, q), keys.size - 1)
+            relevant = (rows >= 0) & (keys[pos] == q)
+        else:
+            relevant = np.zeros(rows.shape, dtype=bool)
+        rows = np.where(relevant, rows, -1)
+        rows = -np.sort(-rows, axis=1)  # set order, padding last
+        key = coll.copy()
+        for j in range(rows.shape[1]):
+            key = key * self.nt1 + (rows[:, j] + 1)
+        uk, first, kinv = np.unique(key, return_index=True,
+                                    return_inverse=True)
+        return coll[first], rows[first], kinv[:m], kinv[m:]
+
+    def _gain(self, st_time: NDArray, act: NDArray) -> NDArray:
+        if not self.semi_markov:
+            return np.full(act.size, self.discount)
+        dt = np.maximum(self.model.start[act] - st_time, 0.0)
+        return self.discount ** dt
+
+    # -- one decision -------------------------------------------------------
+    def best_action(
+        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_]
+    ) -> tuple[int, float]:
+        """Best root action and its value (-1 if ``root`` is empty)."""
+        if root.size == 0:
+            return -1, 0.0
+        d = self.depth
+        t_root = (float(self.model.end[last]) if last >= 0
+                  else float(self.model.start[root].min()))
+        levels = []  # per level: (state of element, action, fail, succ)
+        # level 0: the root's elements are given
+        st = np.zeros(root.size, dtype=np.int64)
+        act = root
+        e_rows = np.zeros((root.size, 0), dtype=np.int64)
+        st_time = np.full(root.size, t_root)
+        n_states = 1
+        for k in range(d):
+            if k == d - 1:
+                levels.append((st, act, None, None, st_time, n_states))
+                break
+            cb, ce, fi, si = self._children(act, e_rows)
+            levels.append((st, act, fi, si, st_time, n_states))
+            n_states = cb.size
+            self.nodes += n_states
+            # expand the children: their candidates, masked by C and E
+            st, act = self._gather(cb)
+            keep = ~taken[self.target[act]]
+            if ce.shape[1]:
+                keep &= ~(ce[st] == self.target[act][:, None]).any(axis=1)
+            st, act = st[keep], act[keep]
+            e_rows = ce[st]
+            st_time = self.model.end[cb][st]
+        # back up from the deepest level
+        u_next = None
+        q = None
+        for st, act, fi, si, st_time, ns in reversed(levels):
+            q = self.pv[act].copy()
+            if u_next is not None:
+                p = self.p[act]
+                q += self._gain(st_time, act) * (
+                    p * u_next[si] + (1.0 - p) * u_next[fi])
+            u_next = _segment_max(st, q, ns)
+        assert q is not None
+        k = int(np.argmax(q))  # root actions are in time order: earliest
+        return int(root[k]), float(q[k])
+
+    # -- the whole plan -----------------------------------------------------
+    def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
+        """Commit actions until none is left (or the time limit).
+
+        Returns
+        -------
+        plan, finished
+            Collect indices in time order; False if the timer expired.
+        """
+        inst = self.model.instance
+        taken = np.zeros(inst.num_targets, dtype=bool)
+        out: list[int] = []
+        last = -1
+        steps = 0
+        while True:
+            if timer is not None and timer.expired():
+                return out, False
+            root = self.model.root_actions(last, taken)
+            a, _ = self.best_action(last, root, taken)
+            if a < 0:
+                return out, True
+            out.append(a)
+            taken[self.target[a]] = True
+            last = a
+            steps += 1
+            if steps % 256 == 0:
+                self.model.forget_before(float(self.model.start[a]))
+
+
+def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:
+    """Per-state maximum of element values, 0 for states without any.
+
+    ``st`` is nondecreasing (elements are generated state by state), so one
+    ``reduceat`` does it; every value is >= 0, so 0 is the right floor.
+    """
+    u = np.zeros(ns)
+    if q.size:
+        starts = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
+        u[st[starts]] = np.maximum.reduceat(q, starts)
+    return u

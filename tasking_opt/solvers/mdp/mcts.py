@@ -1,0 +1,196 @@
+"""Monte Carlo tree search (UCT) on the tasking MDP.
+
+A second solver for the MDP of :mod:`.forward`. At each decision it runs
+``iterations`` simulations from the committed state. Inside the tree an
+action is chosen by UCB1,
+
+    Q(s, a) + c * r_max * sqrt(ln N(s) / N(s, a))   (untried actions first),
+
+its outcome is *sampled* (success with probability p, reward on success),
+and the first state outside the tree is added and valued by a rollout
+(greedy: the depth-1 rule, largest p x reward; or uniformly random) until
+the simulation depth. The planner then commits the root action with the
+best mean value and steps as if it succeeded, like the forward search.
+Tree nodes are identified by the sequence of (action, outcome) from the
+root; the tree is rebuilt at every decision. Seeded, so the same seed gives
+the same plan.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..base import Timer
+from .actions import ActionModel
+
+__all__ = ["Mcts"]
+
+
+class _Node:
+    __slots__ = ("actions", "n", "q", "visits")
+
+    def __init__(self, actions: NDArray[np.int64]) -> None:
+        self.actions = actions
+        self.n = np.zeros(actions.size)
+        self.q = np.zeros(actions.size)
+        self.visits = 0
+
+
+class Mcts:
+    """UCT planner.
+
+    Parameters
+    ----------
+    model
+        Action generation.
+    iterations
+        Simulations per decision.
+    depth
+        Simulation depth (tree plus rollout), decisions.
+    exploration
+        UCB constant ``c``, in units of the largest reward.
+    rollout
+        ``"greedy"`` or ``"random"``.
+    discount, semi_markov
+        As for the forward search.
+    seed
+        Seed of the outcome and rollout sampling.
+    """
+
+    def __init__(
+        self,
+        model: ActionModel,
+        *,
+        iterations: int,
+        depth: int,
+        exploration: float,
+        rollout: str,
+        discount: float,
+        semi_markov: bool,
+        seed: int,
+    ) -> None:
+        inst = model.instance
+        self.model = model
+        self.iterations = int(iterations)
+        self.depth = int(depth)
+        self.c = float(exploration) * float(
+            inst.targets.reward.max() if inst.num_targets else 1.0)
+        self.greedy = rollout == "greedy"
+        self.discount = float(discount)
+        self.semi_markov = bool(semi_markov)
+        self.rng = np.random.default_rng(seed)
+        self.p = np.asarray(inst.p, dtype=float)
+        self.r = np.asarray(inst.collect_reward, dtype=float)
+        self.pv = self.p * self.r
+        self.target = model.target
+        self.simulations = 0
+
+    def _gain(self, t_from: float, a: int) -> float:
+        if not self.semi_markov:
+            return self.discount
+        return self.discount ** max(float(self.model.start[a]) - t_from, 0.0)
+
+    def _actions(self, last: int, taken: NDArray[np.bool_],
+                 extra: frozenset[int]) -> NDArray[np.int64]:
+        cand = self.model.candidates(last)
+        t = self.target[cand]
+        ok = ~taken[t]
+        for e in extra:
+            ok &= t != e
+        return cand[ok]
+
+    def _time(self, last: int, actions: NDArray[np.int64]) -> float:
+        if last >= 0:
+            return float(self.model.end[last])
+        return float(self.model.start[actions].min()) if actions.size else 0.
+
+    def _rollout(self, last: int, taken: NDArray[np.bool_],
+                 extra: frozenset[int], depth: int) -> float:
+        total, scale = 0.0, 1.0
+        for _ in range(depth):
+            acts = self._actions(last, taken, extra)
+            if acts.size == 0:
+                break
+            if self.greedy:
+                a = int(acts[int(np.argmax(self.pv[acts]))])
+            else:
+                a = int(acts[int(self.rng.integers(acts.size))])
+            g = self._gain(self._time(last, acts), a)
+            if self.rng.random() < self.p[a]:
+                total += scale * self.r[a]
+                extra = extra | {int(self.target[a])}
+            scale *= g
+            last = a
+        return total
+
+    def _simulate(self, tree: dict, key: tuple, last: int,
+                  taken: NDArray[np.bool_], extra: frozenset[int],
+                  depth: int, root: NDArray[np.int64] | None) -> float:
+        if depth == 0:
+            return 0.0
+        node = tree.get(key)
+        if node is None:
+            acts = root if root is not None else self._actions(
+                last, taken, extra)
+            tree[key] = _Node(acts)
+            if root is None:
+                return self._rollout(last, taken, extra, depth)
+            node = tree[key]
+        if node.actions.size == 0:
+            return 0.0
+        untried = np.flatnonzero(node.n == 0)
+        if untried.size:
+            # try the most promising untried action first
+            k = int(untried[int(np.argmax(self.pv[node.actions[untried]]))])
+        else:
+            ucb = node.q + self.c * np.sqrt(math.log(node.visits) / node.n)
+            k = int(np.argmax(ucb))
+        a = int(node.actions[k])
+        ok = bool(self.rng.random() < self.p[a])
+        r = self.r[a] if ok else 0.0
+        nxt = extra | {int(self.target[a])} if ok else extra
+        g = self._gain(self._time(last, node.actions), a)
+        q = r + g * self._simulate(tree, (*key, a, ok), a, taken, nxt,
+                                   depth - 1, None)
+        node.visits += 1
+        node.n[k] += 1
+        node.q[k] += (q - node.q[k]) / node.n[k]
+        return q
+
+    def best_action(self, last: int, root: NDArray[np.int64],
+                    taken: NDArray[np.bool_]) -> int:
+        """Run the simulations and return the best root action (-1: none)."""
+        if root.size == 0:
+            return -1
+        if root.size == 1:
+            return int(root[0])
+        tree: dict = {}
+        for _ in range(self.iterations):
+            self._simulate(tree, (), last, taken, frozenset(), self.depth,
+                           root)
+            self.simulations += 1
+        node = tree[()]
+        q = np.where(node.n > 0, node.q, -np.inf)
+        return int(node.actions[int(np.argmax(q))])
+
+    def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
+        """Commit actions until none is left (or the time limit)."""
+        inst = self.model.instance
+        taken = np.zeros(inst.num_targets, dtype=bool)
+        out: list[int] = []
+        last = -1
+        while True:
+            if timer is not None and timer.expired():
+                return out, False
+            root = self.model.root_actions(last, taken)
+            a = self.best_action(last, root, taken)
+            if a < 0:
+                return out, True
+            out.append(a)
+            taken[self.target[a]] = True
+            last = a
+            if len(out) % 256 == 0:
+                self.model.forget_before(float(self.model.start[a]))
