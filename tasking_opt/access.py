@@ -38,7 +38,7 @@ them.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -372,6 +372,35 @@ class _Geometry:
         tg = self.targets
         return visibility_margin(pos, tg.p[jj], tg.up[jj], *self.limits)
 
+    def in_step(
+        self, jj: NDArray, kk: NDArray
+    ) -> Callable[[NDArray], NDArray]:
+        """Margin of targets ``jj`` as a function of time inside the grid
+        steps ``[t[kk], t[kk + 1]]``.
+
+        The cubic Hermite polynomial of each step and the target vectors
+        are gathered once, so that each of the many bisection calls costs a
+        few vector operations (same interpolant as
+        :meth:`Trajectories.state_at`).
+        """
+        t, r, v = self.traj.t, self.traj.r[self.s], self.traj.v[self.s]
+        t0 = t[kk]
+        h = (t[kk + 1] - t0)[:, None]
+        p0, p1 = r[kk], r[kk + 1]
+        m0, m1 = v[kk] * h, v[kk + 1] * h
+        c2 = 3.0 * (p1 - p0) - 2.0 * m0 - m1
+        c3 = 2.0 * (p0 - p1) + m0 + m1
+        tg = self.targets
+        p, up = tg.p[jj], tg.up[jj]
+        hh = h[:, 0]
+
+        def margin(times: NDArray) -> NDArray:
+            x = ((times - t0) / hh)[:, None]
+            pos = ((c3 * x + c2) * x + m0) * x + p0
+            return visibility_margin(pos, p, up, *self.limits)
+
+        return margin
+
 
 def _windows_of_trajectory(
     traj: Trajectories,
@@ -424,9 +453,11 @@ def _windows_of_trajectory(
     start = t[k_open].copy()
     end = t[k_close].copy()
     m = ~clip_start
-    start[m] = _bisect(geo, w_target[m], t[k_open[m] - 1], t[k_open[m]], tol)
+    kk = k_open[m] - 1
+    start[m] = _bisect(geo.in_step(w_target[m], kk), t[kk], t[kk + 1], tol)
     m = ~clip_end
-    end[m] = _bisect(geo, w_target[m], t[k_close[m] + 1], t[k_close[m]], tol)
+    kk = k_close[m]
+    end[m] = _bisect(geo.in_step(w_target[m], kk), t[kk + 1], t[kk], tol)
 
     # -- windows between two grid epochs ---------------------------------
     s_target, s_start, s_end = _short_windows(geo, key, j, k, g, tol)
@@ -504,14 +535,14 @@ def _short_windows(
     if not found.any():
         return _no_short()
     fj, fk, tp = pj[found], pk[found], best[found]
-    start = _bisect(geo, fj, t[fk - 1], tp, tol)
-    end = _bisect(geo, fj, t[fk + 1], tp, tol)
+    # these brackets may straddle a grid epoch: use the general evaluator
+    start = _bisect(lambda x: geo.at(fj, x), t[fk - 1], tp, tol)
+    end = _bisect(lambda x: geo.at(fj, x), t[fk + 1], tp, tol)
     return fj, start, end
 
 
 def _bisect(
-    geo: _Geometry,
-    jj: NDArray,
+    margin: Callable[[NDArray], NDArray],
     outside: NDArray,
     inside: NDArray,
     tol: float,
@@ -529,7 +560,7 @@ def _bisect(
     steps = max(int(math.ceil(math.log2(max(width, tol) / tol))), 0)
     for _ in range(steps):
         mid = 0.5 * (out + ins)
-        ok = geo.at(jj, mid) >= 0.0
+        ok = margin(mid) >= 0.0
         ins = np.where(ok, mid, ins)
         out = np.where(ok, out, mid)
     return ins
