@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import networkx as nx
 import numpy as np
@@ -38,7 +38,7 @@ def brute_force(instance: Instance, weights: np.ndarray) -> float:
     succ = [instance.successors(a) for a in range(n)]
     tgt = c.target.tolist()
 
-    @lru_cache(maxsize=None)
+    @cache
     def best(last: int, mask: int) -> float:
         cand = range(n) if last < 0 else succ[last].tolist()
         out = 0.0

@@ -117,7 +117,7 @@ class ForwardSearch:
         key = coll.copy()
         for j in range(rows.shape[1]):
             key = key * self.nt1 + (rows[:, j] + 1)
-        uk, first, kinv = np.unique(key, return_index=True,
+        _, first, kinv = np.unique(key, return_index=True,
                                     return_inverse=True)
         return coll[first], rows[first], kinv[:m], kinv[m:]
 
