@@ -10,6 +10,7 @@ from .files import random_subset as random_subset
 from .files import read_targets as read_targets
 from .land import land_or_coast as land_or_coast
 from .land import land_scenes as land_scenes
+from .land import wrs2_targets as wrs2_targets
 from .wrs2 import DAYTIME_ROWS as DAYTIME_ROWS
 from .wrs2 import Scenes as Scenes
 from .wrs2 import scene_centres as scene_centres
@@ -24,4 +25,5 @@ __all__ = [
     "read_targets",
     "scene_centres",
     "wrs2_scenes",
+    "wrs2_targets",
 ]

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from ..instance import Targets
 from .wrs2 import DAYTIME_ROWS, Scenes, wrs2_scenes
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "COAST_DISTANCE",
     "land_or_coast",
     "land_scenes",
+    "wrs2_targets",
 ]
 
 COAST_DISTANCE = 110e3  # m
@@ -199,3 +201,20 @@ def land_scenes(
         key, float(coast_distance), float(antarctic_latitude)
     )
     return wrs2_scenes(key).select(idx)
+
+
+def wrs2_targets(reward: float = 1.0) -> Targets:
+    """The default target set: every daytime WRS-2 land/coast scene.
+
+    Parameters
+    ----------
+    reward
+        Reward of every target.
+
+    Returns
+    -------
+    Targets
+        16,868 targets with ids ``"wrs2-PPP-RRR"``, ordered by path, then
+        row (see :func:`land_scenes`).
+    """
+    return land_scenes().to_targets(reward)

@@ -22,6 +22,7 @@ from tasking_opt.targets import (
     read_targets,
     scene_centres,
     wrs2_scenes,
+    wrs2_targets,
 )
 
 from ..helpers import DATA
@@ -116,6 +117,9 @@ def test_land_scene_count():
     assert np.isin(scenes.row, DAYTIME_ROWS).all()
     # deterministic
     np.testing.assert_array_equal(land_scenes().path, scenes.path)
+    targets = wrs2_targets()
+    assert len(targets) == len(scenes)
+    assert targets.id[0].startswith("wrs2-")
 
 
 def test_land_scenes_cover_authors_samples(samples):
