@@ -11,7 +11,8 @@ inclination (sd 1e-4 deg) so that their windows differ as Monte Carlo
 samples' do: propagation is not what is measured here. Prints, per case,
 the wall time of :func:`tasking_opt.access.find_windows`, windows per
 trajectory, mean window duration and the peak memory traced during the
-search (tracemalloc; numpy reports its buffers to it).
+search (tracemalloc; numpy reports its buffers to it). The search is
+single-threaded; on a shared machine compare its CPU seconds too.
 """
 
 from __future__ import annotations
@@ -79,24 +80,25 @@ def main() -> None:
     print(f"{len(scenes)} WRS-2 land/coast scenes in "
           f"{time.perf_counter() - t0:.1f} s")
 
-    print(f"{'targets':>8} {'seconds':>8} {'windows/traj':>13} "
+    print(f"{'targets':>8} {'wall s':>8} {'cpu s':>8} {'windows/traj':>13} "
           f"{'mean dur s':>10} {'peak MiB':>9}")
     for n in args.targets:
         targets = (
             scenes if n >= len(scenes) else random_subset(scenes, n, seed=0)
         )
         tracemalloc.start()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ws = find_windows(
             traj, targets.lat, targets.lon, targets.alt,
             max_off_nadir=args.max_off_nadir,
         )
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         counts = np.array([len(w) for w in ws])
         dur = np.concatenate([w.duration for w in ws]).mean()
-        print(f"{len(targets):>8} {dt:>8.1f} {counts.mean():>13.0f} "
+        print(f"{len(targets):>8} {dt:>8.1f} {cpu:>8.1f} "
+              f"{counts.mean():>13.0f} "
               f"{dur:>10.1f} {peak / 2**20:>9.0f}")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
     print(f"process peak RSS {rss:.0f} MiB (includes the 1 km land mask, "
