@@ -109,3 +109,63 @@ def test_cli_unknown_case(tmp_path, capsys):
     rc = main(["generate", str(ROOT / "models" / "paper.toml"), "--case", "nope", "-o",
                str(tmp_path / "x")])
     assert rc == 1 and "no case 'nope'" in capsys.readouterr().err
+
+
+def _matched_starts(ws, ref):
+    """Start time of the window of ``ws`` matching each window of ``ref``
+    (same target, nearest start; NaN if none within 120 s)."""
+    out = np.full(len(ref), np.nan)
+    for j in np.unique(ref.target):
+        mine = ws.start[ws.target == j]
+        if mine.size == 0:
+            continue
+        sel = np.flatnonzero(ref.target == j)
+        d = np.abs(mine[None, :] - ref.start[sel, None])
+        best = d.argmin(1)
+        ok = d[np.arange(sel.size), best] < 120.0
+        out[sel[ok]] = mine[best[ok]]
+    return out
+
+
+def window_start_errors(sigma, horizon, num, targets=300):
+    """Linear minus nonlinear window start times (s), matched windows of
+    ``num`` sampled trajectories, and the nonlinear start-time spread."""
+    from tasking_opt.generate import random_targets
+
+    s = small(horizon=horizon, planning_scenarios=num,
+              evaluation_scenarios=1,
+              uncertainty={"position_sigma": sigma, "sigma_split": "total"})
+    tg = random_targets(targets, 2)
+    kw = dict(max_off_nadir=s.sensor.max_off_nadir, tol=0.01)
+    nl = find_windows(trajectories(s, progress=False), tg.lat, tg.lon,
+                      tg.alt, **kw)
+    li = find_windows(trajectories(s, linear=True, progress=False), tg.lat,
+                      tg.lon, tg.alt, **kw)
+    ref = nl[0]
+    a = np.array([_matched_starts(w, ref) for w in nl[1:num + 1]])
+    b = np.array([_matched_starts(w, ref) for w in li[1:num + 1]])
+    both = np.isfinite(a) & np.isfinite(b)
+    clipped = ref.clipped_start[None, :] | ref.clipped_end[None, :]
+    both &= ~np.broadcast_to(clipped, both.shape)
+    spread = np.nanstd(a - ref.start[None, :], axis=0)
+    return (b - a)[both], spread
+
+
+def test_linear_window_starts_agree_short():
+    """1000 m, 3 h: linear and nonlinear window starts within 0.05 s."""
+    err, spread = window_start_errors(1000.0, 10800.0, 4)
+    assert err.size > 20
+    assert np.abs(err).max() < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sigma", [100.0, 1000.0, 5000.0])
+def test_linear_window_starts_24h_report(sigma):
+    err, spread = window_start_errors(sigma, 86400.0, 12, targets=600)
+    print(f"\nsigma {sigma:g} m, 24 h, 12 trajectories, {err.size} matched "
+          f"windows: |linear - nonlinear| start median "
+          f"{np.median(np.abs(err)):.4f} s, 95 % "
+          f"{np.quantile(np.abs(err), 0.95):.4f} s, max "
+          f"{np.abs(err).max():.4f} s; nonlinear start sd median "
+          f"{np.nanmedian(spread):.2f} s")
+    assert np.quantile(np.abs(err), 0.95) < 0.01 * sigma
