@@ -10,9 +10,9 @@ and the instance's sizes.
     python benchmarks/bench_generate.py --targets-csv \
         ../shared/data/landsat-samples/landsat_test_1200.csv
 
-Targets: a random WRS-2 subset when the WRS-2 set is available
-(``tasking_opt.targets.wrs2_targets``), else ``--targets-csv``, else
-random points on the sphere. The machine's load matters: say what else ran.
+Targets: a random subset of the WRS-2 land/coast scenes
+(``tasking_opt.targets.wrs2_targets``), or the list in ``--targets-csv``.
+The machine's load matters: say what else ran.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasking_opt.generate import generate, random_targets
+from tasking_opt.generate import generate
 from tasking_opt.instance import Targets
 from tasking_opt.io import write
 from tasking_opt.scenario import load_scenario
@@ -82,15 +82,10 @@ def main() -> None:
     if args.targets_csv:
         targets, src = csv_targets(args.targets_csv), str(args.targets_csv)
     else:
-        try:
-            from tasking_opt.targets import wrs2_targets  # type: ignore
-            from tasking_opt.generate import _subset
+        from tasking_opt.targets import random_subset, wrs2_targets
 
-            targets = _subset(wrs2_targets(), args.targets, args.seed, "")
-            src = "WRS-2 random subset"
-        except ImportError:
-            targets, src = random_targets(args.targets, args.seed), \
-                "random points"
+        targets = random_subset(wrs2_targets(), args.targets, args.seed)
+        src = "WRS-2 random subset"
     t_targets = time.perf_counter() - t0
 
     timings: dict[str, float] = {}

@@ -65,45 +65,30 @@ def random_targets(count: int, seed: np.random.SeedSequence | int
 
 def load_targets(scenario: Scenario,
                  seed: np.random.SeedSequence | int) -> Targets:
-    """The scenario's targets (see :class:`~.scenario.TargetSource`)."""
+    """The scenario's targets (see :class:`~.scenario.TargetSource`).
+
+    ``count`` targets are drawn without replacement from the source (all
+    WRS-2 daytime land/coast scenes, or the file) with the targets stream
+    of the scenario seed, keeping the source order.
+    """
+    from .targets import random_subset, read_targets, wrs2_targets
+
     src = scenario.targets
-    where = f"{scenario.file or 'scenario'}: targets"
     if src.source == "random":
         assert src.count is not None
         return random_targets(src.count, seed)
-    try:
-        from . import targets as tmod
-    except ImportError as exc:  # pragma: no cover - package always present
-        raise InvalidScenarioError(f"{where}: {exc}") from None
-    if src.source == "file":
-        reader = getattr(tmod, "read_targets", None)
-        if reader is None:
-            raise InvalidScenarioError(
-                f"{where}.source: target files are not supported by this "
-                "build")
-        found = reader(src.path)
-        if src.count is not None:
-            found = _subset(found, src.count, seed, where)
+    found = read_targets(src.path) if src.source == "file" \
+        else wrs2_targets()
+    if src.count is None:
         return found
-    wrs2 = getattr(tmod, "wrs2_targets", None)
-    if wrs2 is None:
+    if src.count > len(found):
         raise InvalidScenarioError(
-            f"{where}.source: the WRS-2 target set is not available in this "
-            "build; use source = \"random\" or a file")
-    found = wrs2()
-    return found if src.count is None else _subset(found, src.count, seed,
-                                                   where)
-
-
-def _subset(t: Targets, count: int, seed: Any, where: str) -> Targets:
-    if count > len(t):
-        raise InvalidScenarioError(
-            f"{where}.count: {count} targets asked, only {len(t)} available")
-    rng = np.random.default_rng(seed)
-    # sorted indices: the subset keeps the source order
-    idx = np.sort(rng.choice(len(t), size=count, replace=False))
-    return Targets(tuple(t.id[i] for i in idx), t.lat[idx], t.lon[idx],
-                   t.alt[idx], t.reward[idx])
+            f"{scenario.file or 'scenario'}: targets.count: {src.count} "
+            f"targets asked, the source has {len(found)}")
+    # one integer from the targets stream: random_subset wants an int seed
+    sub_seed = int(np.random.SeedSequence(seed).generate_state(1)[0]) \
+        if isinstance(seed, int) else int(seed.generate_state(1)[0])
+    return random_subset(found, src.count, sub_seed)
 
 
 def instance_name(scenario: Scenario, num_targets: int) -> str:

@@ -17,8 +17,7 @@ from ..exceptions import SolverError
 from ..io import write
 from ..scenario import default_scenario_path
 from ._table import table
-from .generate import add_scenario_arguments, scenario_from_args, \
-    summary_rows
+from .generate import add_scenario_arguments, scenario_from_args, summary_rows
 
 __all__ = ["add_parser", "run"]
 

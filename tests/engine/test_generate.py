@@ -69,8 +69,8 @@ def test_seed_changes_scenarios(made):
 
 
 def test_linear_generate_runs_and_agrees(made):
-    s, inst, ev = made
-    lin, lev = generate(s, linear=True, progress=False)
+    s, inst, _ev = made
+    lin, _lev = generate(s, linear=True, progress=False)
     assert lin.collects == inst.collects  # same nominal
     # 1000 m over 1 h: linear and nonlinear feasibility nearly identical
     assert (lin.feasible != inst.feasible).mean() < 0.01
@@ -153,7 +153,7 @@ def window_start_errors(sigma, horizon, num, targets=300):
 
 def test_linear_window_starts_agree_short():
     """1000 m, 3 h: linear and nonlinear window starts within 0.05 s."""
-    err, spread = window_start_errors(1000.0, 10800.0, 4)
+    err, _spread = window_start_errors(1000.0, 10800.0, 4)
     assert err.size > 20
     assert np.abs(err).max() < 0.05
 
@@ -169,3 +169,25 @@ def test_linear_window_starts_24h_report(sigma):
           f"{np.abs(err).max():.4f} s; nonlinear start sd median "
           f"{np.nanmedian(spread):.2f} s")
     assert np.quantile(np.abs(err), 0.95) < 0.01 * sigma
+
+
+def test_cli_targets_file(tmp_path):
+    csv = tmp_path / "t.csv"
+    csv.write_text("id,lat,lon,reward\na,10.0,20.0,2\nb,-30.5,100.0,1\n"
+                   "c,60.0,-45.0,1\n")
+    out = tmp_path / "x"
+    rc = main(["generate", str(DATA / "Ok.toml"), "--targets-file",
+               str(csv), "--workers", "1", "-q", "-o", str(out)])
+    assert rc == 0
+    inst = read_instance(tmp_path / "x.npz")
+    assert inst.targets.id == ("a", "b", "c")
+    assert inst.targets.reward.tolist() == [2.0, 1.0, 1.0]
+
+
+def test_cli_bad_targets_file_no_output(tmp_path, capsys):
+    csv = tmp_path / "t.csv"
+    csv.write_text("id,lat,lon\na,100.0,20.0\n")
+    rc = main(["generate", str(DATA / "Ok.toml"), "--targets-file",
+               str(csv), "-o", str(tmp_path / "o" / "x")])
+    assert rc == 1 and "error:" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -79,7 +79,7 @@ def test_nominal_550km_polar_orbit_is_sane(nominal_2h):
     s, x0, _ = nominal_2h
     traj = propagate(s, x0[None], workers=1, progress=False)
     r = np.linalg.norm(traj.r[0], axis=1)
-    assert 6.90e6 < r.min() and r.max() < 6.96e6  # ~550 km altitude
+    assert r.min() > 6.90e6 and r.max() < 6.96e6  # ~550 km altitude
     # period from successive ascending equator crossings (ECI z)
     z = np.einsum("tji,tj->ti", traj.eci_to_ecef, traj.r[0])[:, 2]
     up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
@@ -94,7 +94,7 @@ def test_nominal_550km_polar_orbit_is_sane(nominal_2h):
 def test_trajectories_agree_with_brahe_off_grid(nominal_2h):
     """Hermite state_at and ecef_to_eci against brahe at off-grid times."""
     bh = brahe()
-    s, x0, prop = nominal_2h
+    s, _x0, prop = nominal_2h
     t = time_grid(s.horizon, s.grid_step)
     e0 = epoch_of(s.orbit.epoch)
     x = np.asarray(prop.states_eci([e0 + float(v) for v in t]))
@@ -195,7 +195,7 @@ def _linear_vs_nonlinear(sigma, horizon, n):
 def test_linear_ensemble_agrees_with_nonlinear(sigma, max_timing):
     """12 h at the STM's own degree (20x20): along-track timing error of the
     curvilinear linear map, max over samples and time."""
-    pos, timing, vel = _linear_vs_nonlinear(sigma, 43200.0, 4)
+    _pos, timing, vel = _linear_vs_nonlinear(sigma, 43200.0, 4)
     assert timing.max() < max_timing
     assert vel.max() < 0.5
 
