@@ -172,16 +172,18 @@ def test_linear_window_starts_24h_report(sigma):
 
 
 def test_cli_targets_file(tmp_path):
+    # a ring of equator targets 9 deg apart: every pass sees one
     csv = tmp_path / "t.csv"
-    csv.write_text("id,lat,lon,reward\na,10.0,20.0,2\nb,-30.5,100.0,1\n"
-                   "c,60.0,-45.0,1\n")
+    rows = [f"e{i:02d},0.0,{-180 + 9 * i},{1 + i % 2}" for i in range(40)]
+    csv.write_text("id,lat,lon,reward\n" + "\n".join(rows) + "\n")
     out = tmp_path / "x"
     rc = main(["generate", str(DATA / "Ok.toml"), "--targets-file",
                str(csv), "--workers", "1", "-q", "-o", str(out)])
     assert rc == 0
     inst = read_instance(tmp_path / "x.npz")
-    assert inst.targets.id == ("a", "b", "c")
-    assert inst.targets.reward.tolist() == [2.0, 1.0, 1.0]
+    assert inst.targets.id[:2] == ("e00", "e01")
+    assert inst.targets.reward[:2].tolist() == [1.0, 2.0]
+    assert inst.num_collects > 0
 
 
 def test_cli_bad_targets_file_no_output(tmp_path, capsys):
