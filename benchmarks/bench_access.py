@@ -101,8 +101,7 @@ def main() -> None:
               f"{counts.mean():>13.0f} "
               f"{dur:>10.1f} {peak / 2**20:>9.0f}")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10
-    print(f"process peak RSS {rss:.0f} MiB (includes the 1 km land mask, "
-          f"read once for the scene list)")
+    print(f"process peak RSS {rss:.0f} MiB")
 
 
 if __name__ == "__main__":

@@ -24,11 +24,14 @@ docs/targets-and-access.md for how the rule was chosen.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import zipfile
 from functools import cache
-from importlib import resources
+from pathlib import Path
 
 import numpy as np
+from numpy.lib import format as npy_format
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
@@ -53,17 +56,8 @@ class _LandGrid:
     """The 0.1 deg any-land grid and a k-d tree of its coastal cells."""
 
     def __init__(self) -> None:
-        # Read the package's mask file directly instead of importing
-        # global_land_mask.globe, which keeps the 0.9 GB full-resolution
-        # array alive for the life of the process.
-        src = resources.files("global_land_mask").joinpath(
-            "globe_combined_mask_compressed.npz"
-        )
-        with resources.as_file(src) as path, np.load(path) as data:
-            water = data["mask"]  # (21600, 43200), True = water, from 90 N
-        rows, cols = water.shape[0] // _CELL, water.shape[1] // _CELL
-        land = ~water.reshape(rows, _CELL, cols, _CELL).all(axis=(1, 3))
-        del water
+        land = _any_land_grid()
+        rows = land.shape[0]
         self.land = land
         self.step = 180.0 / rows  # deg
         # A land cell is coastal when one of its 8 neighbours is water
@@ -94,6 +88,45 @@ class _LandGrid:
         chord, _ = self.tree.query(_unit(lat, lon))
         dist = 2.0 * np.arcsin(np.minimum(chord / 2.0, 1.0)) * _EARTH_RADIUS
         return np.where(self.contains(lat, lon), 0.0, dist)
+
+
+def _any_land_grid() -> NDArray[np.bool_]:
+    """The 0.1 deg grid, True where any 1 km pixel of the mask is land.
+
+    The package's ``mask`` array (21600 x 43200 bool, True = water, rows
+    from 90 N) is streamed out of its compressed ``.npz`` twelve rows at a
+    time, so the 0.9 GB array is never held in memory. (Importing
+    ``global_land_mask`` would hold it for the life of the process.)
+    """
+    # Locate the file without importing the package: its __init__ imports
+    # globe, which decompresses the whole array.
+    spec = importlib.util.find_spec("global_land_mask")
+    if spec is None or not spec.submodule_search_locations:
+        raise ModuleNotFoundError(
+            "the land filter needs the global-land-mask package "
+            "(pip install global-land-mask)"
+        )
+    path = (
+        Path(next(iter(spec.submodule_search_locations)))
+        / "globe_combined_mask_compressed.npz"
+    )
+    with zipfile.ZipFile(path) as zf, zf.open("mask.npy") as fh:
+        version = npy_format.read_magic(fh)
+        read_header = (
+            npy_format.read_array_header_1_0
+            if version == (1, 0)
+            else npy_format.read_array_header_2_0
+        )
+        shape, fortran, dtype = read_header(fh)
+        if fortran or dtype != np.bool_ or len(shape) != 2:
+            raise RuntimeError(f"unexpected land mask layout in {path}")
+        rows, cols = shape[0] // _CELL, shape[1] // _CELL
+        land = np.empty((rows, cols), dtype=bool)
+        block = _CELL * shape[1]
+        for i in range(rows):
+            water = np.frombuffer(fh.read(block), dtype=np.bool_)
+            land[i] = ~water.reshape(_CELL, cols, _CELL).all(axis=(0, 2))
+    return land
 
 
 @cache
@@ -136,8 +169,9 @@ def land_or_coast(
 
     Notes
     -----
-    The first call reads the 1 km mask (about 3 s and 1 GB peak); the
-    0.1 deg grid it leaves behind is cached (a few tens of MB).
+    The first call streams the 1 km mask (a few seconds of
+    decompression, little memory); the 0.1 deg grid and a k-d tree of its
+    coastal cells are cached (about 10 MB).
 
     Examples
     --------

@@ -83,7 +83,7 @@ def test_published_reference_points():
     lat, lon = scene_centres(202, 25)
     d = np.arccos(np.clip(unit(lat, lon) @ unit(50.14, -1.70), -1, 1))
     assert d * EARTH_RADIUS_KM < 90.0
-    # row 1 near 80 deg 47' N (geodetic), descending rows move south
+    # row 1 at 80.78 N (geodetic), descending rows move south
     lat, _ = scene_centres(1, np.arange(1, 123))
     assert lat[0] == pytest.approx(80.78, abs=0.02)
     assert (np.diff(lat) < 0).all()

@@ -24,7 +24,9 @@ def windows(target, start, duration=100.0, clipped=()) -> WindowSet:
     start = np.asarray(start, float)
     clip = np.zeros(target.size, bool)
     clip[list(clipped)] = True
-    return WindowSet(target, start, start + duration, clip, np.zeros_like(clip))
+    return WindowSet(
+        target, start, start + duration, clip, np.zeros_like(clip)
+    )
 
 
 def test_doctests():
