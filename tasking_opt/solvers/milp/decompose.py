@@ -1,0 +1,278 @@
+"""Large days: rolling horizon, large-neighbourhood search, global bound.
+
+One MILP over a 5,000-target day (10^5 collects, 3 x 10^6 compact entries)
+spends its whole budget in the root LP. Two decompositions keep every
+subproblem small, and both keep the plan feasible by construction:
+
+* **rolling horizon** -- walk the day in blocks; in each, solve the strong
+  MILP over the collects that start in ``[T, T + block + overlap)``, image a
+  target not yet taken and may follow the last committed collect; commit
+  what starts before ``T + block``;
+* **LNS** -- repeatedly free the plan inside a time window ``[T0, T1)``,
+  keep the rest fixed, and re-solve the window exactly over the collects
+  that may follow the last fixed collect before it, may precede the first
+  fixed collect after it and image no target taken outside. Windows sweep
+  the day with shifting offsets; an improvement is kept.
+
+Because the transition relation is transitive, a chain stays a chain when
+a piece between two of its collects is replaced by any chain that fits
+between them, so every accepted plan is feasible (and the shared scorer
+checks it anyway).
+
+The global bound comes from :mod:`.lagrangian`: multipliers are seeded with
+the target-row duals of the block LP relaxations and refined by subgradient
+steps, each a longest-path evaluation over the whole day; every evaluation
+is a valid upper bound.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...evaluate import is_feasible
+from ...instance import Instance
+from ...plan import Plan
+from ..base import SolutionStatus, SolveParams, Termination, Timer
+from .build import build
+from .lagrangian import lagrangian_bound
+from .matrix import solve_highs
+
+__all__ = ["Decomposed", "collect_weight", "solve_decomposed"]
+
+log = logging.getLogger("tasking_opt")
+
+# Subproblems aim at this many collects: big enough to see a few orbits'
+# worth of trade-offs, small enough that the strong LP solves in seconds.
+SUB_COLLECTS = 4_000
+
+
+def collect_weight(instance: Instance, kind: str) -> NDArray[np.float64]:
+    """Objective weight of each collect (scenario equals expected here)."""
+    r = instance.collect_reward.astype(float)
+    return r if kind == "nominal" else r * instance.p
+
+
+@dataclass
+class Decomposed:
+    """Outcome of a decomposition run."""
+
+    plan: Plan
+    termination: Termination
+    status: SolutionStatus
+    bound: float | None
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+class _Day:
+    """Shared state: instance, weights, start order, the current plan."""
+
+    def __init__(self, instance: Instance, kind: str, params: SolveParams):
+        self.inst = instance
+        self.kind = kind
+        self.params = params
+        self.w = collect_weight(instance, kind)
+        self.start = instance.collects.start
+        self.order = np.argsort(self.start, kind="stable")
+        self.s_sorted = self.start[self.order]
+        self.subsolves = 0
+        self.lp_duals: dict[int, float] = {}
+
+    def candidates(
+        self, t0: float, t1: float, taken: NDArray[np.bool_],
+        prev: int, nxt: int,
+    ) -> NDArray[np.int64]:
+        """Sorted collects starting in [t0, t1) that fit between prev/nxt."""
+        lo, hi = np.searchsorted(self.s_sorted, [t0, t1], side="left")
+        idx = np.sort(self.order[lo:hi]).astype(np.int64)
+        idx = idx[~taken[self.inst.collects.target[idx]]]
+        if prev >= 0 and idx.size:
+            idx = idx[self.inst.may_follow(prev, idx)]
+        if nxt >= 0 and idx.size:
+            idx = idx[self.inst.may_follow(idx, nxt)]
+        return idx
+
+    def solve_sub(
+        self, idx: NDArray[np.int64], warm: NDArray[np.int64],
+        time_limit: float, want_duals: bool = False,
+    ) -> NDArray[np.int64]:
+        """Best chain over ``idx`` found in ``time_limit`` (global idx)."""
+        if idx.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        b = build(self.inst, "strong", self.kind, idx)
+        ws = b.warm_start(Plan(warm))
+        out = solve_highs(
+            b.model, time_limit=max(time_limit, 0.5),
+            gap=self.params.gap, threads=self.params.threads,
+            seed=self.params.seed, warm_start=ws,
+        )
+        self.subsolves += 1
+        if out.values is None:
+            return warm
+        got = b.plan(out.values).collects
+        return got if self.w[got].sum() >= self.w[warm].sum() else warm
+
+
+def _warm_inside(plan: NDArray, idx: NDArray, tgt: NDArray) -> NDArray:
+    """Plan collects that are in ``idx``, one per target, in order."""
+    keep = plan[np.isin(plan, idx)]
+    _, first = np.unique(tgt[keep], return_index=True)
+    return keep[np.sort(first)]
+
+
+def _block_length(day: _Day, block: float) -> float:
+    span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
+    density = day.inst.num_collects / span
+    return max(min(block, SUB_COLLECTS / density), 60.0)
+
+
+def rolling_horizon(
+    day: _Day, init: NDArray[np.int64], block: float, overlap: float,
+    timer: Timer, budget: float,
+) -> NDArray[np.int64]:
+    """Plan block by block, committing each block's first part."""
+    inst = day.inst
+    tgt = inst.collects.target
+    taken = np.zeros(inst.num_targets, dtype=bool)
+    plan: list[NDArray] = []
+    last = -1
+    t = float(day.s_sorted[0])
+    t_end = float(day.s_sorted[-1])
+    L = _block_length(day, block)
+    O = min(overlap, L)
+    stop = timer.elapsed + budget
+    while t <= t_end:
+        idx = day.candidates(t, t + L + O, taken, last, -1)
+        warm = _warm_inside(init, idx, tgt)
+        blocks_left = max(1.0, (t_end - t) / L)
+        share = max((stop - timer.elapsed) / blocks_left, 0.5)
+        got = day.solve_sub(idx, warm, share)
+        commit = got[day.start[got] < t + L]
+        if commit.size:
+            plan.append(commit)
+            taken[tgt[commit]] = True
+            last = int(commit[-1])
+        t += L
+    out = np.concatenate(plan) if plan else np.zeros(0, dtype=np.int64)
+    # never worse than the warm start
+    return out if day.w[out].sum() >= day.w[init].sum() else init
+
+
+def lns(
+    day: _Day, plan: NDArray[np.int64], block: float, timer: Timer,
+    until: float, seed: int,
+) -> tuple[NDArray[np.int64], int]:
+    """Re-optimise time windows of ``plan`` until ``until`` (timer s)."""
+    inst = day.inst
+    tgt = inst.collects.target
+    rng = np.random.default_rng(seed)
+    L = _block_length(day, block)
+    t_lo, t_hi = float(day.s_sorted[0]), float(day.s_sorted[-1]) + 1.0
+    passes = 0
+    while timer.elapsed < until:
+        improved = False
+        off = rng.uniform(0, L) if passes else 0.0
+        t0 = t_lo - off
+        while t0 < t_hi and timer.elapsed < until:
+            t1 = t0 + L
+            s = day.start[plan]
+            inside = (s >= t0) & (s < t1)
+            before = np.flatnonzero(s < t0)
+            after = np.flatnonzero(s >= t1)
+            prev = int(plan[before[-1]]) if before.size else -1
+            nxt = int(plan[after[0]]) if after.size else -1
+            taken = np.zeros(inst.num_targets, dtype=bool)
+            taken[tgt[plan[~inside]]] = True
+            idx = day.candidates(t0, t1, taken, prev, nxt)
+            warm = plan[inside]
+            left = until - timer.elapsed
+            got = day.solve_sub(idx, warm, min(left, 30.0))
+            if day.w[got].sum() > day.w[warm].sum() + 1e-9:
+                plan = np.concatenate(
+                    [plan[before], got, plan[after]]
+                ).astype(np.int64)
+                improved = True
+            t0 = t1
+        passes += 1
+        if not improved and passes > 1:
+            break
+    return plan, passes
+
+
+def solve_decomposed(
+    instance: Instance,
+    params: SolveParams,
+    method: str,
+    init: Plan | None,
+    timer: Timer,
+) -> Decomposed:
+    """Rolling horizon (``method="rolling"``), then LNS (``"lns"``).
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    params
+        Common options and the ``milp`` options (``objective``, ``block``,
+        ``overlap``, ``bound``).
+    method
+        ``"rolling"`` or ``"lns"``.
+    init
+        Warm-start plan (or None: start empty).
+    timer
+        The solve's clock (its limit is the whole budget).
+
+    Returns
+    -------
+    Decomposed
+        A feasible plan, and an upper bound when ``bound != "none"``.
+    """
+    o = params.options
+    kind = o["objective"]
+    day = _Day(instance, kind, params)
+    base = (
+        init.collects if init is not None else np.zeros(0, dtype=np.int64)
+    )
+    limit = params.time_limit if math.isfinite(params.time_limit) else 600.0
+    want_bound = o["bound"] != "none"
+    # budget: rolling 40 %, LNS 35 %, bound 25 % (none: all to the plan)
+    f_roll = 0.4 if method == "lns" else (0.75 if want_bound else 1.0)
+    f_lns = 0.35 if want_bound else 0.6
+    plan = rolling_horizon(
+        day, base, o["block"], o["overlap"], timer, f_roll * limit
+    )
+    details: dict[str, Any] = {
+        "rolling_value": float(day.w[plan].sum()),
+        "block_s": round(_block_length(day, o["block"]), 1),
+    }
+    if method == "lns":
+        until = (f_roll + f_lns) * limit if want_bound else limit
+        plan, passes = lns(
+            day, plan, o["block"] * 0.5, timer, until, params.seed
+        )
+        details["lns_passes"] = passes
+    details["subproblems"] = day.subsolves
+    value = float(day.w[plan].sum())
+    bound = None
+    if want_bound:
+        left = max(limit - timer.elapsed, 1.0)
+        lag = lagrangian_bound(
+            instance, day.w, lower=value, iterations=10_000,
+            time_limit=left,
+        )
+        bound = lag.bound
+        details["bound_iterations"] = lag.iterations
+        if lag.plan_value > value and is_feasible(Plan(lag.plan), instance):
+            plan, value = lag.plan, lag.plan_value
+    term = Termination.TIME_LIMIT
+    status = SolutionStatus.FEASIBLE
+    if bound is not None and bound - value <= params.gap * max(bound, 1e-9):
+        term = Termination.GAP
+    return Decomposed(
+        Plan(np.asarray(plan, dtype=np.int64)), term, status, bound, details
+    )

@@ -1,0 +1,191 @@
+"""The highspy front end: pass the sparse matrix to HiGHS in one call.
+
+Pyomo builds one Python object per variable and per constraint term, which
+is fine for a few thousand collects and far too slow for 10^5-10^6 columns;
+this path hands HiGHS the CSC arrays directly, so model build time is numpy
+time. It also writes the model as ``.lp``/``.mps`` for other solvers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...exceptions import SolverError
+from ..base import SolutionStatus, Termination
+from .model import LinearModel
+
+__all__ = ["HighsOutcome", "highs_version", "solve_highs", "write_model"]
+
+
+@dataclass
+class HighsOutcome:
+    """What one HiGHS run returned, in our terms."""
+
+    termination: Termination
+    status: SolutionStatus
+    values: NDArray[np.float64] | None
+    objective: float | None
+    bound: float | None
+    runtime: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def highs_version() -> str:
+    """``"HiGHS x.y.z"`` of the installed highspy."""
+    import highspy
+
+    h = highspy.Highs()
+    return (
+        f"HiGHS {h.versionMajor()}.{h.versionMinor()}.{h.versionPatch()}"
+    )
+
+
+def _highs(model: LinearModel, relax: bool = False) -> Any:
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    a = model.matrix().tocsc()
+    integ = model.integrality
+    h.passModel(
+        model.num_cols, model.num_rows, int(a.nnz),
+        int(highspy.MatrixFormat.kColwise),
+        int(highspy.ObjSense.kMaximize), float(model.offset),
+        model.objective(), model.col_lower, model.col_upper,
+        model.row_lower, model.row_upper,
+        a.indptr.astype(np.int32), a.indices.astype(np.int32),
+        a.data.astype(np.float64),
+        (np.zeros(model.num_cols) if relax else integ).astype(np.int32),
+    )
+    return h
+
+
+def write_model(model: LinearModel, path: str | Path) -> Path:
+    """Write ``model`` as ``.lp`` or ``.mps`` (by suffix) via HiGHS.
+
+    Raises
+    ------
+    SolverError
+        Unknown suffix or a write failure.
+    """
+    import highspy
+
+    path = Path(path)
+    if path.suffix.lower() not in (".lp", ".mps"):
+        raise SolverError(
+            f"export path must end in .lp or .mps, got {str(path)!r}"
+        )
+    h = _highs(model)
+    # names make the file readable: x_12, enter_window_40, one_per_target_3
+    for blk in model.columns:
+        for i in range(blk.size):
+            h.passColName(blk.offset + i, f"{blk.name}_{i}")
+    for rb in model.rows:
+        for i in range(rb.size):
+            h.passRowName(rb.offset + i, f"{rb.name}_{i}")
+    ok = (highspy.HighsStatus.kOk, highspy.HighsStatus.kWarning)
+    if h.writeModel(str(path)) not in ok:
+        raise SolverError(f"HiGHS could not write {str(path)!r}")
+    return path
+
+
+def solve_highs(
+    model: LinearModel,
+    *,
+    time_limit: float = math.inf,
+    gap: float = 1e-4,
+    threads: int | None = None,
+    seed: int = 0,
+    verbose: bool = False,
+    warm_start: NDArray[np.float64] | None = None,
+    relax: bool = False,
+) -> HighsOutcome:
+    """Solve ``model`` (maximise) with HiGHS.
+
+    Parameters
+    ----------
+    model
+        The model.
+    time_limit, gap, threads, seed, verbose
+        Passed to HiGHS (``gap`` is ``mip_rel_gap``).
+    warm_start
+        A full feasible column vector, handed to HiGHS as its first
+        incumbent.
+    relax
+        Solve the LP relaxation instead.
+
+    Returns
+    -------
+    HighsOutcome
+        Status mapped to :class:`Termination` / :class:`SolutionStatus`; the
+        bound is HiGHS's dual bound (the LP value when ``relax``).
+    """
+    import highspy
+
+    h = _highs(model, relax=relax)
+    h.setOptionValue("output_flag", bool(verbose))
+    if math.isfinite(time_limit):
+        h.setOptionValue("time_limit", max(float(time_limit), 0.01))
+    h.setOptionValue("mip_rel_gap", float(gap))
+    h.setOptionValue("random_seed", int(seed))
+    if threads is not None:
+        h.setOptionValue("threads", int(threads))
+    if warm_start is not None and not relax:
+        sol = highspy.HighsSolution()
+        sol.col_value = np.asarray(warm_start, dtype=np.float64)
+        sol.value_valid = True
+        h.setSolution(sol)
+    h.run()
+    ms = h.getModelStatus()
+    info = h.getInfo()
+    K = highspy.HighsModelStatus
+    has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+    values = np.asarray(h.getSolution().col_value) if has else None
+    obj = float(info.objective_function_value) if has else None
+    if relax:
+        bound = obj if ms == K.kOptimal else None
+    else:
+        bound = float(info.mip_dual_bound)
+        if not math.isfinite(bound):
+            bound = None
+    if ms == K.kOptimal:
+        # HiGHS reports Optimal once the gap is within mip_rel_gap
+        rel = float(info.mip_gap) if not relax else 0.0
+        term = Termination.OPTIMAL if rel <= 1e-9 or gap <= 1e-9 or (
+            bound is not None and obj is not None
+            and bound - obj <= 1e-6 * max(1.0, abs(bound))
+        ) else Termination.GAP
+    elif ms == K.kTimeLimit:
+        term = Termination.TIME_LIMIT
+    elif ms in (K.kIterationLimit, K.kSolutionLimit):
+        term = Termination.ITERATION_LIMIT
+    elif ms in (K.kInfeasible, K.kUnboundedOrInfeasible):
+        term = Termination.INFEASIBLE
+    elif ms == K.kInterrupt:
+        term = Termination.TIME_LIMIT
+    else:
+        term = Termination.UNKNOWN
+    if not has:
+        status = SolutionStatus.NONE
+    elif term == Termination.OPTIMAL:
+        status = SolutionStatus.OPTIMAL
+    else:
+        status = SolutionStatus.FEASIBLE
+    details: dict[str, Any] = {
+        "highs_status": h.modelStatusToString(ms),
+        "rows": model.num_rows, "cols": model.num_cols,
+        "nonzeros": int(model.matrix().nnz),
+        "simplex_iterations": int(info.simplex_iteration_count),
+    }
+    if not relax:
+        details["nodes"] = int(info.mip_node_count)
+        details["mip_gap"] = float(info.mip_gap)
+    return HighsOutcome(
+        term, status, values, obj, bound, float(h.getRunTime()), details
+    )

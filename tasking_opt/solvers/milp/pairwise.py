@@ -1,0 +1,53 @@
+"""The pairwise formulation (the paper's baseline, after Nag et al.).
+
+One binary per collect, at most one collect per target, and
+``x_a + x_b <= 1`` for every pair that cannot follow each other. Exact, but
+its LP relaxation is weak: ``x = 1/2`` everywhere satisfies every pair row,
+so the root bound is about half of all collects and branch and bound has to
+close the rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...instance import Instance
+from .common import add_target_rows
+from .conflicts import conflict_pairs
+from .model import LinearModel
+from .subset import LocalStructure
+
+__all__ = ["PairwiseFormulation"]
+
+
+class PairwiseFormulation:
+    """Builds the pairwise model for the collects of a local structure."""
+
+    name = "pairwise"
+
+    def __init__(self, instance: Instance, ls: LocalStructure) -> None:
+        self.instance = instance
+        self.ls = ls
+        self.num_pairs = 0
+
+    def build(self, model: LinearModel) -> None:
+        """Add ``x``, the target rows and one row per conflict pair."""
+        m = self.ls.size
+        x = model.add_columns("x", m, 0.0, 1.0, integer=True)
+        self.offsets = {"x": x}
+        add_target_rows(model, self.ls, x)
+        pairs = conflict_pairs(self.instance, self.ls.idx)
+        p = pairs.shape[0]
+        self.num_pairs = p
+        model.add_rows(
+            "conflict", p,
+            np.repeat(np.arange(p), 2), x + pairs.reshape(-1), 1.0,
+            -np.inf, 1.0,
+        )
+
+    def complete(self, chosen: NDArray[np.int64], ncols: int) -> NDArray:
+        """Column values of the plan ``chosen`` (local indices)."""
+        v = np.zeros(ncols)
+        v[self.offsets["x"] + np.asarray(chosen, dtype=np.int64)] = 1.0
+        return v

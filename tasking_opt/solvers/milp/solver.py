@@ -1,0 +1,204 @@
+"""The ``milp`` solver classes: options, dispatch, Result."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ...exceptions import SolverError
+from ...instance import Instance
+from ...plan import Plan
+from ..base import (
+    OBJECTIVES,
+    Option,
+    Result,
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    make_result,
+    register,
+)
+from ..greedy import greedy_plan
+from .build import FORMULATIONS, build
+from .matrix import HighsOutcome, highs_version, solve_highs, write_model
+
+__all__ = ["DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpSolver"]
+
+# Above this many collects one strong MILP no longer closes its gap in
+# minutes on two cores (measured: 27k collects ~20 s, 115k stalls), so the
+# automatic method switches to decomposition.
+DIRECT_MAX_COLLECTS = 60_000
+FRONTENDS = ("highs", "pyomo", "cvxpy")
+METHODS = ("auto", "direct", "rolling", "lns")
+
+
+def run_frontend(
+    frontend: str, model: Any, params: SolveParams, time_limit: float,
+    warm: Any = None, gap: float | None = None,
+) -> HighsOutcome:
+    """Solve a :class:`~.model.LinearModel` with the chosen front end."""
+    kw = {
+        "time_limit": time_limit,
+        "gap": params.gap if gap is None else gap,
+        "threads": params.threads, "seed": params.seed,
+        "verbose": params.verbose,
+    }
+    if frontend == "highs":
+        return solve_highs(model, warm_start=warm, **kw)
+    if frontend == "pyomo":
+        from .pyomo_model import solve_pyomo
+
+        return solve_pyomo(model, **kw)
+    from .cvxpy_model import solve_cvxpy
+
+    return solve_cvxpy(model, **kw)
+
+
+def trivial_bound(instance: Instance, kind: str) -> float:
+    """Sum over targets of their best collect's weight (always valid)."""
+    from .decompose import collect_weight
+
+    w = collect_weight(instance, kind)
+    best = np.zeros(instance.num_targets)
+    np.maximum.at(best, instance.collects.target, w)
+    return float(best.sum())
+
+
+@register
+class MilpSolver:
+    """MILP planner (HiGHS) with pairwise or strong (flow) formulation."""
+
+    name: ClassVar[str] = "milp"
+    description: ClassVar[str] = (
+        "MILP (HiGHS): pairwise conflicts or strong flow formulation; "
+        "nominal/expected/scenario objective; rolling/LNS for big days"
+    )
+    default_frontend: ClassVar[str] = "highs"
+    options: ClassVar[dict[str, Option]] = {
+        "formulation": Option(
+            str, "strong", "strong (flow on the compact DAG) | pairwise",
+            choices=FORMULATIONS),
+        "objective": Option(
+            str, "expected", "nominal | expected | scenario",
+            choices=OBJECTIVES),
+        "frontend": Option(
+            str, "", "highs (matrix to highspy) | pyomo | cvxpy "
+            "(default: highs; cvxpy for milp-cvxpy)",
+            choices=("", *FRONTENDS)),
+        "method": Option(
+            str, "auto", "auto | direct | rolling | lns (auto: direct up to "
+            f"{DIRECT_MAX_COLLECTS} collects, else lns)", choices=METHODS),
+        "export": Option(
+            str, "", "write the full model to this .lp or .mps path"),
+        "warm_start": Option(
+            bool, True, "start from the greedy plan when no initial_plan"),
+        "block": Option(
+            float, 5700.0, "decomposition time block, s (about one orbit)",
+            check=lambda v: v > 0, check_msg="must be > 0 s"),
+        "overlap": Option(
+            float, 600.0, "rolling horizon look-ahead past each block, s",
+            check=lambda v: v >= 0, check_msg="must be >= 0 s"),
+        "bound": Option(
+            str, "lagrangian", "global bound for decomposition: "
+            "lagrangian | lp | none", choices=("lagrangian", "lp", "none")),
+    }
+
+    def available(self) -> bool:
+        return importlib.util.find_spec("highspy") is not None
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result:
+        timer = Timer(params.time_limit)
+        o = dict(params.options)
+        frontend = o["frontend"] or self.default_frontend
+        method = o["method"]
+        if method == "auto":
+            method = (
+                "direct" if instance.num_collects <= DIRECT_MAX_COLLECTS
+                else "lns"
+            )
+        if method != "direct" and frontend != "highs":
+            raise SolverError(
+                f"method {method!r} needs frontend 'highs', got {frontend!r}"
+            )
+        init = params.initial_plan
+        if init is None and o["warm_start"]:
+            init = greedy_plan(instance)
+        details: dict[str, Any] = {
+            "formulation": o["formulation"], "objective": o["objective"],
+            "frontend": frontend, "method": method,
+        }
+        if o["export"]:
+            b = build(instance, o["formulation"], o["objective"])
+            path = write_model(b.model, Path(o["export"]))
+            details["export"] = str(path)
+        if method == "direct":
+            plan, out = self._direct(instance, params, o, frontend, init,
+                                     timer)
+            term, status, bound = out.termination, out.status, out.bound
+            details.update(out.details)
+        else:
+            from .decompose import solve_decomposed
+
+            dec = solve_decomposed(instance, params, method, init, timer)
+            plan, term, status, bound = (
+                dec.plan, dec.termination, dec.status, dec.bound
+            )
+            details.update(dec.details)
+        if plan is None:
+            plan = Plan([])
+            status = SolutionStatus.NONE if init is None else status
+        return make_result(
+            self.name, instance, plan,
+            objective_kind=o["objective"], termination=term, status=status,
+            bound=bound, runtime=timer.elapsed, params=params,
+            solver_version=highs_version(), details=details,
+        )
+
+    def _direct(
+        self, instance: Instance, params: SolveParams, o: dict[str, Any],
+        frontend: str, init: Plan | None, timer: Timer,
+    ) -> tuple[Plan | None, HighsOutcome]:
+        b = build(instance, o["formulation"], o["objective"])
+        warm = b.warm_start(init) if init is not None else None
+        build_s = timer.elapsed
+        left = timer.remaining
+        if left <= 0:
+            left = 0.01
+        out = run_frontend(frontend, b.model, params, left, warm)
+        out.details["build_s"] = round(build_s, 3)
+        plan = b.plan(out.values) if out.values is not None else None
+        if plan is None and init is not None and warm is not None:
+            # the backend found nothing better in time: keep the warm start
+            plan = init
+            out.status = SolutionStatus.FEASIBLE
+        if out.bound is None or not math.isfinite(out.bound):
+            # HiGHS stopped before its root LP: fall back to the bound the
+            # target rows give (every target at its best collect).
+            out.bound = trivial_bound(instance, o["objective"])
+            out.details["bound_source"] = "targets"
+        else:
+            out.bound = float(out.bound)
+            out.details["bound_source"] = "highs"
+        if out.termination == Termination.INFEASIBLE:
+            raise SolverError("MILP reported infeasible (model bug)")
+        return plan, out
+
+
+@register
+class MilpCvxpySolver(MilpSolver):
+    """The ``milp`` solver with the cvxpy front end by default."""
+
+    name: ClassVar[str] = "milp-cvxpy"
+    description: ClassVar[str] = (
+        "the milp model through cvxpy (HiGHS backend), for cross-checks"
+    )
+    default_frontend: ClassVar[str] = "cvxpy"
+    options: ClassVar[dict[str, Option]] = dict(MilpSolver.options)
+
+    def available(self) -> bool:
+        return importlib.util.find_spec("cvxpy") is not None

@@ -1,0 +1,238 @@
+"""The MILP planners: exact on tiny instances, consistent across models.
+
+Brute force enumerates every feasible plan (chains in time order, one
+collect per target) of instances with a few dozen collects; both
+formulations, all three front ends and every objective must reach its
+optimum, and every plan must pass the shared scorer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tasking_opt.evaluate import is_feasible, score
+from tasking_opt.exceptions import SolverError
+from tasking_opt.plan import Plan
+from tasking_opt.solvers import solve
+from tasking_opt.solvers.base import SolutionStatus, Termination
+from tasking_opt.solvers.greedy import greedy_plan
+from tasking_opt.solvers.milp.build import build
+from tasking_opt.solvers.milp.conflicts import conflict_pairs
+from tasking_opt.solvers.milp.decompose import collect_weight
+from tasking_opt.solvers.milp.lagrangian import LongestPath, lagrangian_bound
+from tasking_opt.synthetic import chain_instance, random_instance
+
+
+def _tiny(k: int, seed: int):
+    inst, _ = random_instance(
+        k, horizon=900, seed=seed, window_duration=(30, 80),
+        timing_sigma=(5, 30), collect_step=15.0,
+    )
+    return inst
+
+
+TINY = {
+    "chain5": lambda: chain_instance(5, p=0.7),
+    "rand4s0": lambda: _tiny(4, 0),
+    "rand5s1": lambda: _tiny(5, 1),
+    "rand6s2": lambda: _tiny(6, 2),
+    "rand8s0": lambda: _tiny(8, 0),
+}
+
+
+def brute_force(inst, weight) -> float:
+    """Best total weight over all feasible plans, by depth-first search."""
+    n = inst.num_collects
+    tgt = inst.collects.target
+    order = np.argsort(inst.collects.start, kind="stable")
+    succ = {
+        a: [b for b in order if inst.may_follow(a, b)] for a in range(n)
+    }
+    best = 0.0
+
+    def dfs(a: int, used: frozenset, val: float) -> None:
+        nonlocal best
+        best = max(best, val)
+        for b in succ[a]:
+            if tgt[b] not in used:
+                dfs(b, used | {tgt[b]}, val + weight[b])
+
+    for a in range(n):
+        dfs(a, frozenset({tgt[a]}), weight[a])
+    return best
+
+
+@pytest.fixture(scope="module", params=sorted(TINY))
+def tiny(request):
+    inst = TINY[request.param]()
+    opt = {
+        kind: brute_force(inst, collect_weight(inst, kind))
+        for kind in ("nominal", "expected")
+    }
+    return inst, opt
+
+
+@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+@pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
+def test_matches_brute_force(tiny, formulation, objective):
+    inst, opt = tiny
+    res = solve(inst, solver="milp", formulation=formulation,
+                objective=objective, threads=1, gap=0.0)
+    want = opt["nominal" if objective == "nominal" else "expected"]
+    assert res.termination == Termination.OPTIMAL
+    assert res.status == SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(want, abs=1e-6)
+    assert res.bound == pytest.approx(want, abs=1e-5)
+    assert is_feasible(res.plan, inst)
+
+
+@pytest.mark.parametrize("frontend", ["pyomo", "cvxpy"])
+@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+def test_front_ends_agree(frontend, formulation):
+    inst = _tiny(8, 0)
+    ref = solve(inst, solver="milp", formulation="strong",
+                objective="expected", threads=1, gap=0.0)
+    res = solve(inst, solver="milp", formulation=formulation,
+                objective="expected", frontend=frontend, threads=1, gap=0.0)
+    assert res.objective == pytest.approx(ref.objective, abs=1e-6)
+    assert is_feasible(res.plan, inst)
+
+
+def test_milp_cvxpy_registered_name():
+    inst = _tiny(5, 1)
+    a = solve(inst, solver="milp-cvxpy", objective="nominal", threads=1)
+    b = solve(inst, solver="milp", objective="nominal", threads=1)
+    assert a.details["frontend"] == "cvxpy"
+    assert a.objective == pytest.approx(b.objective)
+
+
+def test_scenario_objective_equals_expected_on_medium_instance():
+    inst, _ = random_instance(40, horizon=3 * 3600.0, seed=3)
+    e = solve(inst, solver="milp", objective="expected", threads=1, gap=0.0)
+    s = solve(inst, solver="milp", objective="scenario", threads=1, gap=0.0)
+    assert s.objective == pytest.approx(e.objective, abs=1e-6)
+    assert s.objective == pytest.approx(s.score.planning_mean)
+
+
+def test_conflict_pairs_match_pairwise_check():
+    inst = _tiny(8, 1)
+    n = inst.num_collects
+    got = {tuple(sorted(map(int, p))) for p in conflict_pairs(inst)}
+    a, b = np.triu_indices(n, 1)
+    bad = ~inst.may_follow(a, b) & ~inst.may_follow(b, a)
+    bad &= inst.collects.target[a] != inst.collects.target[b]
+    want = set(zip(a[bad].tolist(), b[bad].tolist()))
+    assert got == want
+
+
+@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+def test_warm_start_vector_satisfies_model(formulation):
+    inst, _ = random_instance(60, horizon=4 * 3600.0, seed=2)
+    b = build(inst, formulation, "scenario")
+    v = b.warm_start(greedy_plan(inst))
+    assert v is not None
+    r = b.model.matrix() @ v
+    assert (r >= b.model.row_lower - 1e-9).all()
+    assert (r <= b.model.row_upper + 1e-9).all()
+    assert set(np.unique(v[: b.ls.size])) <= {0.0, 1.0}
+
+
+def test_initial_plan_is_a_floor():
+    inst, _ = random_instance(60, horizon=4 * 3600.0, seed=2)
+    init = greedy_plan(inst)
+    res = solve(inst, solver="milp", objective="nominal",
+                initial_plan=init, threads=1)
+    assert res.objective >= score(init, inst).nominal - 1e-9
+
+
+def test_time_limit_returns_plan_and_bound():
+    inst, _ = random_instance(300, horizon=6 * 3600.0, seed=0)
+    res = solve(inst, solver="milp", formulation="pairwise",
+                objective="expected", time_limit=1.0, threads=1)
+    assert res.status in (SolutionStatus.FEASIBLE, SolutionStatus.OPTIMAL)
+    assert is_feasible(res.plan, inst)
+    assert res.bound is not None
+    assert res.bound >= res.objective - 1e-6
+    if res.status == SolutionStatus.FEASIBLE:
+        assert res.termination == Termination.TIME_LIMIT
+    assert res.solver_version.startswith("HiGHS")
+
+
+@pytest.mark.parametrize("method", ["rolling", "lns"])
+def test_decomposition_feasible_with_valid_bound(method):
+    inst, _ = random_instance(50, horizon=4 * 3600.0, seed=4)
+    exact = solve(inst, solver="milp", objective="expected", threads=1,
+                  gap=0.0)
+    res = solve(inst, solver="milp", objective="expected", method=method,
+                block=1200.0, overlap=300.0, time_limit=8.0, threads=1)
+    assert is_feasible(res.plan, inst)
+    assert res.objective <= exact.objective + 1e-6
+    assert res.bound >= exact.objective - 1e-6
+    assert res.objective >= score(greedy_plan(inst), inst).expected - 1e-9
+
+
+def test_longest_path_and_lagrangian_bound():
+    inst = _tiny(6, 2)
+    w = collect_weight(inst, "nominal")
+    value, path = LongestPath(inst).solve(w)
+    assert value == pytest.approx(w[path].sum())
+    if path.size > 1:
+        assert inst.may_follow(path[:-1], path[1:]).all()
+    opt = brute_force(inst, w)
+    lag = lagrangian_bound(inst, w, iterations=30)
+    assert lag.bound >= opt - 1e-6
+    assert is_feasible(Plan(lag.plan), inst)
+
+
+def test_export_writes_readable_lp(tmp_path):
+    import highspy
+
+    inst = _tiny(5, 1)
+    out = tmp_path / "m.lp"
+    res = solve(inst, solver="milp", export=str(out), threads=1)
+    text = out.read_text()
+    assert text.lower().startswith(("\\", "max", "obj"))
+    assert "bin" in text.lower()
+    assert "x_0" in text and "one_per_target_0" in text
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(out))
+    h.run()
+    assert h.getInfo().objective_function_value == pytest.approx(
+        res.objective, abs=1e-6
+    )
+    assert res.details["export"] == str(out)
+
+
+def test_export_mps(tmp_path):
+    out = tmp_path / "m.mps"
+    solve(chain_instance(3), solver="milp", export=str(out))
+    assert "ROWS" in out.read_text()
+
+
+@pytest.mark.parametrize(
+    ("kw", "msg"),
+    [
+        ({"formulation": "clique"}, "formulation"),
+        ({"objective": "profit"}, "objective"),
+        ({"frontend": "gurobi"}, "frontend"),
+        ({"method": "magic"}, "method"),
+        ({"time_limit": -1}, "time limit"),
+        ({"block": 0}, "block"),
+        ({"export": "model.txt"}, ".lp or .mps"),
+        ({"method": "lns", "frontend": "pyomo"}, "needs frontend"),
+        ({"formulaton": "strong"}, "unknown option"),
+    ],
+)
+def test_bad_options(kw, msg):
+    with pytest.raises(SolverError, match=msg):
+        solve(chain_instance(3), solver="milp", **kw)
+
+
+def test_empty_bound_is_finite_for_no_collects():
+    res = solve(chain_instance(1), solver="milp", objective="nominal")
+    assert res.objective == 1.0
+    assert math.isfinite(res.bound)
