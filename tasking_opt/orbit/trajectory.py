@@ -138,7 +138,7 @@ class Trajectories:
         rotations, and the two results are blended linearly: what is left,
         precession, nutation and polar motion, changes almost linearly over
         a grid step (a one-sided estimate was 1.5e-9 rad off brahe at a
-        10 s grid; the blend is below 1e-11 rad).
+        10 s grid; the blend is within 4e-11 rad).
         """
         times = np.asarray(times, dtype=np.float64)
         i, s, h = self._locate(times)

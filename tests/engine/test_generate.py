@@ -127,14 +127,17 @@ def _matched_starts(ws, ref):
     return out
 
 
-def window_start_errors(sigma, horizon, num, targets=300):
+def window_start_errors(sigma, horizon, num, targets=300, degree=20):
     """Linear minus nonlinear window start times (s), matched windows of
-    ``num`` sampled trajectories, and the nonlinear start-time spread."""
+    ``num`` sampled trajectories, and the nonlinear start-time spread.
+    The nominal uses gravity ``degree``; the STM always 20x20."""
     from tasking_opt.generate import random_targets
 
     s = small(horizon=horizon, planning_scenarios=num,
               evaluation_scenarios=1,
-              uncertainty={"position_sigma": sigma, "sigma_split": "total"})
+              uncertainty={"position_sigma": sigma, "sigma_split": "total"},
+              force_model={"gravity_degree": degree, "gravity_order": degree,
+                           "stm_gravity_degree": 20})
     tg = random_targets(targets, 2)
     kw = dict(max_off_nadir=s.sensor.max_off_nadir, tol=0.01)
     nl = find_windows(trajectories(s, progress=False), tg.lat, tg.lon,
@@ -159,10 +162,13 @@ def test_linear_window_starts_agree_short():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sigma", [100.0, 1000.0, 5000.0])
-def test_linear_window_starts_24h_report(sigma):
-    err, spread = window_start_errors(sigma, 86400.0, 12, targets=600)
-    print(f"\nsigma {sigma:g} m, 24 h, 12 trajectories, {err.size} matched "
+@pytest.mark.parametrize(("sigma", "degree"), [
+    (100.0, 20), (1000.0, 20), (5000.0, 20), (1000.0, 120)])
+def test_linear_window_starts_24h_report(sigma, degree):
+    err, spread = window_start_errors(sigma, 86400.0, 12, targets=600,
+                                      degree=degree)
+    print(f"\nsigma {sigma:g} m, nominal {degree}x{degree}, STM 20x20, "
+          f"24 h, 12 trajectories, {err.size} matched "
           f"windows: |linear - nonlinear| start median "
           f"{np.median(np.abs(err)):.4f} s, 95 % "
           f"{np.quantile(np.abs(err), 0.95):.4f} s, max "
