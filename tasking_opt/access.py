@@ -444,8 +444,9 @@ def _windows_of_trajectory(
     # -- windows seen on the grid: runs of visible steps ----------------
     vkey, vj, vk = key[vis], j[vis], k[vis]
     breaks = vkey[1:] != vkey[:-1] + 1
-    first = np.concatenate([[True], breaks])
-    last = np.concatenate([breaks, [True]])
+    edge = np.ones(min(vkey.size, 1), dtype=bool)  # [] when nothing visible
+    first = np.concatenate([edge, breaks])
+    last = np.concatenate([breaks, edge])
     w_target = vj[first]
     k_open, k_close = vk[first], vk[last]
     clip_start = k_open == 0

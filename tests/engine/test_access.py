@@ -212,6 +212,11 @@ def test_one_window_set_per_trajectory():
 
 def test_no_targets_and_bad_arguments(six_hours):
     assert len(find_windows(six_hours, [], [], max_off_nadir=50.0)[0]) == 0
+    # a short arc passing 6.6 deg from a target: inside the prefilter cone
+    # (candidate pairs) but beyond the 6.4 deg visibility limit
+    arc = circular_orbit(550e3, 97.6, 60.0, 10.0)
+    ws = find_windows(arc, [0.0, 60.0], [6.6, 0.0], max_off_nadir=50.0)
+    assert len(ws[0]) == 0
     with pytest.raises(ValueError):
         find_windows(six_hours, [0.0], [0.0], max_off_nadir=0.0)
     with pytest.raises(ValueError):
