@@ -199,7 +199,7 @@ def visibility_cone(
     if not r_sat > r_target > 0:
         raise ValueError("need r_sat > r_target > 0")
     eta = math.radians(max_off_nadir)
-    elev = max(math.radians(min_elevation) - _MAX_VERTICAL_DEFLECTION, 0.0)
+    elev = math.radians(min_elevation) - _MAX_VERTICAL_DEFLECTION
     horizon = math.acos(r_target * math.cos(elev) / r_sat) - elev
     s = r_sat * math.sin(eta) / r_target
     if eta >= math.pi / 2 or s >= 1.0:

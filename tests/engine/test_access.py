@@ -102,7 +102,8 @@ def test_cone_bounds_every_visible_target():
     lat, lon = random_points(20000, 6)
     p = ground_points_ecef(lat, lon, rng.uniform(0.0, 3000.0, lat.size))
     up = geodetic_up(lat, lon)
-    for max_on, min_el in ((50.0, 0.0), (30.0, 0.0), (89.0, 5.0)):
+    limits = ((50.0, 0.0), (30.0, 0.0), (89.0, 5.0), (120.0, -5.0))
+    for max_on, min_el in limits:
         r_sat = 6378137.0 + rng.uniform(400e3, 800e3)
         sat = np.array([r_sat, 0.0, 0.0])
         vis = visibility_margin(sat, p, up, max_on, min_el) >= 0
