@@ -182,8 +182,12 @@ def test_cli_targets_file(tmp_path):
     csv = tmp_path / "t.csv"
     rows = [f"e{i:02d},0.0,{-180 + 9 * i},{1 + i % 2}" for i in range(40)]
     csv.write_text("id,lat,lon,reward\n" + "\n".join(rows) + "\n")
+    scen = tmp_path / "s.toml"
+    scen.write_text((DATA / "Ok.toml").read_text().replace(
+        "horizon = 3600.0", "horizon = 3600.0\nplanning_scenarios = 2\n"
+        "evaluation_scenarios = 2"))
     out = tmp_path / "x"
-    rc = main(["generate", str(DATA / "Ok.toml"), "--targets-file",
+    rc = main(["generate", str(scen), "--targets-file",
                str(csv), "--workers", "1", "-q", "-o", str(out)])
     assert rc == 0
     inst = read_instance(tmp_path / "x.npz")

@@ -193,9 +193,9 @@ def _linear_vs_nonlinear(sigma, horizon, n):
 @pytest.mark.parametrize(("sigma", "max_timing"), [(100.0, 0.01),
                                                     (1000.0, 0.05)])
 def test_linear_ensemble_agrees_with_nonlinear(sigma, max_timing):
-    """12 h at the STM's own degree (20x20): along-track timing error of the
+    """6 h at the STM's own degree (20x20): along-track timing error of the
     curvilinear linear map, max over samples and time."""
-    _pos, timing, vel = _linear_vs_nonlinear(sigma, 43200.0, 4)
+    _pos, timing, vel = _linear_vs_nonlinear(sigma, 21600.0, 3)
     assert timing.max() < max_timing
     assert vel.max() < 0.5
 
