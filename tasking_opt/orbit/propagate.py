@@ -47,7 +47,9 @@ def propagate_eci(
         Override the gravity degree (e.g. for a quick check).
     """
     bh = brahe()
-    states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    # a fresh aligned C copy: arrays deserialised by Dask may be misaligned,
+    # which brahe rejects
+    states = np.array(np.atleast_2d(states), dtype=np.float64, order="C")
     t = time_grid(scenario.horizon, scenario.grid_step)
     e0 = epoch_of(scenario.orbit.epoch)
     epochs = [e0 + float(x) for x in t]

@@ -208,3 +208,19 @@ def test_linear_ensemble_24h_report(sigma):
           f"{np.median(pos.max(1)):.1f}/{pos.max():.1f} m, timing err "
           f"median/max {np.median(timing.max(1)):.4f}/{timing.max():.4f} s")
     assert timing.max() < 0.01 * sigma
+
+
+@pytest.mark.slow
+def test_dask_scheduler_address_with_worker_processes():
+    """The CLI path: a scheduler address and separate worker processes."""
+    from distributed import LocalCluster
+
+    s = scenario(horizon=900.0)
+    x = sample_initial_states(s, 3, scenario_streams(0)[0])
+    local = propagate(s, x, workers=1, progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        remote = propagate(s, x, scheduler=cluster.scheduler_address,
+                           progress=False)
+    assert np.array_equal(local.r, remote.r)
+    assert np.array_equal(local.v, remote.v)
