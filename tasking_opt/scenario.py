@@ -363,6 +363,10 @@ def _epoch(w: _Where, v: Any, field: str) -> str:
     off = dt.utcoffset()
     if off is None or off.total_seconds() != 0:
         raise w.fail(field, f"{v!r} must be UTC (end it with Z)")
+    if dt.year < 1962:
+        # the EOP series embedded in brahe starts on 1962-01-01
+        raise w.fail(field, f"{v!r} is before 1962, the start of the "
+                     "embedded Earth orientation data")
     return dt.replace(tzinfo=None).isoformat() + "Z"
 
 

@@ -91,6 +91,7 @@ BAD = {
     "UnknownOrbitKey": "orbit.apogee: unknown setting",
     "EpochNotUtc": "orbit.epoch: .* must be UTC",
     "EpochMissing": "orbit.epoch: is missing",
+    "EpochBeforeEop": "orbit.epoch: .* before 1962",
     "NegativeSigma": r"uncertainty.position_sigma\[0\]: must be >= 0",
     "OffNadirNinety": "sensor.max_off_nadir: must be < 90",
     "CollectStepZero": "sensor.collect_step: must be > 0",
