@@ -156,6 +156,17 @@ def test_forward_search_plans_are_feasible(small: Instance,
     assert len(res.plan) > 0
 
 
+def test_breadth_prunes_below_the_root_only(small: Instance) -> None:
+    full = solve(small, "mdp", depth=3, horizon=90.0)
+    wide = solve(small, "mdp", depth=3, horizon=90.0, breadth=10_000)
+    assert wide.plan.collects.tolist() == full.plan.collects.tolist()
+    narrow = solve(small, "mdp", depth=3, horizon=90.0, breadth=2)
+    assert is_feasible(narrow.plan, small)
+    # depth 1 has no state below the root: breadth changes nothing
+    assert solve(small, "mdp", depth=1, breadth=1).plan.collects.tolist() \
+        == solve(small, "mdp", depth=1).plan.collects.tolist()
+
+
 def test_chain_takes_everything() -> None:
     res = solve(chain_instance(6), "mdp", depth=3, horizon=15.0)
     assert res.plan.collects.tolist() == list(range(6))
@@ -188,6 +199,7 @@ def test_mcts_plans_are_feasible(small: Instance, rollout: str) -> None:
         ("mdp", {"horizon": -1.0}, "horizon"),
         ("mdp", {"discount": 0.0}, "discount"),
         ("mdp", {"discount": 1.5}, "discount"),
+        ("mdp", {"breadth": -1}, "breadth"),
         ("mcts", {"iterations": 0}, "iterations"),
         ("mcts", {"exploration": -1.0}, "exploration"),
         ("mcts", {"rollout": "smart"}, "rollout"),

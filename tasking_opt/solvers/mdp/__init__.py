@@ -60,6 +60,9 @@ class MdpSolver:
         "depth": Option(int, 3, "search depth, 1..4",
                         check=lambda v: 1 <= v <= 4,
                         check_msg="must be between 1 and 4"),
+        "breadth": Option(int, 0, "actions kept per state below the root, "
+                          "largest p x reward first (0: all)",
+                          check=lambda v: v >= 0, check_msg="must be >= 0"),
         **_common_options(),
     }
 
@@ -71,7 +74,7 @@ class MdpSolver:
         o = params.options
         model = ActionModel(instance, o["horizon"])
         fs = ForwardSearch(model, o["depth"], o["discount"],
-                           o["semi_markov"])
+                           o["semi_markov"], o["breadth"])
         plan, finished = fs.plan(timer)
         return make_result(
             self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),

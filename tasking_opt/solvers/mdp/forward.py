@@ -48,6 +48,11 @@ class ForwardSearch:
         ``gamma`` in (0, 1]: per decision, or per second if semi-Markov.
     semi_markov
         Discount by elapsed time, ``gamma ** dt``.
+    breadth
+        If > 0, states below the root keep only their ``breadth`` actions
+        of largest p x reward (ties: earliest). The root always keeps all.
+        The paper's code had a breadth cap too, but took the first actions
+        in time order; on dense days this is what keeps depth 3 fast.
     """
 
     def __init__(
@@ -56,8 +61,10 @@ class ForwardSearch:
         depth: int,
         discount: float,
         semi_markov: bool,
+        breadth: int = 0,
     ) -> None:
         inst = model.instance
+        self.breadth = int(breadth)
         self.model = model
         self.depth = int(depth)
         self.discount = float(discount)
@@ -121,6 +128,21 @@ class ForwardSearch:
                                     return_inverse=True)
         return coll[first], rows[first], kinv[:m], kinv[m:]
 
+    def _top(
+        self, st: NDArray[np.int64], act: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The ``breadth`` best actions (p x reward, then earliest) of each
+        state; the result stays grouped by state."""
+        if act.size == 0:
+            return st, act
+        order = np.lexsort((self.model.start[act], -self.pv[act], st))
+        st, act = st[order], act[order]
+        first = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
+        rank = np.arange(st.size) - np.repeat(first, np.diff(
+            np.r_[first, st.size]))
+        keep = rank < self.breadth
+        return st[keep], act[keep]
+
     def _gain(self, st_time: NDArray, act: NDArray) -> NDArray:
         if not self.semi_markov:
             return np.full(act.size, self.discount)
@@ -158,6 +180,8 @@ class ForwardSearch:
             if ce.shape[1]:
                 keep &= ~(ce[st] == self.target[act][:, None]).any(axis=1)
             st, act = st[keep], act[keep]
+            if self.breadth:
+                st, act = self._top(st, act)
             e_rows = ce[st]
             st_time = self.model.end[cb][st]
         # back up from the deepest level
