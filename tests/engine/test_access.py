@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import tasking_opt.access
 from tasking_opt.access import (
@@ -280,3 +282,29 @@ def test_matches_brahe_location_accesses():
     np.testing.assert_array_equal(ot, bt[order])
     np.testing.assert_allclose(os_, bs[order], atol=0.01)
     np.testing.assert_allclose(oe_, be[order], atol=0.01)
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    max_on=st.floats(15.0, 65.0),
+    step=st.sampled_from([20.0, 45.0, 90.0]),
+    seed=st.integers(0, 2**16),
+)
+def test_coarse_grid_finds_the_fine_grid_windows(max_on, step, seed):
+    """Property: whatever the off-nadir limit and grid step, a coarse grid
+    gives the windows of a 1 s grid (edges to the interpolation error)."""
+    lat, lon = random_points(300, seed)
+    kw = dict(max_off_nadir=max_on, tol=1e-3)
+    fine = find_windows(
+        circular_orbit(550e3, 97.6, 7200.0, 1.0), lat, lon, **kw
+    )[0]
+    coarse = find_windows(
+        circular_orbit(550e3, 97.6, 7200.0, step), lat, lon, **kw
+    )[0]
+    # a window shorter than the interpolation error may legitimately vanish
+    assume((fine.duration > 0.5).all())
+    ft, fs, fe = by_target(fine)
+    ct, cs, ce = by_target(coarse)
+    np.testing.assert_array_equal(ct, ft)
+    np.testing.assert_allclose(cs, fs, atol=0.02)
+    np.testing.assert_allclose(ce, fe, atol=0.02)
