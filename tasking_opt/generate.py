@@ -39,7 +39,14 @@ from .orbit.propagate import propagate, propagate_eci, to_trajectories
 from .orbit.trajectory import Trajectories
 from .scenario import Scenario
 
-__all__ = ["generate", "instance_name", "load_targets", "random_targets"]
+__all__ = [
+    "generate",
+    "instance_from_trajectories",
+    "instance_name",
+    "load_targets",
+    "random_targets",
+    "trajectories",
+]
 
 log = logging.getLogger("tasking_opt")
 
@@ -140,6 +147,81 @@ def trajectories(
                         np.concatenate([nom.v, ens.v]), rot, nom.epoch)
 
 
+def instance_from_trajectories(
+    scenario: Scenario,
+    traj: Trajectories,
+    targets: Targets,
+    *,
+    linear: bool = False,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> tuple[Instance, EvaluationSet]:
+    """Windows, collects and feasibility of ``targets`` in ``traj``.
+
+    One propagation serves several target sets (e.g. the paper's 600 and
+    1200 targets of one uncertainty case).
+
+    Parameters
+    ----------
+    scenario
+        The scenario that made ``traj`` (sensor, K, M, seed, metadata).
+    traj
+        Nominal, K planning and M evaluation trajectories, in that order
+        (:func:`trajectories`).
+    targets
+        The targets.
+    linear
+        Whether ``traj`` came from the linearised ensemble (metadata only).
+    progress, timings
+        As for :func:`generate`.
+    """
+    k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
+    if traj.num_trajectories != 1 + k + m:
+        raise ValueError(f"expected 1 + {k} + {m} trajectories, got "
+                         f"{traj.num_trajectories}")
+    sensor = scenario.sensor
+    with _stage(timings, "access"):
+        window_sets = find_windows(
+            traj, targets.lat, targets.lon, targets.alt,
+            max_off_nadir=sensor.max_off_nadir,
+            min_elevation=sensor.min_elevation, tol=EDGE_TOLERANCE,
+            progress=progress,
+        )
+    with _stage(timings, "collects"):
+        windows = window_sets[0].to_windows()
+        collects = make_collects(
+            windows, traj, targets.lat, targets.lon, targets.alt,
+            duration=sensor.collect_duration, step=sensor.collect_step,
+        )
+        slew = SlewModel(sensor.slew_rate, sensor.settle_time)
+        trans, dropped = build_transitions(
+            collects.window, collects.start, collects.end,
+            collects.los_start, collects.los_end, slew, len(windows),
+        )
+        if dropped:
+            log.warning("agility: %d physically possible transitions "
+                        "dropped (slew rate below the line-of-sight rate)",
+                        dropped)
+        feas = feasibility(collects, window_sets[1:])
+    settings = scenario.to_dict()
+    settings["ensemble"] = "linear" if linear else "nonlinear"
+    settings["num_targets"] = len(targets)
+    settings["dropped_transitions"] = int(dropped)
+    meta = Metadata(
+        name=instance_name(scenario, len(targets)),
+        epoch=scenario.orbit.epoch,
+        horizon=float(scenario.horizon),
+        seed=int(scenario.seed),
+        generator={"package": "tasking_opt", "version": __version__,
+                   "module": "tasking_opt.generate"},
+        scenario=settings,
+    )
+    inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
+                    meta)
+    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
+    return inst, ev
+
+
 def generate(
     scenario: Scenario,
     *,
@@ -186,7 +268,6 @@ def generate(
     >>> inst.num_scenarios, ev.num_scenarios
     (2, 2)
     """
-    k = scenario.planning_scenarios
     _, _, target_ss = scenario_streams(scenario.seed)
     with _stage(timings, "targets"):
         tg = load_targets(scenario, target_ss) if targets is None \
@@ -194,43 +275,5 @@ def generate(
     with _stage(timings, "propagation"):
         traj = trajectories(scenario, linear=linear, scheduler=scheduler,
                             workers=workers, progress=progress)
-    sensor = scenario.sensor
-    with _stage(timings, "access"):
-        window_sets = find_windows(
-            traj, tg.lat, tg.lon, tg.alt,
-            max_off_nadir=sensor.max_off_nadir,
-            min_elevation=sensor.min_elevation, tol=EDGE_TOLERANCE,
-            progress=progress,
-        )
-    with _stage(timings, "collects"):
-        windows = window_sets[0].to_windows()
-        collects = make_collects(
-            windows, traj, tg.lat, tg.lon, tg.alt,
-            duration=sensor.collect_duration, step=sensor.collect_step,
-        )
-        slew = SlewModel(sensor.slew_rate, sensor.settle_time)
-        trans, dropped = build_transitions(
-            collects.window, collects.start, collects.end,
-            collects.los_start, collects.los_end, slew, len(windows),
-        )
-        if dropped:
-            log.warning("agility: %d physically possible transitions "
-                        "dropped (slew rate below the line-of-sight rate)",
-                        dropped)
-        feas = feasibility(collects, window_sets[1:])
-    settings = scenario.to_dict()
-    settings["ensemble"] = "linear" if linear else "nonlinear"
-    settings["num_targets"] = len(tg)
-    settings["dropped_transitions"] = int(dropped)
-    meta = Metadata(
-        name=instance_name(scenario, len(tg)),
-        epoch=scenario.orbit.epoch,
-        horizon=float(scenario.horizon),
-        seed=int(scenario.seed),
-        generator={"package": "tasking_opt", "version": __version__,
-                   "module": "tasking_opt.generate"},
-        scenario=settings,
-    )
-    inst = Instance(tg, windows, collects, slew, trans, feas[:, :k], meta)
-    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
-    return inst, ev
+    return instance_from_trajectories(scenario, traj, tg, linear=linear,
+                                      progress=progress, timings=timings)

@@ -10,7 +10,11 @@ import pytest
 from tasking_opt.access import find_windows
 from tasking_opt.cli import main
 from tasking_opt.collects import feasibility
-from tasking_opt.generate import generate, trajectories
+from tasking_opt.generate import (
+    generate,
+    instance_from_trajectories,
+    trajectories,
+)
 from tasking_opt.io import read_evaluation, read_instance, write
 from tasking_opt.scenario import default_scenario_path, load_scenario
 
@@ -57,6 +61,9 @@ def test_instance_is_consistent_with_its_trajectories(made):
                       inst.targets.alt, max_off_nadir=s.sensor.max_off_nadir,
                       tol=0.01)
     feas = feasibility(inst.collects, ws)
+    again, ev_again = instance_from_trajectories(s, traj, inst.targets,
+                                                 progress=False)
+    assert again == inst and ev_again == ev
     assert feas[:, 0].all()  # nominal
     assert np.array_equal(feas[:, 1:4], inst.feasible)
     assert np.array_equal(feas[:, 4:], ev.feasible)
