@@ -128,7 +128,8 @@ def table(rows: list[dict], targets: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--targets", type=int, nargs="+", default=[1200])
+    ap.add_argument("--targets", type=int, nargs="*", default=[1200],
+                    help="synthetic day sizes (none: only --instance)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--configs", nargs="+", default=DEFAULT,
                     choices=sorted(CONFIGS))

@@ -93,8 +93,8 @@ class GraphSolver:
                        "max (each target's best collect weight) | zero",
                        choices=("max", "zero")),
         "warm": Option(str, "auto", "Lagrangian: first plan, paper | "
-                       "greedy | none | auto (paper if it fits in "
-                       "max_memory, else greedy)",
+                       "greedy | none | auto (the better of paper, if it "
+                       "fits in max_memory, and greedy)",
                        choices=("auto", "paper", "greedy", "none")),
         "patience": Option(int, 3, "Lagrangian: iterations without a "
                            "better bound before theta is halved",
@@ -177,16 +177,21 @@ def _warm_plan(
             params.initial_plan, instance):
         plans.append(params.initial_plan.collects)
     warm = o["warm"]
+    use = {"paper", "greedy"} if warm == "auto" else {warm} - {"none"}
     if warm == "auto":
         nt, n = instance.num_targets, instance.num_collects
-        fits = n * ((nt + 7) // 8) + n * nt <= o["max_memory"]
-        warm = "paper" if fits else "greedy"
-    if warm == "paper":
-        plans.append(np.asarray(
-            paper_longest_path(instance, w, o["max_memory"])[1], np.int64))
-    elif warm == "greedy":
-        plans.append(greedy_plan(instance, "probability").collects)
-    details["warm"] = warm
+        if n * ((nt + 7) // 8) + n * nt > o["max_memory"]:
+            use.discard("paper")
+    named = []
+    if "paper" in use:
+        named.append(("paper", np.asarray(
+            paper_longest_path(instance, w, o["max_memory"])[1], np.int64)))
+    if "greedy" in use:
+        named.append(("greedy", greedy_plan(instance, "probability").collects))
+    plans += [p for _, p in named]
     if not plans:
+        details["warm"] = "none"
         return None
-    return max(plans, key=lambda p: float(w[p].sum()))
+    best = max(plans, key=lambda p: float(w[p].sum()))
+    details["warm"] = next((k for k, p in named if p is best), "initial_plan")
+    return best
