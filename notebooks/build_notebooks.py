@@ -160,6 +160,79 @@ from IPython.display import Image
 Image(plots.realised_distributions(data, OUT / "distributions.png"))'''),
 ]
 
+UNCERTAINTY = [
+    new_markdown_cell(
+        "# Orbit uncertainty and imaging windows\n\n"
+        "How an initial-state error moves imaging windows: sampled "
+        "trajectories around the nominal orbit (the linearised STM "
+        "ensemble here, checked against full propagation in the tests), "
+        "every target's windows in each, and the spread of window start "
+        "times vs time since epoch -- the paper's Figures 1 and 2."),
+    new_code_cell(SETUP),
+    new_code_cell('''\\
+import numpy as np
+
+from tasking_opt.reproduce import paper_scenario_path
+from tasking_opt.scenario import load_scenario
+
+overrides = {"horizon": (6 if SMALL else 24) * 3600.0}
+if SMALL:
+    # the Table 1 terms at a lower gravity degree, for speed
+    overrides["force_model"] = {
+        "gravity_degree": 20, "gravity_order": 20, "drag": True, "srp": True,
+        "sun": True, "moon": True, "relativity": True, "integrator": "rk4",
+        "step": 10.0, "stm_gravity_degree": 8}
+scenario = load_scenario(paper_scenario_path(), case="sigma-1000m", **overrides)
+print(scenario.uncertainty)'''),
+    new_markdown_cell(
+        "## Sampled trajectories\n\nThe along-track error grows with "
+        "time: the sampled positions spread out along the orbit."),
+    new_code_cell('''\\
+from tasking_opt.generate import trajectories
+
+sc = scenario.replace(planning_scenarios=5, evaluation_scenarios=10 if SMALL else 50)
+traj = trajectories(sc, linear=True, progress=False)
+dist = np.linalg.norm(traj.r[1:] - traj.r[0], axis=-1)  # (S, T) m
+for h in (1, 3, 6, 12, 24):
+    i = np.searchsorted(traj.t, h * 3600.0)
+    if i < traj.t.size:
+        print(f"{h:>2} h: position offset median {np.median(dist[:, i]) / 1e3:8.2f} km, "
+              f"max {dist[:, i].max() / 1e3:8.2f} km")'''),
+    new_markdown_cell("## Windows of one target in each trajectory"),
+    new_code_cell('''\\
+from tasking_opt.access import find_windows
+from tasking_opt.targets import random_subset, wrs2_targets
+
+targets = random_subset(wrs2_targets(), 60 if SMALL else 600, seed=0)
+ws = find_windows(traj, targets.lat, targets.lon, targets.alt,
+                  max_off_nadir=sc.sensor.max_off_nadir, min_elevation=sc.sensor.min_elevation)
+nominal = ws[0]
+whole = np.flatnonzero(~nominal.clipped_start & ~nominal.clipped_end)
+last = int(whole[np.argmax(nominal.start[whole])])  # the latest whole window
+t = int(nominal.target[last])
+print(f"target {targets.id[t]}: nominal window {nominal.start[last]:.1f} .. {nominal.end[last]:.1f} s")
+for k, w in enumerate(ws[1:6], 1):
+    sel = (w.target == t) & (np.abs(w.start - nominal.start[last]) < 600)
+    print(f"  trajectory {k}: " + ", ".join(f"{a:.1f} .. {b:.1f}" for a, b in zip(w.start[sel], w.end[sel])))'''),
+    new_markdown_cell(
+        "## Figures 1 and 2\n\nThe sd of window start times across "
+        "sampled trajectories, binned by hours since epoch, for three of "
+        "the paper's six cases (hollow markers: the paper's values after "
+        "24 h)."),
+    new_code_cell('''\\
+from IPython.display import Image, display
+
+from tasking_opt.uncertainty import spread_study, write_study
+
+cases = ["sigma-100m", "sigma-1000m", "sigma-5000m"]
+results = spread_study(paper_scenario_path(), cases=cases, targets=60 if SMALL else 600,
+                       samples=20 if SMALL else 100, overrides=overrides, progress=False)
+files = write_study(results, OUT, horizon=overrides["horizon"])
+for f in files:
+    if f.suffix == ".png":
+        display(Image(f))'''),
+]
+
 
 def write(name: str, cells: list) -> None:
     nb = new_notebook(cells=cells)
@@ -170,4 +243,5 @@ def write(name: str, cells: list) -> None:
 
 if __name__ == "__main__":
     write("01_quickstart", QUICKSTART)
+    write("02_orbit_uncertainty", UNCERTAINTY)
     write("03_solver_comparison", COMPARISON)

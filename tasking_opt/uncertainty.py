@@ -245,6 +245,7 @@ def spread_study(
     workers: int | None = None,
     progress: bool = True,
     max_shift: float = MAX_SHIFT,
+    overrides: dict[str, object] | None = None,
 ) -> list[CaseSpread]:
     """Window start-time spread for each uncertainty case of a scenario.
 
@@ -272,6 +273,10 @@ def spread_study(
         Progress bars on stderr.
     max_shift
         See :func:`match_start_times`.
+    overrides
+        Scenario settings to replace (see
+        :func:`~tasking_opt.scenario.load_scenario`), e.g. a shorter
+        horizon or a lower gravity degree for a quick look.
 
     Returns
     -------
@@ -289,7 +294,7 @@ def spread_study(
     from .orbit.linear import linear_ensemble
     from .orbit.propagate import propagate, propagate_eci, to_trajectories
 
-    over: dict[str, object] = {}
+    over: dict[str, object] = dict(overrides or {})
     if seed is not None:
         over["seed"] = seed
     base = load_scenario(scenario_path, **over)
