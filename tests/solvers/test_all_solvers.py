@@ -67,8 +67,18 @@ def pytest_generate_tests(metafunc):
         )
 
 
+_BEST: dict[tuple[str, str], float] = {}
+
+
 def brute_force_optimum(inst, kind: str) -> float:
     """Best objective over every feasible plan (DFS over successors)."""
+    key = (inst.fingerprint, kind)
+    if key not in _BEST:
+        _BEST[key] = _brute_force(inst, kind)
+    return _BEST[key]
+
+
+def _brute_force(inst, kind: str) -> float:
     c = inst.collects
     best = 0.0
     from tasking_opt.plan import Plan
