@@ -74,14 +74,35 @@ class ForwardSearch:
         self.target = model.target
         self.nt1 = inst.num_targets + 1
         self.nodes = 0  # tree states evaluated, for the details
+        self._value_cache: dict[int, NDArray[np.int64]] = {}
 
     # -- one level ----------------------------------------------------------
+    def _by_value(self, b: int) -> NDArray[np.int64]:
+        """Candidates of ``b`` by decreasing p x reward (then earliest)."""
+        hit = self._value_cache.get(b)
+        if hit is None:
+            c = self.model.candidates(b)
+            hit = c[np.lexsort((self.model.start[c], -self.pv[c]))]
+            self._value_cache[b] = hit
+        return hit
+
     def _gather(
-        self, sb: NDArray[np.int64]
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Candidates of each state's collect: (state of element, action)."""
+        self, sb: NDArray[np.int64], limit: int = 0
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+        """Candidates of each state's collect: (state of element, action).
+
+        ``limit = 0``: all candidates, in time order. ``limit > 0``: only
+        the first ``limit`` by value; the third array flags the states
+        whose list was cut.
+        """
         ub, inv = np.unique(sb, return_inverse=True)
-        lists = [self.model.candidates(int(b)) for b in ub]
+        if limit:
+            full = [self._by_value(int(b)) for b in ub]
+            lists = [x[:limit] for x in full]
+            cut = np.array([x.size > limit for x in full], dtype=bool)[inv]
+        else:
+            lists = [self.model.candidates(int(b)) for b in ub]
+            cut = np.zeros(sb.size, dtype=bool)
         lens = np.array([x.size for x in lists], dtype=np.int64)
         flat = (np.concatenate(lists) if lists
                 else np.zeros(0, dtype=np.int64))
@@ -89,7 +110,46 @@ class ForwardSearch:
         per = lens[inv]
         st = np.repeat(np.arange(sb.size), per)
         pos = np.arange(st.size) - np.repeat(np.cumsum(per) - per, per)
-        return st, flat[offs[inv][st] + pos]
+        return st, flat[offs[inv][st] + pos], cut
+
+    def _valid(self, st: NDArray[np.int64], act: NDArray[np.int64],
+               ce: NDArray[np.int64], taken: NDArray[np.bool_]) -> NDArray:
+        keep = ~taken[self.target[act]]
+        if ce.shape[1]:
+            keep &= ~(ce[st] == self.target[act][:, None]).any(axis=1)
+        return keep
+
+    def _expand(
+        self, cb: NDArray[np.int64], ce: NDArray[np.int64],
+        taken: NDArray[np.bool_], need: int,
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The actions of states (cb, ce), masked by C and E.
+
+        ``need = 0``: all of them. ``need > 0``: at least the ``need`` best
+        by p x reward, which is all a leaf (its value is the best p x
+        reward) or a breadth-limited state uses. Those come from the head
+        of the value-sorted list; the few states where masking leaves too
+        few are redone with their whole list, so the result is exact.
+        """
+        if need == 0:
+            st, act, _ = self._gather(cb)
+            keep = self._valid(st, act, ce, taken)
+            return st[keep], act[keep]
+        st, act, cut = self._gather(cb, max(2 * need, 8))
+        keep = self._valid(st, act, ce, taken)
+        st, act = st[keep], act[keep]
+        short = cut & (np.bincount(st, minlength=cb.size) < need)
+        redo = np.flatnonzero(short)
+        if redo.size:
+            st2, act2, _ = self._gather(cb[redo], 1 << 62)
+            st2 = redo[st2]
+            keep2 = self._valid(st2, act2, ce, taken)
+            drop = short[st]
+            st = np.concatenate([st[~drop], st2[keep2]])
+            act = np.concatenate([act[~drop], act2[keep2]])
+            order = np.argsort(st, kind="stable")
+            st, act = st[order], act[order]
+        return st, act
 
     def _children(
         self, act: NDArray[np.int64], e_rows: NDArray[np.int64]
@@ -174,13 +234,11 @@ class ForwardSearch:
             levels.append((st, act, fi, si, st_time, n_states))
             n_states = cb.size
             self.nodes += n_states
-            # expand the children: their candidates, masked by C and E
-            st, act = self._gather(cb)
-            keep = ~taken[self.target[act]]
-            if ce.shape[1]:
-                keep &= ~(ce[st] == self.target[act][:, None]).any(axis=1)
-            st, act = st[keep], act[keep]
-            if self.breadth:
+            # expand the children: their candidates, masked by C and E;
+            # a leaf needs only its best action
+            need = 1 if k + 1 == d - 1 else self.breadth
+            st, act = self._expand(cb, ce, taken, need)
+            if self.breadth and need > 1:
                 st, act = self._top(st, act)
             e_rows = ce[st]
             st_time = self.model.end[cb][st]
@@ -224,7 +282,11 @@ class ForwardSearch:
             last = a
             steps += 1
             if steps % 256 == 0:
-                self.model.forget_before(float(self.model.start[a]))
+                t = float(self.model.start[a])
+                self.model.forget_before(t)
+                for k in [k for k in self._value_cache
+                          if k >= 0 and self.model.start[k] < t]:
+                    del self._value_cache[k]
 
 
 def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:
