@@ -42,6 +42,7 @@ CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
     "mdp-depth2": ("mdp", {"depth": 2}),
     "mdp-depth3": ("mdp", {"depth": 3}),
     "mdp-depth4": ("mdp", {"depth": 4}),
+    "mdp-depth3-b8": ("mdp", {"depth": 3, "breadth": 8}),
     "mdp-semi-markov": ("mdp", {"depth": 3, "semi_markov": True,
                                 "discount": 0.995}),
     "mcts": ("mcts", {"iterations": 64}),

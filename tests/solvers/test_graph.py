@@ -173,6 +173,32 @@ def test_paper_method_takes_each_target_once(seed: int) -> None:
     assert val <= brute_force(inst, w) + 1e-9
 
 
+def paper_rule(instance: Instance, w: np.ndarray) -> float:
+    """The paper's label DP over every pair, as SatelliteTasking.jl does."""
+    c = instance.collects
+    n = instance.num_collects
+    val = np.zeros(n)
+    seen: list[set[int]] = [set() for _ in range(n)]
+    for j in np.argsort(c.start, kind="stable").tolist():
+        best, arg = 0.0, -1
+        for i in range(n):
+            if (c.end[i] <= c.start[j] and instance.may_follow(i, j)
+                    and int(c.target[j]) not in seen[i] and val[i] > best):
+                best, arg = val[i], i
+        val[j] = w[j] + best
+        seen[j] = (seen[arg] if arg >= 0 else set()) | {int(c.target[j])}
+    return float(val.max())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_paper_method_equals_the_pairwise_rule(seed: int) -> None:
+    inst, _ = random_instance(12, horizon=1800.0, seed=seed)
+    # continuous weights: no ties, so both must pick the same labels
+    w = np.random.default_rng(seed).uniform(0.5, 1.5, inst.num_collects)
+    assert paper_longest_path(inst, w)[0] == pytest.approx(
+        paper_rule(inst, w))
+
+
 def test_networkx_backend_matches_numpy() -> None:
     # equal longest paths may differ on ties, and so may the multipliers
     # after one step: compare the first bound
