@@ -89,6 +89,14 @@ def q_value(inst: Instance, last: int, a: int, taken: np.ndarray,
     return p * r + g * (p * u(won) + (1 - p) * u(taken))
 
 
+@pytest.fixture(scope="module")
+def revisits() -> Instance:
+    """3 targets with several passes in 10 min: a target collected inside
+    the search tree comes back within the look-ahead."""
+    return random_instance(3, horizon=600.0, seed=5, windows_per_target=4.0,
+                           window_duration=(12.0, 30.0))[0]
+
+
 # -- action generation -------------------------------------------------------
 
 @pytest.mark.parametrize("horizon", [0.0, 45.0, 200.0, 400.0])
@@ -123,15 +131,21 @@ def test_depth_one_is_the_greedy_rule(small: Instance,
     assert res.plan.collects.tolist() == greedy_rule(small, horizon)
 
 
-@pytest.mark.parametrize("depth", [2, 3])
+@pytest.mark.parametrize("case", ["tiny", "revisits"])
+@pytest.mark.parametrize("depth", [2, 3, 4])
 @pytest.mark.parametrize("semi", [False, True])
-def test_vectorised_search_equals_the_recursion(tiny: Instance, depth: int,
-                                                semi: bool) -> None:
-    h, gamma = 60.0, (0.99 if semi else 0.9)
+def test_vectorised_search_equals_the_recursion(
+        request: pytest.FixtureRequest, case: str, depth: int,
+        semi: bool) -> None:
+    tiny = request.getfixturevalue(case)
+    # a long look-ahead on `revisits` lets a target taken inside the tree
+    # come back deeper down (an earlier state merging got this wrong)
+    h = {"tiny": 60.0, "revisits": 200.0}[case]
+    gamma = 0.99 if semi else 0.9
     am = ActionModel(tiny, h)
     fs = ForwardSearch(am, depth, gamma, semi)
     rng = np.random.default_rng(1)
-    for _ in range(12):
+    for _ in range(20):
         taken = rng.random(tiny.num_targets) < 0.3
         last = int(rng.integers(-1, tiny.num_collects))
         root = am.root_actions(last, taken)

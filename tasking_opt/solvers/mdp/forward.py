@@ -20,8 +20,9 @@ as if it succeeded, as the paper's planner did. Depth 1 is the greedy rule
 Instead of a recursion per state, each level of the search tree is one set
 of numpy arrays. A state below the root is ``(collect, E)`` with ``E`` the
 targets collected inside the tree (at most ``d - 1``); targets of ``E``
-that are not among the collect's action candidates cannot change its value
-and are dropped, and equal states are merged, which keeps the levels small.
+with no collect starting within the state's remaining look-ahead cannot
+change its value and are dropped, and equal states are merged, which keeps
+the levels small.
 """
 
 from __future__ import annotations
@@ -75,6 +76,13 @@ class ForwardSearch:
         self.nt1 = inst.num_targets + 1
         self.nodes = 0  # tree states evaluated, for the details
         self._value_cache: dict[int, NDArray[np.int64]] = {}
+        # collects keyed by (target, start), for "does target e have a
+        # collect starting in [t, t + span]" as one searchsorted
+        c = inst.collects
+        self.max_duration = float(c.duration.max()) if len(c) else 0.0
+        self.tspan = float(c.end.max() if len(c) else 0.0) + depth * (
+            model.horizon + self.max_duration) + 1.0
+        self.tkeys = np.sort(self.target * self.tspan + c.start)
 
     # -- one level ----------------------------------------------------------
     def _by_value(self, b: int) -> NDArray[np.int64]:
@@ -152,7 +160,8 @@ class ForwardSearch:
         return st, act
 
     def _children(
-        self, act: NDArray[np.int64], e_rows: NDArray[np.int64]
+        self, act: NDArray[np.int64], e_rows: NDArray[np.int64],
+        remaining: int,
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
                NDArray[np.int64]]:
         """Merged child states of (element action, E + optional t_a).
@@ -166,19 +175,15 @@ class ForwardSearch:
         succ = np.concatenate([e_rows, t_a[:, None]], axis=1)
         rows = np.concatenate([fail, succ])
         coll = np.concatenate([act, act])
-        # drop E targets that are not among the collect's candidates
-        ub, inv = np.unique(coll, return_inverse=True)
-        lists = [self.model.candidates(int(b)) for b in ub]
-        keys = np.unique(np.concatenate(
-            [np.zeros(0, np.int64)] + [
-                k * self.nt1 + self.target[x] for k, x in enumerate(lists)
-            ]))
-        if keys.size:
-            q = inv[:, None] * self.nt1 + rows
-            pos = np.minimum(np.searchsorted(keys, q), keys.size - 1)
-            relevant = (rows >= 0) & (keys[pos] == q)
-        else:
-            relevant = np.zeros(rows.shape, dtype=bool)
+        # drop E targets that cannot appear in the subtree below the child:
+        # no collect of them starts within `remaining` steps of it (each
+        # step starts at most h after the previous collect ends)
+        span = remaining * (self.model.horizon + self.max_duration)
+        e = np.maximum(rows, 0)
+        t0 = e * self.tspan + self.model.end[coll][:, None]
+        pos = np.searchsorted(self.tkeys, t0, side="left")
+        hit = self.tkeys[np.minimum(pos, self.tkeys.size - 1)]
+        relevant = (rows >= 0) & (pos < self.tkeys.size) & (hit <= t0 + span)
         rows = np.where(relevant, rows, -1)
         rows = -np.sort(-rows, axis=1)  # set order, padding last
         key = coll.copy()
@@ -230,7 +235,7 @@ class ForwardSearch:
             if k == d - 1:
                 levels.append((st, act, None, None, st_time, n_states))
                 break
-            cb, ce, fi, si = self._children(act, e_rows)
+            cb, ce, fi, si = self._children(act, e_rows, d - k - 1)
             levels.append((st, act, fi, si, st_time, n_states))
             n_states = cb.size
             self.nodes += n_states
