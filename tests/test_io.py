@@ -137,3 +137,12 @@ def test_evaluation_for_wrong_instance(random8, chain3):
     _, ev = random8
     with pytest.raises(InvalidInstanceError, match="another instance"):
         ev.check_matches(chain3)
+
+
+def test_written_file_has_normal_permissions(tmp_path: Path, chain3):
+    old = os.umask(0o022)
+    try:
+        path = io.write(chain3, tmp_path / "x.npz")
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
