@@ -275,10 +275,12 @@ def _figures(out: Path, study: Study, rows: list[dict[str, str]],
         inst = read_instance(path)
         ev = read_evaluation(path.with_name(path.stem + ".eval.npz"))
         panel = data.setdefault(f"{label}, {_sigma(case)} m", {})
-        for r in rows:
-            if r["instance"] == path.stem and r["plan"]:
-                plan = read_plan(r["plan"])
-                panel[r["label"]] = realised_rewards(plan, inst, ev.feasible)
+        mine = {r["label"]: r for r in rows
+                if r["instance"] == path.stem and r["plan"]}
+        for s in study.solvers:  # the same box order in every panel
+            if s.label in mine:
+                plan = read_plan(mine[s.label]["plan"])
+                panel[s.label] = realised_rewards(plan, inst, ev.feasible)
     figs.append(plots.realised_distributions(
         data, out / "figures" / "realised_reward.png"))
     # a plan timeline and a target map for the paper's main case

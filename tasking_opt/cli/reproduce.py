@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         study = replace(study, time_limit=args.time_limit)
     info = run_study(args.output, study, seed=args.seed,
                      workers=args.workers, progress=not args.no_progress)
-    for n, path in info["tables"].items():
+    for path in info["tables"].values():
         print(f"\n{Path(path).read_text()}")
     print("figures:")
     for f in info["figures"]:
