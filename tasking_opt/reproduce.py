@@ -61,10 +61,12 @@ class SolverSetting:
 
 #: The paper's planners as it ran them, then ours.
 SOLVERS: tuple[SolverSetting, ...] = (
+    # the paper's graph and MILP plan on the nominal reward (SatelliteTasking
+    # .jl: edge weights and objective are the reward); only its MDP uses p
     SolverSetting("graph (paper)", "graph",
-                  {"method": "paper", "weights": "expected"}, "graph"),
+                  {"method": "paper", "weights": "nominal"}, "graph"),
     SolverSetting("milp pairwise (paper)", "milp",
-                  {"formulation": "pairwise", "objective": "expected"},
+                  {"formulation": "pairwise", "objective": "nominal"},
                   "milp"),
     SolverSetting("mdp forward search d=3 (paper)", "mdp", {"depth": 3},
                   "mdp"),
