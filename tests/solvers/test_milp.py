@@ -236,3 +236,32 @@ def test_empty_bound_is_finite_for_no_collects():
     res = solve(chain_instance(1), solver="milp", objective="nominal")
     assert res.objective == 1.0
     assert math.isfinite(res.bound)
+
+
+@pytest.mark.parametrize(
+    "name", ["milp-pairwise", "milp-strong", "milp-strong-scenario",
+             "milp-lns"],
+)
+def test_solver_settings_files_load_and_solve(name):
+    from pathlib import Path
+
+    from tasking_opt.cli.solve import load_config
+
+    root = Path(__file__).resolve().parents[2]
+    cfg = load_config(root / "models" / "solvers" / f"{name}.toml")
+    assert cfg["solver"] == "milp"
+    kw = dict(cfg["options"])
+    kw["time_limit"] = 5.0
+    if kw.get("method") == "lns":
+        kw["block"] = 20.0
+    res = solve(chain_instance(4), solver="milp", threads=1, **kw)
+    assert res.objective == pytest.approx(4.0)
+
+
+@pytest.mark.slow
+def test_day_of_1200_targets_proven_optimal_by_pairwise():
+    inst, _ = random_instance(1200, horizon=86400.0, seed=0)
+    res = solve(inst, solver="milp", formulation="pairwise",
+                objective="expected", threads=1, time_limit=300.0)
+    assert res.termination == Termination.OPTIMAL
+    assert res.objective == pytest.approx(1180.6, abs=1e-6)

@@ -14,6 +14,8 @@ subproblem small, and both keep the plan feasible by construction:
   fixed collect after it and image no target taken outside. Windows sweep
   the day with shifting offsets; an improvement is kept.
 
+Subproblems use the solver's ``formulation`` option.
+
 Because the transition relation is transitive, a chain stays a chain when
 a piece between two of its collects is replaced by any chain that fits
 between them, so every accepted plan is feasible (and the shared scorer
@@ -76,6 +78,7 @@ class _Day:
         self.inst = instance
         self.kind = kind
         self.params = params
+        self.formulation = params.options.get("formulation", "strong")
         self.w = collect_weight(instance, kind)
         self.start = instance.collects.start
         self.order = np.argsort(self.start, kind="stable")
@@ -104,7 +107,7 @@ class _Day:
         """Best chain over ``idx`` found in ``time_limit`` (global idx)."""
         if idx.size == 0:
             return np.zeros(0, dtype=np.int64)
-        b = build(self.inst, "strong", self.kind, idx)
+        b = build(self.inst, self.formulation, self.kind, idx)
         ws = b.warm_start(Plan(warm))
         out = solve_highs(
             b.model, time_limit=max(time_limit, 0.5),
@@ -152,6 +155,8 @@ def rolling_horizon(
         blocks_left = max(1.0, (t_end - t) / L)
         share = max((stop - timer.elapsed) / blocks_left, 0.5)
         got = day.solve_sub(idx, warm, share)
+        log.info("rolling: block at %.0f s, %d candidates, %d taken",
+                 t, idx.size, got.size)
         commit = got[day.start[got] < t + L]
         if commit.size:
             plan.append(commit)
@@ -199,6 +204,8 @@ def lns(
                 improved = True
             t0 = t1
         passes += 1
+        log.info("lns: pass %d done at %.0f s, value %.3f", passes,
+                 timer.elapsed, float(day.w[plan].sum()))
         if not improved and passes > 1:
             break
     return plan, passes

@@ -61,8 +61,14 @@ class LongestPath:
         ) if n else np.zeros(0, np.int64)
         cut = np.flatnonzero(np.diff(bid)) + 1
         self.bounds = np.concatenate([[0], cut, [n]]).astype(np.int64)
-        self.ptr = tr.ptr
-        self.first = tr.first.astype(np.int64)
+        # drop entries into windows of the collect's own target (no feasible
+        # plan uses them; they let a relaxed path repeat a target cheaply)
+        row = np.repeat(np.arange(n), np.diff(tr.ptr))
+        keep = c.target[tr.first] != c.target[row]
+        self.ptr = np.concatenate(
+            [[0], np.cumsum(np.bincount(row[keep], minlength=n))]
+        ).astype(np.int64)
+        self.first = tr.first[keep].astype(np.int64)
 
     def solve(self, w: NDArray[np.float64]) -> tuple[float, NDArray]:
         """Best path value (>= 0, the empty path) and its collects."""
@@ -145,6 +151,7 @@ def lagrangian_bound(
     iterations: int = 50,
     time_limit: float = math.inf,
     lam0: NDArray[np.float64] | None = None,
+    theta: float = 0.25,
 ) -> LagrangianResult:
     """Subgradient minimisation of ``L(lam)``; every iterate is a bound.
 
@@ -159,8 +166,12 @@ def lagrangian_bound(
     iterations, time_limit
         Stop after this many steps or seconds.
     lam0
-        Starting multipliers per target (default: half the largest weight
-        of each target's collects).
+        Starting multipliers per target (default 0: on a busy day the
+        binding limit is time, not targets, and ``L(0)`` is already far
+        below the trivial bound).
+    theta
+        Initial Polyak step factor (halved after 5 steps without a better
+        bound).
 
     Returns
     -------
@@ -171,17 +182,17 @@ def lagrangian_bound(
     lp = LongestPath(instance)
     tgt = instance.collects.target.astype(np.int64)
     nt = instance.num_targets
+    wmax = np.zeros(nt)
+    np.maximum.at(wmax, tgt, weight)
     if lam0 is None:
-        wmax = np.zeros(nt)
-        np.maximum.at(wmax, tgt, weight)
-        lam = 0.5 * wmax
+        lam = np.zeros(nt)
     else:
         lam = np.asarray(lam0, dtype=float).copy()
-    best = math.inf
-    best_lam = lam.copy()
+    # lam = max weight gives the trivial bound sum(wmax) (empty best path)
+    best = float(wmax.sum())
+    best_lam = wmax.copy()
     best_plan = np.zeros(0, dtype=np.int64)
     best_val = 0.0
-    theta = 1.0
     stall = 0
     it = 0
     for it in range(1, iterations + 1):
@@ -191,9 +202,9 @@ def lagrangian_bound(
             best, best_lam, stall = L, lam.copy(), 0
         else:
             stall += 1
-            if stall >= 3:
+            if stall >= 5:
                 theta, stall = theta * 0.5, 0
-                if theta < 1e-3:  # the steps no longer move the bound
+                if theta < 1e-4:  # the steps no longer move the bound
                     break
         # repair: keep the first collect of each target on the path
         _, firsts = np.unique(tgt[path], return_index=True)

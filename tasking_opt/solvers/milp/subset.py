@@ -43,7 +43,8 @@ class LocalStructure:
     entry_from, entry_to
         ``(E,)`` local: every local collect of ``entry_to``'s window from
         ``entry_to`` on may follow ``entry_from``; only entries with
-        ``entry_to < far[entry_from]`` are kept (the rest add nothing).
+        ``entry_to < far[entry_from]`` are kept (the rest add nothing),
+        and none into a window of the collect's own target.
     last_in_window
         ``(m,)`` bool: the next local collect is in another window.
     target
@@ -97,6 +98,12 @@ def local_structure(
     to = np.searchsorted(idx, tr.first[e].astype(np.int64), side="left")
     to_c = np.minimum(to, max(m - 1, 0))
     ok = (to < m) & (win[idx[to_c]] == tr.window[e]) & (to < far[src])
+    # An entry into a window of the collect's own target can never be used
+    # by a feasible plan (one collect per target), but it lets a relaxed
+    # path take a whole window collect after collect, 10 s apart with no
+    # slew: dropping it is exact and removes the main weakness of the LP.
+    tgt = instance.collects.target
+    ok &= tgt[idx[to_c]] != tgt[idx[src]]
     lw = np.ones(m, dtype=bool)
     if m > 1:
         lw[:-1] = win[idx[1:]] != win[idx[:-1]]

@@ -1,0 +1,105 @@
+"""Speed and gap of the MILP planners on synthetic and engine-made days.
+
+Runs each configuration on ``random_instance(N, horizon=86400)`` (1200
+targets is shaped like the paper's 1200-target case: ~27k collects) and on
+any instance files given with ``--instance``, and prints one row per run
+beside the paper's MILP runtimes (Tables 3-4: 600 targets 130 s; 1200
+targets not finished after 12 h; their machine, Gurobi via JuMP).
+
+Usage::
+
+    python benchmarks/bench_milp.py                         # 1200 targets
+    python benchmarks/bench_milp.py --targets 5000 --configs lns \\
+        --time-limit 600
+    python benchmarks/bench_milp.py --instance instances/default/*.npz
+
+Timings are wall-clock, model building included, on whatever machine runs
+it; note how loaded it is (``uptime`` is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import time
+from typing import Any
+
+from tasking_opt.io import read_instance
+from tasking_opt.solvers import solve
+from tasking_opt.synthetic import random_instance
+
+# name -> milp options
+CONFIGS: dict[str, dict[str, Any]] = {
+    "pairwise": {"formulation": "pairwise", "method": "direct"},
+    "strong": {"formulation": "strong", "method": "direct"},
+    # decompositions: the formulation is that of the subproblems
+    "rolling": {"formulation": "pairwise", "method": "rolling"},
+    "lns": {"formulation": "pairwise", "method": "lns"},
+    "lns-strong": {"formulation": "strong", "method": "lns"},
+}
+PAPER = {600: "130 s", 1200: "> 12 h (unfinished)"}
+
+
+def run(inst: Any, config: str, args: argparse.Namespace) -> dict:
+    """One solve; returns a table row."""
+    t0 = time.perf_counter()
+    res = solve(
+        inst, solver="milp", objective=args.objective,
+        time_limit=args.time_limit, threads=args.threads, seed=args.seed,
+        gap=args.gap, **CONFIGS[config],
+    )
+    wall = time.perf_counter() - t0
+    d = res.details
+    return {
+        "instance": inst.name, "collects": inst.num_collects,
+        "config": config, "method": d.get("method", ""),
+        "termination": res.termination.value,
+        "objective": res.objective,
+        "bound": res.bound if res.bound is not None else float("nan"),
+        "gap_pct": 100 * res.gap if res.gap is not None else float("nan"),
+        "build_s": d.get("build_s", float("nan")),
+        "wall_s": wall,
+        "paper": PAPER.get(inst.num_targets, "-"),
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--targets", type=int, nargs="*", default=[1200])
+    p.add_argument("--instance", nargs="*", default=[])
+    p.add_argument("--configs", nargs="+", default=["strong", "pairwise"],
+                   choices=sorted(CONFIGS))
+    p.add_argument("--objective", default="expected")
+    p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--gap", type=float, default=1e-4)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    print(f"# load: {os.getloadavg()} on {os.cpu_count()} cores; "
+          f"objective={args.objective} time_limit={args.time_limit} s "
+          f"threads={args.threads}", flush=True)
+    insts = []
+    for n in args.targets:
+        t = time.perf_counter()
+        inst, _ = random_instance(n, horizon=86400.0, seed=args.seed)
+        print(f"# {inst.name}: {inst.num_collects} collects, "
+              f"{inst.transitions.num_entries} compact entries, made in "
+              f"{time.perf_counter() - t:.1f} s", flush=True)
+        insts.append(inst)
+    insts += [read_instance(f) for f in args.instance]
+    cols = ["instance", "collects", "config", "method", "termination",
+            "objective", "bound", "gap_pct", "build_s", "wall_s", "paper"]
+    print(" | ".join(cols), flush=True)
+    for inst in insts:
+        for c in args.configs:
+            row = run(inst, c, args)
+            print(" | ".join(
+                f"{row[k]:.2f}" if isinstance(row[k], float) else str(row[k])
+                for k in cols
+            ), flush=True)
+
+
+if __name__ == "__main__":
+    main()
