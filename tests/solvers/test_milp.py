@@ -161,13 +161,17 @@ def test_time_limit_returns_plan_and_bound():
     assert res.solver_version.startswith("HiGHS")
 
 
-@pytest.mark.parametrize("method", ["rolling", "lns"])
-def test_decomposition_feasible_with_valid_bound(method):
+@pytest.mark.parametrize(
+    ("method", "bound"),
+    [("rolling", "lagrangian"), ("lns", "lagrangian"), ("lns", "lp")],
+)
+def test_decomposition_feasible_with_valid_bound(method, bound):
     inst, _ = random_instance(50, horizon=4 * 3600.0, seed=4)
     exact = solve(inst, solver="milp", objective="expected", threads=1,
                   gap=0.0)
     res = solve(inst, solver="milp", objective="expected", method=method,
-                block=1200.0, overlap=300.0, time_limit=8.0, threads=1)
+                block=1200.0, overlap=300.0, time_limit=8.0, threads=1,
+                bound=bound)
     assert is_feasible(res.plan, inst)
     assert res.objective <= exact.objective + 1e-6
     assert res.bound >= exact.objective - 1e-6

@@ -266,7 +266,21 @@ def solve_decomposed(
     details["subproblems"] = day.subsolves
     value = float(day.w[plan].sum())
     bound = None
-    if want_bound:
+    if o["bound"] == "lp":
+        left = max(limit - timer.elapsed, 1.0)
+        b = build(instance, "strong", kind)
+        out = solve_highs(b.model, relax=True, lp_solver="ipm",
+                          time_limit=left, threads=params.threads)
+        if out.bound is not None:
+            # IPM stops at a relative duality gap of ~1e-8: pad by that
+            bound = out.bound * (1 + 1e-7) + 1e-7
+            details["bound_source"] = "strong LP (IPM)"
+        else:
+            from .solver import trivial_bound
+
+            bound = trivial_bound(instance, kind)
+            details["bound_source"] = "targets (LP unfinished)"
+    elif want_bound:
         left = max(limit - timer.elapsed, 1.0)
         lag = lagrangian_bound(
             instance, day.w, lower=value, iterations=10_000,
@@ -274,6 +288,7 @@ def solve_decomposed(
         )
         bound = lag.bound
         details["bound_iterations"] = lag.iterations
+        details["bound_source"] = "lagrangian"
         if lag.plan_value > value and is_feasible(Plan(lag.plan), instance):
             plan, value = lag.plan, lag.plan_value
     term = Termination.TIME_LIMIT

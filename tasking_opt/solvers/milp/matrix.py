@@ -105,6 +105,7 @@ def solve_highs(
     verbose: bool = False,
     warm_start: NDArray[np.float64] | None = None,
     relax: bool = False,
+    lp_solver: str | None = None,
 ) -> HighsOutcome:
     """Solve ``model`` (maximise) with HiGHS.
 
@@ -119,6 +120,10 @@ def solve_highs(
         incumbent.
     relax
         Solve the LP relaxation instead.
+    lp_solver
+        HiGHS ``solver`` for the relaxation: ``"ipm"`` runs the interior
+        point method without crossover (much faster than dual simplex on
+        the flow model; the value is then optimal to IPM tolerance).
 
     Returns
     -------
@@ -136,6 +141,10 @@ def solve_highs(
     h.setOptionValue("random_seed", int(seed))
     if threads is not None:
         h.setOptionValue("threads", int(threads))
+    if relax and lp_solver is not None:
+        h.setOptionValue("solver", lp_solver)
+        if lp_solver == "ipm":
+            h.setOptionValue("run_crossover", "off")
     if warm_start is not None and not relax:
         sol = highspy.HighsSolution()
         sol.col_value = np.asarray(warm_start, dtype=np.float64)

@@ -80,8 +80,12 @@ class MilpSolver:
     )
     default_frontend: ClassVar[str] = "highs"
     options: ClassVar[dict[str, Option]] = {
+        # pairwise is the default because it is what HiGHS solves fastest
+        # here (1200-target day: proven optimal in 25-50 s); the flow
+        # model's LP is tighter but dual simplex is slow on it (docs/milp.md)
         "formulation": Option(
-            str, "strong", "strong (flow on the compact DAG) | pairwise",
+            str, "pairwise", "pairwise | strong (flow on the compact "
+            "network; also the subproblem model of rolling/lns)",
             choices=FORMULATIONS),
         "objective": Option(
             str, "expected", "nominal | expected | scenario",
@@ -104,8 +108,9 @@ class MilpSolver:
             float, 600.0, "rolling horizon look-ahead past each block, s",
             check=lambda v: v >= 0, check_msg="must be >= 0 s"),
         "bound": Option(
-            str, "lagrangian", "global bound for decomposition: "
-            "lagrangian | lp | none", choices=("lagrangian", "lp", "none")),
+            str, "lagrangian", "global bound for decomposition: lagrangian "
+            "(subgradient, compact longest path) | lp (strong LP by IPM) | "
+            "none", choices=("lagrangian", "lp", "none")),
     }
 
     def available(self) -> bool:
