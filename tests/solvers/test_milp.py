@@ -124,7 +124,7 @@ def test_conflict_pairs_match_pairwise_check():
     a, b = np.triu_indices(n, 1)
     bad = ~inst.may_follow(a, b) & ~inst.may_follow(b, a)
     bad &= inst.collects.target[a] != inst.collects.target[b]
-    want = set(zip(a[bad].tolist(), b[bad].tolist()))
+    want = set(zip(a[bad].tolist(), b[bad].tolist(), strict=True))
     assert got == want
 
 

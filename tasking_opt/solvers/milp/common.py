@@ -16,7 +16,7 @@ def add_target_rows(model: LinearModel, ls: LocalStructure, x0: int) -> None:
     Targets with one collect need no row: ``x_c <= 1`` is its bound.
     """
     t = ls.target
-    uniq, inv, cnt = np.unique(t, return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(t, return_inverse=True, return_counts=True)
     keep = cnt[inv] > 1
     rows_of = np.cumsum(cnt > 1) - 1  # row number of each multi-collect target
     r = rows_of[inv[keep]]

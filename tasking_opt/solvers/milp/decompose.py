@@ -147,10 +147,10 @@ def rolling_horizon(
     t = float(day.s_sorted[0])
     t_end = float(day.s_sorted[-1])
     L = _block_length(day, block)
-    O = min(overlap, L)
+    ahead = min(overlap, L)
     stop = timer.elapsed + budget
     while t <= t_end:
-        idx = day.candidates(t, t + L + O, taken, last, -1)
+        idx = day.candidates(t, t + L + ahead, taken, last, -1)
         warm = _warm_inside(init, idx, tgt)
         blocks_left = max(1.0, (t_end - t) / L)
         share = max((stop - timer.elapsed) / blocks_left, 0.5)

@@ -184,10 +184,10 @@ def lagrangian_bound(
     nt = instance.num_targets
     wmax = np.zeros(nt)
     np.maximum.at(wmax, tgt, weight)
-    if lam0 is None:
-        lam = np.zeros(nt)
-    else:
-        lam = np.asarray(lam0, dtype=float).copy()
+    lam = (
+        np.zeros(nt) if lam0 is None
+        else np.asarray(lam0, dtype=float).copy()
+    )
     # lam = max weight gives the trivial bound sum(wmax) (empty best path)
     best = float(wmax.sum())
     best_lam = wmax.copy()
@@ -195,10 +195,10 @@ def lagrangian_bound(
     best_val = 0.0
     stall = 0
     it = 0
-    for it in range(1, iterations + 1):
+    for it in range(1, iterations + 1):  # noqa: B007 (count reported)
         val, path = lp.solve(weight - lam[tgt])
         L = float(lam.sum()) + val
-        if L < best - 1e-9:
+        if best - 1e-9 > L:
             best, best_lam, stall = L, lam.copy(), 0
         else:
             stall += 1
