@@ -19,10 +19,13 @@ is one path; and when only ``x`` (flow into collects) is integral, every
 path of a flow decomposition visits exactly the collects with ``x = 1``, so
 arc flows may stay continuous.
 
-The LP relaxation only loses integrality through the at-most-one-per-target
-rows: it equals the Lagrangian dual of those rows over the path polytope,
-which is why the bound is tight (compare the pairwise model, whose LP sets
-every ``x = 1/2``).
+Entries into a window of the collect's own target are left out (see
+:mod:`.subset`): no feasible plan uses them. The LP relaxation then only
+loses integrality through the at-most-one-per-target rows and equals their
+Lagrangian dual over the path polytope; measured, it is the MILP optimum on
+the 100-, 200- and 600-target synthetic days, where the pairwise LP stops
+at about the trivial bound. Its drawback is speed: dual simplex is slow on
+this degenerate network LP (docs/milp.md).
 """
 
 from __future__ import annotations

@@ -2,9 +2,11 @@
 
 One binary per collect, at most one collect per target, and
 ``x_a + x_b <= 1`` for every pair that cannot follow each other. Exact, but
-its LP relaxation is weak: ``x = 1/2`` everywhere satisfies every pair row,
-so the root bound is about half of all collects and branch and bound has to
-close the rest.
+its LP relaxation is weak: ``x = 1/2`` satisfies every pair row, so only
+the target rows hold the LP down (to about the trivial bound, every target
+at its best collect). HiGHS's clique detection, probing and cuts recover
+much of that at the root, and the model is small and quick to solve, which
+is why it is the default.
 """
 
 from __future__ import annotations
