@@ -29,9 +29,10 @@ from .matrix import HighsOutcome, highs_version, solve_highs, write_model
 
 __all__ = ["DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpSolver"]
 
-# Above this many collects one strong MILP no longer closes its gap in
-# minutes on two cores (measured: 27k collects ~20 s, 115k stalls), so the
-# automatic method switches to decomposition.
+# Up to this many collects one MILP is the method of choice (measured: the
+# 27.6k-collect 1200-target day is proven optimal in 25-50 s by pairwise);
+# the 115k-collect 5000-target day is left to decomposition (the issue's
+# HiGHS trial stalled at a 120 % gap after 600 s), so auto switches to lns.
 DIRECT_MAX_COLLECTS = 60_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns")
