@@ -9,6 +9,8 @@ time. It also writes the model as ``.lp``/``.mps`` for other solvers.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,18 +40,44 @@ class HighsOutcome:
 
 def highs_version() -> str:
     """``"HiGHS x.y.z"`` of the installed highspy."""
-    import highspy
-
-    h = highspy.Highs()
+    h = new_highs()
     return (
         f"HiGHS {h.versionMajor()}.{h.versionMinor()}.{h.versionPatch()}"
     )
 
 
+_BANNER_SHOWN = False
+
+
+def new_highs() -> Any:
+    """A ``highspy.Highs`` without the copyright banner on stdout.
+
+    HiGHS prints it from C on the first construction in a process, before
+    ``output_flag`` can be set, so stdout is pointed at /dev/null at the
+    file-descriptor level for that one call.
+    """
+    import highspy
+
+    global _BANNER_SHOWN
+    if _BANNER_SHOWN:
+        return highspy.Highs()
+    _BANNER_SHOWN = True
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    return h
+
+
 def _highs(model: LinearModel, relax: bool = False) -> Any:
     import highspy
 
-    h = highspy.Highs()
+    h = new_highs()
     h.setOptionValue("output_flag", False)
     a = model.matrix().tocsc()
     integ = model.integrality

@@ -60,6 +60,32 @@ def run_frontend(
     return solve_cvxpy(model, **kw)
 
 
+def heuristic_plan(instance: Instance, kind: str) -> Plan:
+    """The best of the fast heuristics, as the MILP's first incumbent.
+
+    Greedy by earliest end, greedy by reward x p, and the paper's graph
+    longest path (weights matching ``kind``, when its label matrices fit in
+    memory): a few seconds on a 1200-target day, and on dense engine-made
+    days within a few percent of the optimum, where HiGHS alone can spend
+    its whole budget in presolve or the root LP.
+    """
+    from ...evaluate import score
+    from ..base import objective_of
+
+    plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
+    try:
+        from ..graph import collect_weights
+        from ..graph.paper import paper_longest_path
+
+        w = collect_weights(instance, "nominal" if kind == "nominal"
+                            else "expected")
+        _, path = paper_longest_path(instance, w)
+        plans.append(Plan(np.asarray(path, dtype=np.int64)))
+    except (ImportError, SolverError):  # too big for its label matrices
+        pass
+    return max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
+
+
 def trivial_bound(instance: Instance, kind: str) -> float:
     """Sum over targets of their best collect's weight (always valid)."""
     from .decompose import collect_weight
@@ -101,7 +127,8 @@ class MilpSolver:
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
-            bool, True, "start from the greedy plan when no initial_plan"),
+            bool, True, "start from the best of greedy and the paper's "
+            "graph plan when no initial_plan"),
         "block": Option(
             float, 5700.0, "decomposition time block, s (about one orbit)",
             check=lambda v: v > 0, check_msg="must be > 0 s"),
@@ -133,7 +160,7 @@ class MilpSolver:
             )
         init = params.initial_plan
         if init is None and o["warm_start"]:
-            init = greedy_plan(instance)
+            init = heuristic_plan(instance, o["objective"])
         details: dict[str, Any] = {
             "formulation": o["formulation"], "objective": o["objective"],
             "frontend": frontend, "method": method,
