@@ -306,7 +306,7 @@ def build_transitions(
     lo = np.minimum(lo, far)
     counts = far - lo
 
-    none = np.zeros(0, dtype=np.int64)
+    none = np.zeros(0, dtype=np.int32)
     rows_w: list[NDArray] = [none]
     rows_a: list[NDArray] = [none]
     rows_f: list[NDArray] = [none]
@@ -337,9 +337,11 @@ def build_transitions(
             # dropped: possible transitions below the suffix start
             fe = np.repeat(f, np.diff(np.concatenate([gs, [aa.size]])))
             dropped += int(np.count_nonzero(ok & (bb < fe)))
-            rows_a.append(ga[keep])
-            rows_w.append(gw[keep])
-            rows_f.append(f[keep])
+            # int32 while accumulating: on a dense day the entries run to
+            # 10^8, and three int64 lists would need 24 bytes each
+            rows_a.append(ga[keep].astype(np.int32))
+            rows_w.append(gw[keep].astype(np.int32))
+            rows_f.append(f[keep].astype(np.int32))
         a0 = a1
 
     ra = np.concatenate(rows_a)
@@ -349,8 +351,8 @@ def build_transitions(
     trans = Transitions(
         far=far.astype(np.int32),
         ptr=ptr,
-        window=np.concatenate(rows_w).astype(np.int32),
-        first=np.concatenate(rows_f).astype(np.int32),
+        window=np.concatenate(rows_w),
+        first=np.concatenate(rows_f),
         window_ptr=wptr,
     )
     return trans, dropped
