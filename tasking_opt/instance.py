@@ -173,6 +173,14 @@ class Targets:
     def __len__(self) -> int:
         return len(self.id)
 
+    def take(self, idx: ArrayLike) -> Targets:
+        """The targets at indices ``idx``, in that order."""
+        idx = np.asarray(idx, dtype=np.int64)
+        return Targets(
+            tuple(self.id[i] for i in idx.tolist()), self.lat[idx],
+            self.lon[idx], self.alt[idx], self.reward[idx],
+        )
+
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Targets) and _equal_arrays(self, other)
 

@@ -156,9 +156,7 @@ def _nested_targets(all_targets: Targets, counts: Sequence[int],
             raise InvalidInstanceError(
                 "targets", f"{n} targets asked, {idx.size} available")
         idx = np.sort(rng.choice(idx, size=n, replace=False))
-        t = all_targets
-        out[n] = Targets(tuple(t.id[i] for i in idx), t.lat[idx], t.lon[idx],
-                         t.alt[idx], t.reward[idx])
+        out[n] = all_targets.take(idx)
     return out
 
 

@@ -17,6 +17,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ..evaluate import Score, score
 from ..exceptions import SolverError
 from ..instance import Instance
@@ -31,6 +34,7 @@ __all__ = [
     "Solver",
     "Termination",
     "Timer",
+    "collect_weights",
     "make_result",
     "register",
 ]
@@ -283,6 +287,17 @@ class Timer:
 
     def expired(self) -> bool:
         return self.elapsed >= self.limit
+
+
+def collect_weights(instance: Instance, kind: str) -> NDArray[np.float64]:
+    """Per-collect objective weight: reward (``nominal``), else reward x p.
+
+    ``expected`` and ``scenario`` share the weight: with at most one collect
+    per target the mean realised reward over scenarios is the sum of
+    reward x p.
+    """
+    r = np.asarray(instance.collect_reward, dtype=np.float64)
+    return r if kind == "nominal" else r * instance.p
 
 
 def objective_of(s: Score, kind: str) -> float:

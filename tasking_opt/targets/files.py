@@ -99,13 +99,7 @@ def random_subset(targets: Targets, n: int, seed: int) -> Targets:
         )
     rng = np.random.default_rng(seed)
     idx = np.sort(rng.choice(len(targets), size=n, replace=False))
-    return Targets(
-        tuple(targets.id[i] for i in idx.tolist()),
-        targets.lat[idx],
-        targets.lon[idx],
-        targets.alt[idx],
-        targets.reward[idx],
-    )
+    return targets.take(idx)
 
 
 # A parsed row: (where, id, lat, lon, alt, reward); "where" names the row.

@@ -34,6 +34,7 @@ from ..base import (
     SolveParams,
     Termination,
     Timer,
+    collect_weights,
     make_result,
     register,
 )
@@ -56,13 +57,6 @@ __all__ = [
     "repair",
     "to_networkx",
 ]
-
-
-def collect_weights(instance: Instance, kind: str) -> np.ndarray:
-    """Collect weights: reward (``nominal``) or reward x p (``expected``)."""
-    if kind == "nominal":
-        return np.asarray(instance.collect_reward, dtype=float)
-    return np.asarray(instance.collect_reward * instance.p, dtype=float)
 
 
 def _positive(v: float) -> bool:

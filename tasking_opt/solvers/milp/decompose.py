@@ -41,6 +41,7 @@ from ...evaluate import is_feasible
 from ...instance import Instance
 from ...plan import Plan
 from ..base import SolutionStatus, SolveParams, Termination, Timer
+from ..base import collect_weights as collect_weight
 from .build import build
 from .lagrangian import lagrangian_bound
 from .matrix import solve_highs
@@ -52,12 +53,6 @@ log = logging.getLogger("tasking_opt")
 # Subproblems aim at this many collects: big enough to see a few orbits'
 # worth of trade-offs, small enough that the strong LP solves in seconds.
 SUB_COLLECTS = 4_000
-
-
-def collect_weight(instance: Instance, kind: str) -> NDArray[np.float64]:
-    """Objective weight of each collect (scenario equals expected here)."""
-    r = instance.collect_reward.astype(float)
-    return r if kind == "nominal" else r * instance.p
 
 
 @dataclass

@@ -20,6 +20,7 @@ from ..base import (
     SolveParams,
     Termination,
     Timer,
+    collect_weights,
     make_result,
     register,
 )
@@ -74,12 +75,9 @@ def heuristic_plan(instance: Instance, kind: str) -> Plan:
 
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
     try:
-        from ..graph import collect_weights
         from ..graph.paper import paper_longest_path
 
-        w = collect_weights(instance, "nominal" if kind == "nominal"
-                            else "expected")
-        _, path = paper_longest_path(instance, w)
+        _, path = paper_longest_path(instance, collect_weights(instance, kind))
         plans.append(Plan(np.asarray(path, dtype=np.int64)))
     except (ImportError, SolverError):  # too big for its label matrices
         pass
@@ -88,9 +86,7 @@ def heuristic_plan(instance: Instance, kind: str) -> Plan:
 
 def trivial_bound(instance: Instance, kind: str) -> float:
     """Sum over targets of their best collect's weight (always valid)."""
-    from .decompose import collect_weight
-
-    w = collect_weight(instance, kind)
+    w = collect_weights(instance, kind)
     best = np.zeros(instance.num_targets)
     np.maximum.at(best, instance.collects.target, w)
     return float(best.sum())
