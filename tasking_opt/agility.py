@@ -9,7 +9,8 @@ as the square of the number of collects (10^8 pairs on a 17,000-target day).
 Two facts make a compact and exact structure possible:
 
 * the slew angle is at most 180 deg, so after the *horizon*
-  ``H = settle + 180 / rate`` every transition is possible; with collects
+  ``H = settle + 180 / rate`` every transition is possible (tighter, per
+  collect, from the off-nadir angles: :func:`certified_horizon`); with collects
   grouped by window and windows sorted by start, the collects that start
   ``H`` after ``a`` ends form a suffix of the collect indices, stored as one
   integer ``far[a]``;
@@ -39,6 +40,7 @@ __all__ = [
     "SlewModel",
     "Transitions",
     "build_transitions",
+    "certified_horizon",
     "physical_may_follow",
 ]
 
@@ -96,6 +98,77 @@ def physical_may_follow(
     """The transition rule itself, evaluated pair by pair (broadcasting)."""
     need = np.asarray(end_a) + slew.slew_time(los_end_a, los_start_b)
     return np.asarray(start_b) >= need
+
+
+#: Relative margin on the nadir rate and absolute one on angles (deg) in
+#: :func:`certified_horizon`: the rate is sampled at grid nodes and angles
+#: come from ``arccos``; both margins are far above those errors.
+NADIR_RATE_MARGIN = 0.01
+ANGLE_MARGIN = 1e-3
+
+
+def certified_horizon(
+    slew: SlewModel,
+    off_nadir_end: ArrayLike,
+    max_off_nadir_start: float,
+    nadir_rate: float,
+) -> NDArray[np.float64]:
+    """Per-collect time after which every transition is certainly possible.
+
+    The slew from collect ``a`` (line of sight ``e`` at its end, time
+    ``t_a``) to ``b`` (line of sight ``s`` at its start, ``t_b``) turns by
+
+        angle(e, s) <= angle(e, n_a) + angle(n_a, n_b) + angle(n_b, s)
+                    <= theta_a + omega (t_b - t_a) + theta_max,
+
+    with ``n`` the geocentric nadir (triangle inequality on the sphere),
+    ``theta`` off-nadir angles and ``omega`` the fastest nadir rotation.
+    So ``b`` may follow ``a`` once ``dt = t_b - t_a`` satisfies
+    ``dt >= settle + (theta_a + theta_max + omega dt) / rate``, i.e. from
+
+        H_a = (settle + (theta_a + theta_max) / rate) / (1 - omega / rate),
+
+    and never later than the angle-free :attr:`SlewModel.horizon`. With a
+    50 deg sensor at 550 km and 1 deg/s this is about 95 s instead of 182 s:
+    the compact structure needs a row entry only for windows inside it.
+
+    Parameters
+    ----------
+    slew
+        The slew model.
+    off_nadir_end
+        ``(n,)`` off-nadir angle of every collect's line of sight at its
+        end, deg.
+    max_off_nadir_start
+        Largest off-nadir angle of any collect's line of sight at its
+        start, deg.
+    nadir_rate
+        Fastest rotation of the nadir direction in inertial space, deg/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` horizons, s.
+
+    Examples
+    --------
+    >>> h = certified_horizon(SlewModel(1.0, 2.0), [0.0, 50.0], 50.0, 0.0)
+    >>> h.tolist()
+    [52.001, 102.001]
+    """
+    theta = np.asarray(off_nadir_end, dtype=np.float64)
+    if theta.size and not np.isfinite(theta).all() or not (
+        np.isfinite(max_off_nadir_start) and np.isfinite(nadir_rate)
+        and nadir_rate >= 0
+    ):
+        raise ValueError("off-nadir angles and nadir rate must be finite")
+    omega = nadir_rate * (1.0 + NADIR_RATE_MARGIN)
+    plain = np.full(theta.shape, slew.horizon)
+    if omega >= slew.rate:
+        return plain
+    angle = theta + max_off_nadir_start + ANGLE_MARGIN
+    h = (slew.settle + angle / slew.rate) / (1.0 - omega / slew.rate)
+    return np.minimum(h, plain)
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,8 +318,17 @@ def build_transitions(
     los_end: ArrayLike,
     slew: SlewModel,
     num_windows: int | None = None,
+    horizon: ArrayLike | None = None,
 ) -> tuple[Transitions, int]:
     """Build the exact compact transition structure of a set of collects.
+
+    Each row entry is the first collect of a window ``W`` that may follow a
+    collect ``a``. Where the line of sight turns slower than the slew within
+    both windows (certified from consecutive collects, true at 550 km and
+    1 deg/s), that first follower is nondecreasing along ``a``'s window, so
+    one walk over the pair of windows finds it for every collect of ``a``'s
+    window in ``|A| + |W|`` tests instead of ``|A| x |W|``. Rows of other
+    windows are scanned pair by pair.
 
     Parameters
     ----------
@@ -262,6 +344,13 @@ def build_transitions(
         The slew model.
     num_windows
         Number of windows (default: ``max(collect_window) + 1``).
+    horizon
+        Scalar or ``(n,)``: every collect starting at least this long after
+        collect ``a`` ends may follow it (default: ``slew.horizon``, which
+        holds for any geometry; :func:`certified_horizon` gives a tighter
+        one from the off-nadir angles). It only sets ``far``: a horizon
+        longer than needed costs entries, never exactness; a shorter one
+        would make the structure claim impossible transitions.
 
     Returns
     -------
@@ -272,10 +361,13 @@ def build_transitions(
         impossible one in the same window (0 when waiting never hurts).
     """
     cw = np.asarray(collect_window, dtype=np.int64)
-    start = np.asarray(start, dtype=np.float64)
-    end = np.asarray(end, dtype=np.float64)
-    ls = np.asarray(los_start, dtype=np.float64)
-    le = np.asarray(los_end, dtype=np.float64)
+    g = _Geometry(
+        start=np.asarray(start, dtype=np.float64),
+        end=np.asarray(end, dtype=np.float64),
+        ls=np.asarray(los_start, dtype=np.float64),
+        le=np.asarray(los_end, dtype=np.float64),
+        slew=slew,
+    )
     n = cw.shape[0]
     nw = int(cw.max()) + 1 if num_windows is None and n else num_windows or 0
     wptr = _window_ptr(cw, nw)
@@ -289,40 +381,212 @@ def build_transitions(
         )
 
     # far[a]: first index c with min(start[c:]) >= end[a] + H.
-    sufmin = np.minimum.accumulate(start[::-1])[::-1]
-    far = np.searchsorted(sufmin, end + slew.horizon, side="left")
+    hz = slew.horizon if horizon is None else np.asarray(horizon, float)
+    if np.any(~np.isfinite(hz)) or np.any(hz < 0):
+        raise ValueError("horizon must be finite and >= 0")
+    sufmin = np.minimum.accumulate(g.start[::-1])[::-1]
+    far = np.searchsorted(sufmin, g.end + hz, side="left")
 
     # lo[a]: first collect of the first window whose last collect starts
     # at or after end[a]; earlier windows hold no possible successor.
     nonempty = np.flatnonzero(np.diff(wptr) > 0)
-    last_start = start[wptr[nonempty + 1] - 1]
+    last_start = g.start[wptr[nonempty + 1] - 1]
     prefmax = np.maximum.accumulate(last_start)
-    wlo = np.searchsorted(prefmax, end, side="left")
+    wlo = np.searchsorted(prefmax, g.end, side="left")
     lo = np.where(
         wlo < nonempty.shape[0],
         wptr[nonempty[np.minimum(wlo, nonempty.shape[0] - 1)]],
         n,
     )
     lo = np.minimum(lo, far)
-    counts = far - lo
 
+    walk = _walkable_windows(cw, wptr, g, lo, far)
+    by_walk = walk[cw]
+    parts = [_walk_rows(np.flatnonzero(walk), cw, wptr, g, lo, far)]
+    dropped = 0
+    if not by_walk.all():
+        rows = np.flatnonzero(~by_walk)
+        scanned, dropped = _scan_rows(rows, cw, wptr, g, lo, far)
+        parts.append(scanned)
+    ra, rw, rf = (np.concatenate([p[j] for p in parts]) for j in range(3))
+    if len(parts) > 1:
+        # each part is sorted by row, and rows are disjoint between parts
+        order = np.argsort(ra, kind="stable")
+        ra, rw, rf = ra[order], rw[order], rf[order]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ra, minlength=n), out=ptr[1:])
+    del ra
+    trans = Transitions(
+        far=far.astype(np.int32), ptr=ptr, window=rw, first=rf,
+        window_ptr=wptr,
+    )
+    return trans, dropped
+
+
+_Entries = tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]
+
+#: Cells (collect x partner window) laid out per batch of the walk.
+_CELL_CHUNK = 8_000_000
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+    ls: NDArray[np.float64]
+    le: NDArray[np.float64]
+    slew: SlewModel
+
+    def ok(self, a: NDArray, b: NDArray) -> NDArray[np.bool_]:
+        return physical_may_follow(self.slew, self.end[a], self.le[a],
+                                   self.start[b], self.ls[b])
+
+
+def _turn(vec: NDArray, wptr: NDArray, times: NDArray, rate: float,
+          num_windows: int) -> NDArray[np.bool_]:
+    """Per window: the line of sight turns slower than the slew between
+    every two consecutive collects (then the suffix and staircase
+    properties hold exactly, by the triangle inequality)."""
+    n = vec.shape[0]
+    good = np.ones(num_windows, dtype=bool)
+    if n < 2:
+        return good
+    dot = np.einsum("ij,ij->i", vec[1:], vec[:-1])
+    angle = np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
+    ok = angle <= rate * np.diff(times) * (1.0 - 1e-9)
+    same = np.ones(n - 1, dtype=bool)
+    same[wptr[1:-1][(wptr[1:-1] > 0) & (wptr[1:-1] < n)] - 1] = False
+    bad = ~ok & same
+    cw_next = np.searchsorted(wptr, np.arange(1, n), side="right") - 1
+    good[cw_next[bad]] = False
+    return good
+
+
+def _walkable_windows(cw, wptr, g: _Geometry, lo, far) -> NDArray[np.bool_]:
+    """Windows whose rows may be built by the staircase walk: the window
+    itself turns slower than the slew at collect ends, and every partner
+    window in its rows' range at collect starts."""
+    nw = wptr.shape[0] - 1
+    succ = _turn(g.ls, wptr, g.start, g.slew.rate, nw)
+    pred = _turn(g.le, wptr, g.end, g.slew.rate, nw)
+    wl, wh = _partner_range(cw, wptr, lo, far)
+    bad = np.concatenate([[0], np.cumsum(~succ)])
+    nonempty = np.diff(wptr) > 0
+    clean = bad[np.maximum(wh + 1, wl)] - bad[wl] == 0
+    return pred & nonempty & clean
+
+
+def _partner_range(cw, wptr, lo, far) -> tuple[NDArray, NDArray]:
+    """Per window: the range ``[wl, wh]`` of windows its rows can reach."""
+    nw = wptr.shape[0] - 1
+    n = cw.shape[0]
+    has = far > lo
+    first_w = np.where(has, cw[np.minimum(lo, n - 1)], nw)
+    last_w = np.where(has, cw[np.maximum(far - 1, 0)], -1)
+    wl = np.full(nw, nw, dtype=np.int64)
+    wh = np.full(nw, -1, dtype=np.int64)
+    np.minimum.at(wl, cw, first_w)
+    np.maximum.at(wh, cw, last_w)
+    wl = np.minimum(wl, nw)
+    return wl, np.maximum(wh, wl - 1)
+
+
+def _walk_rows(windows: NDArray, cw, wptr, g: _Geometry, lo, far
+               ) -> _Entries:
+    """Entries of every collect of the given (walkable) windows."""
     none = np.zeros(0, dtype=np.int32)
-    rows_w: list[NDArray] = [none]
+    out: list[_Entries] = [(none, none, none)]
+    if windows.size == 0:
+        return out[0]
+    wl, wh = _partner_range(cw, wptr, lo, far)
+    m = (wptr[windows + 1] - wptr[windows]).astype(np.int64)
+    partners = np.maximum(wh[windows] - wl[windows] + 1, 0)
+    cells = np.cumsum(m * partners)
+    j0 = 0
+    while j0 < windows.size:
+        base = cells[j0 - 1] if j0 else 0
+        j1 = int(np.searchsorted(cells, base + _CELL_CHUNK, side="right"))
+        j1 = max(j1, j0 + 1)
+        out.append(_walk_batch(windows[j0:j1], m[j0:j1], partners[j0:j1],
+                               wl, wptr, g, far))
+        j0 = j1
+    return tuple(np.concatenate([o[j] for o in out]) for j in range(3))
+
+
+def _walk_batch(wins, m, partners, wl, wptr, g: _Geometry, far) -> _Entries:
+    """The staircase walk over every (window, partner window) pair of a
+    batch. Cells are laid out window-major, then collect, then partner, so
+    the kept cells come out in the structure's row order unsorted."""
+    np_ = int(partners.sum())
+    pair_a = np.repeat(wins, partners)
+    pair_off = np.arange(np_) - np.repeat(np.cumsum(partners) - partners,
+                                          partners)
+    pair_w = wl[pair_a] + pair_off
+    q = wptr[pair_w + 1] - wptr[pair_w]
+    live = q > 0
+    # cell of (pair p, collect i) = cell0[p] + i * partners_of_window
+    win_cells = m * partners
+    cell_base = np.repeat(np.cumsum(win_cells) - win_cells, partners)
+    stride = np.repeat(partners, partners)
+    cell0 = cell_base + pair_off
+    mp = np.repeat(m, partners)
+    cell = np.full(int(win_cells.sum()), -1, dtype=np.int64)
+
+    act = np.flatnonzero(live)
+    i = np.zeros(np_, dtype=np.int64)
+    k = np.zeros(np_, dtype=np.int64)
+    a0 = wptr[pair_a]
+    b0 = wptr[pair_w]
+    while act.size:
+        a = a0[act] + i[act]
+        b = b0[act] + k[act]
+        ok = g.ok(a, b)
+        hit = act[ok]
+        ah, bh = a[ok], b[ok]
+        keep = bh < far[ah]
+        cell[cell0[hit[keep]] + i[hit[keep]] * stride[hit[keep]]] = bh[keep]
+        i[hit] += 1
+        k[act[~ok]] += 1
+        act = act[(i[act] < mp[act]) & (k[act] < q[act])]
+    filled = np.flatnonzero(cell >= 0)
+    # row and partner window of each filled cell
+    row_of_cell = np.repeat(
+        np.repeat(wptr[wins], m) + _ranges(m), np.repeat(partners, m))
+    w_of_cell = np.repeat(wl[wins], m * partners) + _ranges(
+        np.repeat(partners, m))
+    return (row_of_cell[filled].astype(np.int32),
+            w_of_cell[filled].astype(np.int32),
+            cell[filled].astype(np.int32))
+
+
+def _ranges(counts: NDArray) -> NDArray[np.int64]:
+    """``concatenate([arange(c) for c in counts])``, vectorised."""
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    return np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+
+
+def _scan_rows(rows: NDArray, cw, wptr, g: _Geometry, lo, far
+               ) -> tuple[_Entries, int]:
+    """Entries of the given rows by testing every pair in ``[lo, far)``;
+    where the physics is not monotone within a window only the suffix
+    after the last impossible transition is kept (counted as dropped)."""
+    counts = (far - lo)[rows]
+    none = np.zeros(0, dtype=np.int32)
     rows_a: list[NDArray] = [none]
+    rows_w: list[NDArray] = [none]
     rows_f: list[NDArray] = [none]
     dropped = 0
     cum = np.concatenate([[0], np.cumsum(counts)])
-    a0 = 0
-    while a0 < n:
-        a1 = int(np.searchsorted(cum, cum[a0] + _PAIR_CHUNK, side="right"))
-        a1 = max(a1 - 1, a0 + 1)
-        aa = np.repeat(np.arange(a0, a1), counts[a0:a1])
+    j0 = 0
+    while j0 < rows.size:
+        j1 = int(np.searchsorted(cum, cum[j0] + _PAIR_CHUNK, side="right"))
+        j1 = max(j1 - 1, j0 + 1)
+        aa = np.repeat(rows[j0:j1], counts[j0:j1])
         if aa.size:
-            offs = np.arange(aa.size) - np.repeat(
-                cum[a0:a1] - cum[a0], counts[a0:a1]
-            )
-            bb = lo[aa] + offs
-            ok = physical_may_follow(slew, end[aa], le[aa], start[bb], ls[bb])
+            bb = np.repeat(lo[rows[j0:j1]], counts[j0:j1]) + _ranges(
+                counts[j0:j1])
+            ok = g.ok(aa, bb)
             wb = cw[bb]
             # group boundaries of (a, window(b)); pairs are sorted by a, b
             brk = np.flatnonzero(
@@ -337,22 +601,9 @@ def build_transitions(
             # dropped: possible transitions below the suffix start
             fe = np.repeat(f, np.diff(np.concatenate([gs, [aa.size]])))
             dropped += int(np.count_nonzero(ok & (bb < fe)))
-            # int32 while accumulating: on a dense day the entries run to
-            # 10^8, and three int64 lists would need 24 bytes each
             rows_a.append(ga[keep].astype(np.int32))
             rows_w.append(gw[keep].astype(np.int32))
             rows_f.append(f[keep].astype(np.int32))
-        a0 = a1
-
-    ra = np.concatenate(rows_a)
-    ptr = np.concatenate(
-        [[0], np.cumsum(np.bincount(ra, minlength=n))]
-    ).astype(np.int64)
-    trans = Transitions(
-        far=far.astype(np.int32),
-        ptr=ptr,
-        window=np.concatenate(rows_w),
-        first=np.concatenate(rows_f),
-        window_ptr=wptr,
-    )
-    return trans, dropped
+        j0 = j1
+    return ((np.concatenate(rows_a), np.concatenate(rows_w),
+             np.concatenate(rows_f)), dropped)

@@ -25,7 +25,14 @@ from .access import WindowSet, ground_points_ecef
 from .instance import Collects, Windows
 from .orbit.trajectory import Trajectories
 
-__all__ = ["collect_times", "feasibility", "line_of_sight", "make_collects"]
+__all__ = [
+    "collect_times",
+    "feasibility",
+    "line_of_sight",
+    "make_collects",
+    "off_nadir_angle",
+    "target_points",
+]
 
 
 def collect_times(
@@ -74,6 +81,33 @@ def line_of_sight(
     out = traj.ecef_to_eci(times, los)
     # the rotation blend is orthogonal to ~1e-12; renormalise for the format
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def off_nadir_angle(
+    traj: Trajectories,
+    which: int,
+    times: ArrayLike,
+    target_ecef: NDArray,
+) -> NDArray[np.float64]:
+    """``(n,)`` angle between line of sight and geocentric nadir, deg.
+
+    The angle is frame-independent, so it is taken in ECEF.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    r, _ = traj.state_at(which, times)
+    los = target_ecef - r
+    cos = -np.einsum("ij,ij->i", los, r) / (
+        np.linalg.norm(los, axis=-1) * np.linalg.norm(r, axis=-1))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def target_points(
+    collects: Collects, lat: ArrayLike, lon: ArrayLike, alt: ArrayLike
+) -> NDArray[np.float64]:
+    """``(n, 3)`` ITRF position of every collect's target, m."""
+    t = collects.target
+    return ground_points_ecef(np.asarray(lat)[t], np.asarray(lon)[t],
+                              np.asarray(alt)[t])
 
 
 def make_collects(

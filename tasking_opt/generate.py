@@ -28,8 +28,13 @@ import numpy as np
 
 from . import __version__
 from .access import find_windows
-from .agility import SlewModel, build_transitions
-from .collects import feasibility, make_collects
+from .agility import SlewModel, build_transitions, certified_horizon
+from .collects import (
+    feasibility,
+    make_collects,
+    off_nadir_angle,
+    target_points,
+)
 from .exceptions import InvalidScenarioError
 from .instance import EvaluationSet, Instance, Metadata, Targets
 from .orbit.frames import grid_rotations, time_grid
@@ -194,9 +199,21 @@ def instance_from_trajectories(
             duration=sensor.collect_duration, step=sensor.collect_step,
         )
         slew = SlewModel(sensor.slew_rate, sensor.settle_time)
+        horizon = None
+        if len(collects):
+            # a horizon from the geometry (about half the angle-free one)
+            # halves the pairs to test and cuts a third of the entries
+            pts = target_points(collects, targets.lat, targets.lon,
+                                targets.alt)
+            horizon = certified_horizon(
+                slew, off_nadir_angle(traj, 0, collects.end, pts),
+                float(off_nadir_angle(traj, 0, collects.start, pts).max()),
+                traj.nadir_rate(0))
+            del pts
         trans, dropped = build_transitions(
             collects.window, collects.start, collects.end,
             collects.los_start, collects.los_end, slew, len(windows),
+            horizon=horizon,
         )
         if dropped:
             log.warning("agility: %d physically possible transitions "

@@ -35,6 +35,45 @@ def test_structure_equals_pairwise_rule(seed):
     assert np.array_equal(inst.transitions.num_successors(), full.sum(1))
 
 
+@pytest.mark.parametrize("rate", [0.3, 0.6, 1.0, 3.0])
+def test_walk_and_scan_agree_with_the_rule(rate):
+    """Windows whose line of sight turns slower than the slew are built by
+    the staircase walk, the others pair by pair; at these rates the day
+    mixes both, and the relation must be exactly the physical one wherever
+    nothing is dropped (and never claim an impossible transition)."""
+    from tasking_opt import agility
+
+    inst, _ = random_instance(30, horizon=3 * 3600.0, seed=4,
+                              window_duration=(100.0, 400.0))
+    c = inst.collects
+    slew = SlewModel(rate=rate, settle=1.0)
+    tr, dropped = build_transitions(c.window, c.start, c.end, c.los_start,
+                                    c.los_end, slew, inst.num_windows)
+    wptr = tr.window_ptr
+    walk = agility._turn(c.los_start, wptr, c.start, rate, inst.num_windows)
+    assert walk.any()
+    n = inst.num_collects
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    got = tr.may_follow(a, b)
+    full = physical_may_follow(slew, c.end[a], c.los_end[a], c.start[b],
+                               c.los_start[b])
+    assert not (got & ~full).any()
+    assert int((full & ~got).sum()) == dropped
+    # same arrays as the pair-by-pair scan of every row
+    g = agility._Geometry(c.start, c.end, c.los_start, c.los_end, slew)
+    (ra, rw, rf), d2 = agility._scan_rows(
+        np.arange(n), np.asarray(c.window, np.int64), wptr, g,
+        *_lo_far(tr, c, slew))
+    assert d2 == dropped
+    assert np.array_equal(rw, tr.window) and np.array_equal(rf, tr.first)
+
+
+def _lo_far(tr, c, slew):
+    # the scan starts anywhere at or before the first possible window
+    far = tr.far.astype(np.int64)
+    return np.zeros_like(far), far
+
+
 def test_structure_is_compact(day1200):
     inst, _ = day1200
     n = inst.num_collects

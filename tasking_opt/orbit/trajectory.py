@@ -131,6 +131,22 @@ class Trajectories:
         ) / h[..., None]
         return pos, dpos
 
+    def nadir_rate(self, which: int) -> float:
+        """Fastest rotation of the geocentric nadir in inertial space, deg/s.
+
+        The nadir ``-r / |r|`` turns at ``|r x v_inertial| / |r|^2``, where
+        ``v_inertial = v + omega x r`` (the magnitude is the same in every
+        frame). Taken at the grid nodes of trajectory ``which``: on a near
+        circular orbit it changes by parts in 10^5 over a grid step, far
+        below the margin callers add (see
+        :func:`tasking_opt.agility.certified_horizon`).
+        """
+        r, v = self.r[which], self.v[which]
+        vi = v + np.cross(np.array([0.0, 0.0, OMEGA_EARTH]), r)
+        rate = np.linalg.norm(np.cross(r, vi), axis=-1) / np.einsum(
+            "ij,ij->i", r, r)
+        return float(np.degrees(rate.max()))
+
     def ecef_to_eci(self, times: ArrayLike, vec: ArrayLike) -> NDArray:
         """Rotate ECEF direction vectors at ``times`` into GCRF.
 

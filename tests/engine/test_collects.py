@@ -6,7 +6,19 @@ import numpy as np
 import pytest
 
 from tasking_opt.access import WindowSet, find_windows
-from tasking_opt.collects import collect_times, feasibility, make_collects
+from tasking_opt.agility import (
+    SlewModel,
+    build_transitions,
+    certified_horizon,
+    physical_may_follow,
+)
+from tasking_opt.collects import (
+    collect_times,
+    feasibility,
+    make_collects,
+    off_nadir_angle,
+    target_points,
+)
 from tasking_opt.instance import Collects, Windows
 from tasking_opt.orbit.initial import initial_state
 from tasking_opt.orbit.propagate import propagate
@@ -97,3 +109,58 @@ def test_collects_lie_in_nominal_windows_and_see_the_target(nominal_case):
     turn = np.degrees(np.arccos(np.clip(
         (c.los_start * c.los_end).sum(1), -1, 1))) / 3.0
     assert turn.max() < s.sensor.slew_rate
+
+
+def test_off_nadir_angle_matches_inertial_computation(nominal_case):
+    s, tg, traj, ws = nominal_case
+    c = make_collects(ws.to_windows(), traj, tg.lat, tg.lon, tg.alt,
+                      duration=3.0, step=10.0)
+    pts = target_points(c, tg.lat, tg.lon, tg.alt)
+    got = off_nadir_angle(traj, 0, c.end, pts)
+    r, _ = traj.state_at(0, c.end)
+    nadir = traj.ecef_to_eci(c.end, -r / np.linalg.norm(r, axis=1,
+                                                        keepdims=True))
+    want = np.degrees(np.arccos(np.clip((c.los_end * nadir).sum(1), -1, 1)))
+    assert np.allclose(got, want, atol=1e-6)
+
+
+def test_nadir_rate_is_the_orbital_rate(nominal_case):
+    _, _, traj, _ = nominal_case
+    rate = traj.nadir_rate(0)
+    # 550 km circular: 360 deg per ~95.6 min
+    assert 0.0625 < rate < 0.0630
+    # and it bounds the turn of the inertial nadir between grid nodes
+    t = np.linspace(traj.t[0], traj.t[-1], 2001)
+    r, _ = traj.state_at(0, t)
+    n = traj.ecef_to_eci(t, -r / np.linalg.norm(r, axis=1, keepdims=True))
+    turn = np.degrees(np.arccos(np.clip((n[1:] * n[:-1]).sum(1), -1, 1)))
+    assert (turn / np.diff(t)).max() <= rate * 1.001
+
+
+def test_certified_horizon_keeps_the_relation_exact(nominal_case):
+    """Every pair beyond the certified horizon is physically possible, and
+    the structure built with it is the same relation as the angle-free one,
+    with fewer entries."""
+    s, tg, traj, ws = nominal_case
+    c = make_collects(ws.to_windows(), traj, tg.lat, tg.lon, tg.alt,
+                      duration=3.0, step=10.0)
+    slew = SlewModel(s.sensor.slew_rate, s.sensor.settle_time)
+    pts = target_points(c, tg.lat, tg.lon, tg.alt)
+    h = certified_horizon(slew, off_nadir_angle(traj, 0, c.end, pts),
+                          float(off_nadir_angle(traj, 0, c.start, pts).max()),
+                          traj.nadir_rate(0))
+    assert h.max() < 0.7 * slew.horizon
+    gap = c.start[None, :] - c.end[:, None]
+    beyond = gap >= h[:, None]
+    ok = physical_may_follow(slew, c.end[:, None], c.los_end[:, None, :],
+                             c.start[None, :], c.los_start[None, :, :])
+    assert beyond.any() and ok[beyond].all()
+    args = (c.window, c.start, c.end, c.los_start, c.los_end, slew)
+    plain, d0 = build_transitions(*args)
+    tight, d1 = build_transitions(*args, horizon=h)
+    n = len(c)
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    assert np.array_equal(plain.may_follow(a, b), tight.may_follow(a, b))
+    assert np.array_equal(tight.may_follow(a, b), ok) or d0 > 0
+    assert (d0, d1) == (0, 0)
+    assert tight.num_entries < plain.num_entries
