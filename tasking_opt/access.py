@@ -558,7 +558,7 @@ def _bisect(
     if out.size == 0:
         return ins
     width = float(np.max(np.abs(ins - out)))
-    steps = max(int(math.ceil(math.log2(max(width, tol) / tol))), 0)
+    steps = max(math.ceil(math.log2(max(width, tol) / tol)), 0)
     for _ in range(steps):
         mid = 0.5 * (out + ins)
         ok = margin(mid) >= 0.0

@@ -157,7 +157,7 @@ def certified_horizon(
     [52.001, 102.001]
     """
     theta = np.asarray(off_nadir_end, dtype=np.float64)
-    if theta.size and not np.isfinite(theta).all() or not (
+    if (theta.size and not np.isfinite(theta).all()) or not (
         np.isfinite(max_off_nadir_start) and np.isfinite(nadir_rate)
         and nadir_rate >= 0
     ):

@@ -61,7 +61,7 @@ def test_walk_and_scan_agree_with_the_rule(rate):
     assert int((full & ~got).sum()) == dropped
     # same arrays as the pair-by-pair scan of every row
     g = agility._Geometry(c.start, c.end, c.los_start, c.los_end, slew)
-    (ra, rw, rf), d2 = agility._scan_rows(
+    (_, rw, rf), d2 = agility._scan_rows(
         np.arange(n), np.asarray(c.window, np.int64), wptr, g,
         *_lo_far(tr, c, slew))
     assert d2 == dropped

@@ -160,11 +160,9 @@ def _csv_rows(path: Path, text: str) -> list[_Row]:
                 f"has {len(cells)} fields, the header has {len(names)}",
             )
 
-        def cell(name: str) -> str | None:
-            return cells[col[name]] if name in col else None
-
-        rows.append(_row(path, where, cell("id"), cell("lat"), cell("lon"),
-                         cell("alt"), cell("reward")))
+        got = [cells[col[k]] if k in col else None
+               for k in ("id", "lat", "lon", "alt", "reward")]
+        rows.append(_row(path, where, *got))
     return rows
 
 

@@ -112,7 +112,7 @@ def test_collects_lie_in_nominal_windows_and_see_the_target(nominal_case):
 
 
 def test_off_nadir_angle_matches_inertial_computation(nominal_case):
-    s, tg, traj, ws = nominal_case
+    _, tg, traj, ws = nominal_case
     c = make_collects(ws.to_windows(), traj, tg.lat, tg.lon, tg.alt,
                       duration=3.0, step=10.0)
     pts = target_points(c, tg.lat, tg.lon, tg.alt)
