@@ -402,20 +402,22 @@ def build_transitions(
 
     walk = _walkable_windows(cw, wptr, g, lo, far)
     by_walk = walk[cw]
-    parts = [_walk_rows(np.flatnonzero(walk), cw, wptr, g, lo, far)]
+    counts, rw, rf = _walk_rows(np.flatnonzero(walk), cw, wptr, g, lo, far)
     dropped = 0
     if not by_walk.all():
         rows = np.flatnonzero(~by_walk)
-        scanned, dropped = _scan_rows(rows, cw, wptr, g, lo, far)
-        parts.append(scanned)
-    ra, rw, rf = (np.concatenate([p[j] for p in parts]) for j in range(3))
-    if len(parts) > 1:
-        # each part is sorted by row, and rows are disjoint between parts
+        (ra, sw, sf), dropped = _scan_rows(rows, cw, wptr, g, lo, far)
+        # both parts are sorted by row, and their rows are disjoint
+        walk_row = np.repeat(np.arange(n), counts)
+        ra = np.concatenate([walk_row, ra.astype(np.int64)])
         order = np.argsort(ra, kind="stable")
-        ra, rw, rf = ra[order], rw[order], rf[order]
+        rw = np.concatenate([rw, sw])[order]
+        rf = np.concatenate([rf, sf])[order]
+        counts = np.bincount(ra, minlength=n)
     ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(ra, minlength=n), out=ptr[1:])
-    del ra
+    np.cumsum(counts, out=ptr[1:])
+    for arr in (rw, rf):
+        arr.setflags(write=False)  # the instance may then keep them as is
     trans = Transitions(
         far=far.astype(np.int32), ptr=ptr, window=rw, first=rf,
         window_ptr=wptr,
@@ -492,25 +494,39 @@ def _partner_range(cw, wptr, lo, far) -> tuple[NDArray, NDArray]:
 
 
 def _walk_rows(windows: NDArray, cw, wptr, g: _Geometry, lo, far
-               ) -> _Entries:
-    """Entries of every collect of the given (walkable) windows."""
-    none = np.zeros(0, dtype=np.int32)
-    out: list[_Entries] = [(none, none, none)]
-    if windows.size == 0:
-        return out[0]
+               ) -> tuple[NDArray[np.int64], NDArray[np.int32],
+                          NDArray[np.int32]]:
+    """Entries of every collect of the given (walkable) windows.
+
+    Returns the entry count of every collect (0 outside ``windows``) and
+    the window and first-follower arrays in row order.
+    """
+    n = cw.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
     wl, wh = _partner_range(cw, wptr, lo, far)
     m = (wptr[windows + 1] - wptr[windows]).astype(np.int64)
     partners = np.maximum(wh[windows] - wl[windows] + 1, 0)
     cells = np.cumsum(m * partners)
+    total = int(cells[-1]) if cells.size else 0
+    # The cells bound the entries; pages of np.empty that are never written
+    # are never resident, so the output costs its final size, not the bound
+    # (and no concatenation doubles it on a 10^8-entry day).
+    out_w = np.empty(total, dtype=np.int32)
+    out_f = np.empty(total, dtype=np.int32)
+    used = 0
     j0 = 0
     while j0 < windows.size:
         base = cells[j0 - 1] if j0 else 0
         j1 = int(np.searchsorted(cells, base + _CELL_CHUNK, side="right"))
         j1 = max(j1, j0 + 1)
-        out.append(_walk_batch(windows[j0:j1], m[j0:j1], partners[j0:j1],
-                               wl, wptr, g, far))
+        ra, rw, rf = _walk_batch(windows[j0:j1], m[j0:j1], partners[j0:j1],
+                                 wl, wptr, g, far)
+        counts += np.bincount(ra, minlength=n)
+        out_w[used:used + rw.size] = rw
+        out_f[used:used + rf.size] = rf
+        used += rw.size
         j0 = j1
-    return tuple(np.concatenate([o[j] for o in out]) for j in range(3))
+    return counts, out_w[:used], out_f[:used]
 
 
 def _walk_batch(wins, m, partners, wl, wptr, g: _Geometry, far) -> _Entries:

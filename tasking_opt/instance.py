@@ -80,7 +80,13 @@ def _array(
         info = np.iinfo(want)
         if arr.min() < info.min or arr.max() > info.max:
             _fail(name, f"values overflow {np.dtype(want)}")
-    out = np.array(arr, dtype=want, copy=True, order="C")
+    if arr.dtype == want and arr.flags.c_contiguous and \
+            not arr.flags.writeable:
+        # already frozen by its maker (the transition builder, the reader):
+        # sharing it is safe, and a copy would double a 10^8-entry day
+        out = arr
+    else:
+        out = np.array(arr, dtype=want, copy=True, order="C")
     if kind == "f" and not np.all(np.isfinite(out)):
         bad = int(np.flatnonzero(~np.isfinite(out.reshape(-1)))[0])
         _fail(name, f"contains NaN or infinity (first at flat index {bad})")
@@ -581,28 +587,50 @@ def _check_transitions(
         _fail("transitions.far", f"values must lie in [0, {n}]")
     _check_index("transitions.window", win, nw, "window")
     if win.size:
-        # windows increase within a row: a decrease may only happen where a
-        # new row starts (no per-entry row array: this runs on 10^7 entries)
-        drops = np.flatnonzero(np.diff(win) <= 0) + 1
-        if drops.size and not np.isin(drops, ptr).all():
-            _fail("transitions.window", "windows must increase within a row")
-        w32 = wptr.astype(np.int32) if n < 2**31 else wptr
-        lo = w32[win]
-        hi = np.minimum(w32[win + 1], np.repeat(far, np.diff(ptr)))
-        bad = (first < lo) | (first >= hi)
-        if bad.any():
-            i = _first_bad(bad)
-            row = int(np.searchsorted(ptr, i, side="right") - 1)
-            _fail(
-                "transitions.first",
-                f"entry {i} (collect {row}, window {win[i]}) points to "
-                f"collect {first[i]} outside [{lo[i]}, {hi[i]})",
-            )
+        _check_entries(ptr, far, win, first, wptr)
     object.__setattr__(t, "far", far)
     object.__setattr__(t, "ptr", ptr)
     object.__setattr__(t, "window", win)
     object.__setattr__(t, "first", first)
     object.__setattr__(t, "window_ptr", wptr)
+
+
+#: Entries checked per batch: the checks make a few temporaries per entry.
+_ENTRY_CHUNK = 1 << 24
+
+
+def _check_entries(ptr: NDArray, far: NDArray, win: NDArray,
+                   first: NDArray, wptr: NDArray) -> None:
+    """Windows increase within a row, and each first follower lies in its
+    window and below the row's ``far``; in batches, so that the check of a
+    10^8-entry day costs no more than a batch of temporaries."""
+    w32 = wptr.astype(np.int32) if wptr[-1] < 2**31 else wptr
+    e = win.shape[0]
+    for lo_e in range(0, e, _ENTRY_CHUNK):
+        hi_e = min(lo_e + _ENTRY_CHUNK, e)
+        # a decrease may only happen where a new row starts
+        drops = np.flatnonzero(np.diff(win[max(lo_e - 1, 0):hi_e]) <= 0)
+        drops += max(lo_e - 1, 0) + 1
+        if drops.size and not np.isin(drops, ptr).all():
+            _fail("transitions.window", "windows must increase within a row")
+    for lo_e in range(0, e, _ENTRY_CHUNK):
+        hi_e = min(lo_e + _ENTRY_CHUNK, e)
+        w = win[lo_e:hi_e]
+        r0 = int(np.searchsorted(ptr, lo_e, side="right")) - 1
+        r1 = int(np.searchsorted(ptr, hi_e, side="left"))
+        per_row = np.diff(np.clip(ptr[r0:r1 + 1], lo_e, hi_e))
+        lo = w32[w]
+        hi = np.minimum(w32[w + 1], np.repeat(far[r0:r1], per_row))
+        f = first[lo_e:hi_e]
+        bad = (f < lo) | (f >= hi)
+        if bad.any():
+            i = _first_bad(bad)
+            row = int(np.searchsorted(ptr, lo_e + i, side="right") - 1)
+            _fail(
+                "transitions.first",
+                f"entry {lo_e + i} (collect {row}, window {w[i]}) points to "
+                f"collect {f[i]} outside [{lo[i]}, {hi[i]})",
+            )
 
 
 @dataclass(frozen=True, eq=False)

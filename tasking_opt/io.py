@@ -16,7 +16,6 @@ field and the problem.
 
 from __future__ import annotations
 
-import io as _io
 import json
 import math
 import os
@@ -130,12 +129,6 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
         raise
 
 
-def _npy_bytes(arr: np.ndarray) -> bytes:
-    buf = _io.BytesIO()
-    np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
-    return buf.getvalue()
-
-
 def _write_container(
     path: str | Path, header: dict[str, Any], arrays: dict[str, np.ndarray]
 ) -> None:
@@ -152,8 +145,12 @@ def _write_container(
         info = zipfile.ZipInfo("header.json", _ZIP_DATE)
         zf.writestr(info, text.encode())
         for name, arr in arrays.items():
-            zf.writestr(zipfile.ZipInfo(f"{name}.npy", _ZIP_DATE),
-                        _npy_bytes(arr))
+            # streamed: no in-memory copy of a (possibly GB-sized) array
+            arr = np.ascontiguousarray(arr)
+            big = arr.nbytes + 4096 > zipfile.ZIP64_LIMIT
+            info = zipfile.ZipInfo(f"{name}.npy", _ZIP_DATE)
+            with zf.open(info, "w", force_zip64=big) as out:
+                np.lib.format.write_array(out, arr, allow_pickle=False)
 
 
 def load_dict(path: str | Path) -> dict[str, Any]:
@@ -193,11 +190,13 @@ def load_dict(path: str | Path) -> dict[str, Any]:
             if not member.endswith(".npy"):
                 raise InvalidFileError(member, "unexpected member", path)
             try:
+                # read in place (numpy reads file objects in chunks): a
+                # BytesIO copy would double the memory of a large member
                 with zf.open(member) as fh:
-                    data = _io.BytesIO(fh.read())
-                arrays[member[:-4]] = np.lib.format.read_array(
-                    data, allow_pickle=False
-                )
+                    arr = np.lib.format.read_array(fh, allow_pickle=False)
+                # frozen, so the instance keeps it without another copy
+                arr.setflags(write=False)
+                arrays[member[:-4]] = arr
             except (ValueError, OSError, zipfile.BadZipFile) as exc:
                 raise InvalidFileError(
                     member[:-4], f"unreadable array ({exc})", path
