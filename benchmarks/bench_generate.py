@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -99,7 +100,8 @@ def main() -> None:
         write(inst, Path(d) / "i.npz")
         write(ev, Path(d) / "i.eval.npz")
         timings["write"] = time.perf_counter() - t1
-        size = sum(p.stat().st_size for p in Path(d).iterdir())
+        sizes = {p.name: p.stat().st_size for p in Path(d).iterdir()}
+        size = sum(sizes.values())
     total = time.perf_counter() - t0 + t_targets
 
     f = s.force
@@ -112,11 +114,18 @@ def main() -> None:
     for k in ("targets", "propagation", "access", "collects", "write"):
         print(f"  {k:12s} {timings.get(k, 0.0):8.1f} s")
     print(f"  {'total':12s} {total:8.1f} s")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
+    print(f"peak memory: main process {peak:.2f} GiB, largest propagation "
+          f"worker {child:.2f} GiB; transition entries "
+          f"{inst.transitions.num_entries:,} "
+          f"({inst.transitions.num_entries / max(inst.num_collects, 1):.0f}"
+          f" per collect)")
     wd = inst.windows.end - inst.windows.start
     print(f"windows {inst.num_windows} (mean {wd.mean():.1f} s), targets "
           f"with a window {np.unique(inst.windows.target).size}, collects "
           f"{inst.num_collects}, p mean {inst.p.mean():.3f}, files "
-          f"{size / 1e6:.1f} MB")
+          f"{size / 1e6:.1f} MB (instance {sizes['i.npz'] / 2**30:.3f} GiB)")
 
 
 if __name__ == "__main__":

@@ -39,7 +39,10 @@ __all__ = [
     "Windows",
 ]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions the readers accept (v1 stored the transition windows and first
+#: followers as plain int32; v2 encodes them compactly, docs/instance-format.md).
+READABLE_VERSIONS = (1, 2)
 
 
 def _fail(name: str, problem: str) -> None:

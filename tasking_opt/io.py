@@ -1,11 +1,12 @@
-"""Reading and writing instances, evaluation sets and plans (format v1).
+"""Reading and writing instances, evaluation sets and plans (format v2).
 
-Instances and evaluation sets are ``.npz`` files: uncompressed zip archives
-holding one ``header.json`` member and one ``.npy`` member per array (see
-docs/instance-format.md). Plans are small JSON files. Every write goes to a
-temporary file in the target folder and is renamed into place, so a crash
-never leaves half a file; zip member timestamps are fixed, so the same data
-gives the same bytes.
+Instances and evaluation sets are ``.npz`` files: zip archives holding one
+``header.json`` member and one ``.npy`` member per array (see
+docs/instance-format.md); members are stored, except the transition arrays
+of very dense days, which are deflated. Plans are small JSON files. Every
+write goes to a temporary file in the target folder and is renamed into
+place, so a crash never leaves half a file; zip member timestamps are fixed,
+so the same data gives the same bytes.
 
 Reading is two steps, as in VRPLIB/PyVRP: :func:`load_dict` only parses the
 container, then :func:`instance_from_dict` (or the evaluation/plan twin)
@@ -23,6 +24,7 @@ import tempfile
 import zipfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,6 +39,7 @@ from .exceptions import (
 )
 from .instance import (
     FORMAT_VERSION,
+    READABLE_VERSIONS,
     Collects,
     EvaluationSet,
     Instance,
@@ -80,10 +83,22 @@ INSTANCE_ARRAYS: dict[str, tuple[str, int]] = {
     "collects.los_end": ("f", 2),
     "transitions.far": ("i", 1),
     "transitions.ptr": ("I", 1),
-    "transitions.window": ("i", 1),
-    "transitions.first": ("i", 1),
+    "transitions.window_step": ("i", 1),
+    "transitions.first_offset": ("i", 1),
     "scenarios.feasible": ("b", 2),
 }
+# version 1 stored the transition windows and first followers as they are
+_V1_INSTANCE_ARRAYS = {
+    **{k: v for k, v in INSTANCE_ARRAYS.items()
+       if k not in ("transitions.window_step", "transitions.first_offset")},
+    "transitions.window": ("i", 1),
+    "transitions.first": ("i", 1),
+}
+#: Members larger than this are deflated (level 1): the transition arrays of
+#: a 17,000-target day would be gigabytes stored. Smaller ones stay stored,
+#: so their bytes do not depend on the zlib build.
+DEFLATE_MIN_BYTES = 1 << 26
+_CHUNK = 1 << 24  # entries encoded or decoded per batch
 EVALUATION_ARRAYS: dict[str, tuple[str, int]] = {
     "scenarios.feasible": ("b", 2),
 }
@@ -129,8 +144,113 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
         raise
 
 
+@dataclass(frozen=True)
+class _Stream:
+    """A 1-D array written chunk by chunk, never whole in memory."""
+
+    dtype: np.dtype
+    length: int
+    chunks: Callable[[], Iterator[np.ndarray]]
+
+    @property
+    def shape(self) -> tuple[int]:
+        return (self.length,)
+
+    @property
+    def nbytes(self) -> int:
+        return self.length * self.dtype.itemsize
+
+
+def _smallest_int(lo: int, hi: int) -> np.dtype:
+    """The narrowest integer dtype holding ``[lo, hi]`` (unsigned if lo >= 0).
+    """
+    kinds = (np.uint8, np.uint16, np.uint32, np.uint64) if lo >= 0 else (
+        np.int8, np.int16, np.int32, np.int64)
+    for k in kinds:
+        info = np.iinfo(k)
+        if info.min <= lo and hi <= info.max:
+            return np.dtype(k)
+    raise ValueError(f"no integer dtype holds [{lo}, {hi}]")
+
+
+def _batches(n: int) -> Iterator[tuple[int, int]]:
+    for lo in range(0, n, _CHUNK):
+        yield lo, min(lo + _CHUNK, n)
+
+
+def _encode_transitions(tr: Transitions) -> dict[str, _Stream]:
+    """``window_step`` (differences of consecutive windows, the first from
+    0) and ``first_offset`` (position of the first follower in its window),
+    each in the narrowest integer dtype: 2-3 bytes an entry instead of 8,
+    and runs that deflate well (neighbouring rows list nearly the same
+    windows)."""
+    win, first = tr.window, tr.first
+    wptr = tr.window_ptr
+    e = win.shape[0]
+
+    def steps(lo: int, hi: int) -> np.ndarray:
+        prev = int(win[lo - 1]) if lo else 0
+        return np.diff(win[lo:hi].astype(np.int64), prepend=prev)
+
+    def offsets(lo: int, hi: int) -> np.ndarray:
+        w = win[lo:hi]
+        return first[lo:hi].astype(np.int64) - wptr[w]
+
+    out = {}
+    for name, fn in (("transitions.window_step", steps),
+                     ("transitions.first_offset", offsets)):
+        lo_v, hi_v = 0, 0
+        for lo, hi in _batches(e):
+            x = fn(lo, hi)
+            lo_v, hi_v = min(lo_v, int(x.min())), max(hi_v, int(x.max()))
+        dt = _smallest_int(lo_v, hi_v)
+        out[name] = _Stream(
+            dt, e, lambda fn=fn, dt=dt: (fn(lo, hi).astype(dt)
+                                         for lo, hi in _batches(e)))
+    return out
+
+
+def _decode_transitions(a: dict[str, np.ndarray], wptr: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`_encode_transitions`: int32 windows and firsts."""
+    step = a["transitions.window_step"]
+    off = a["transitions.first_offset"]
+    if step.shape != off.shape:
+        raise InvalidInstanceError(
+            "transitions.first_offset",
+            f"has {off.shape[0]} entries, window_step {step.shape[0]}")
+    e = step.shape[0]
+    win = np.empty(e, dtype=np.int32)
+    first = np.empty(e, dtype=np.int32)
+    nw = wptr.shape[0] - 1
+    acc = 0
+    for lo, hi in _batches(e):
+        w = np.cumsum(step[lo:hi], dtype=np.int64) + acc
+        acc = int(w[-1])
+        if w.min() < 0 or w.max() >= nw:
+            bad = lo + int(np.flatnonzero((w < 0) | (w >= nw))[0])
+            raise InvalidInstanceError(
+                "transitions.window_step",
+                f"entry {bad} decodes to window {int(w[bad - lo])}, not in "
+                f"0..{nw - 1}")
+        o = off[lo:hi].astype(np.int64)
+        if o.min() < 0:
+            raise InvalidInstanceError("transitions.first_offset",
+                                       "must be >= 0")
+        f = wptr[w] + o
+        if f.max() >= 2**31:
+            raise InvalidInstanceError("transitions.first_offset",
+                                       "decodes beyond the collects")
+        win[lo:hi] = w
+        first[lo:hi] = f
+    win.setflags(write=False)
+    first.setflags(write=False)
+    return win, first
+
+
 def _write_container(
-    path: str | Path, header: dict[str, Any], arrays: dict[str, np.ndarray]
+    path: str | Path, header: dict[str, Any],
+    arrays: dict[str, np.ndarray | _Stream],
 ) -> None:
     header = dict(header)
     header["arrays"] = {
@@ -146,11 +266,29 @@ def _write_container(
         zf.writestr(info, text.encode())
         for name, arr in arrays.items():
             # streamed: no in-memory copy of a (possibly GB-sized) array
-            arr = np.ascontiguousarray(arr)
+            if not isinstance(arr, _Stream):
+                arr = np.ascontiguousarray(arr)
             big = arr.nbytes + 4096 > zipfile.ZIP64_LIMIT
             info = zipfile.ZipInfo(f"{name}.npy", _ZIP_DATE)
+            if arr.nbytes > DEFLATE_MIN_BYTES:
+                info.compress_type = zipfile.ZIP_DEFLATED
+                # level 1: most of the gain at a fraction of the time
+                # (the attribute was renamed in Python 3.13)
+                for attr in ("compress_level", "_compresslevel"):
+                    try:
+                        setattr(info, attr, 1)
+                        break
+                    except AttributeError:
+                        continue
             with zf.open(info, "w", force_zip64=big) as out:
-                np.lib.format.write_array(out, arr, allow_pickle=False)
+                if isinstance(arr, _Stream):
+                    np.lib.format.write_array_header_1_0(out, {
+                        "descr": np.lib.format.dtype_to_descr(arr.dtype),
+                        "fortran_order": False, "shape": arr.shape})
+                    for chunk in arr.chunks():
+                        out.write(chunk.tobytes())
+                else:
+                    np.lib.format.write_array(out, arr, allow_pickle=False)
 
 
 def load_dict(path: str | Path) -> dict[str, Any]:
@@ -212,11 +350,11 @@ def _check_format(header: dict[str, Any], expected: str) -> None:
             "format", f"expected {expected!r}, found {fmt!r}"
         )
     ver = header.get("format_version")
-    if ver != FORMAT_VERSION:
+    if ver not in READABLE_VERSIONS or isinstance(ver, bool):
         raise InvalidFileError(
             "format_version",
             f"version {ver!r} is not supported (this package reads "
-            f"version {FORMAT_VERSION})",
+            f"versions {', '.join(map(str, READABLE_VERSIONS))})",
         )
 
 
@@ -252,7 +390,8 @@ def _meta_from(header: dict[str, Any]) -> Metadata:
     for key in ("name", "epoch", "horizon"):
         if key not in meta:
             raise InvalidInstanceError(f"meta.{key}", "is missing")
-    return Metadata(format_version=int(header["format_version"]), **meta)
+    # in memory an instance is always of the current version
+    return Metadata(**meta)
 
 
 def _meta_to(meta: Metadata) -> dict[str, Any]:
@@ -279,7 +418,8 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
     """Build a checked :class:`Instance` from :func:`load_dict` output."""
     header, arrays = data["header"], data["arrays"]
     _check_format(header, INSTANCE_FORMAT)
-    _check_arrays(arrays, INSTANCE_ARRAYS)
+    v1 = header["format_version"] == 1
+    _check_arrays(arrays, _V1_INSTANCE_ARRAYS if v1 else INSTANCE_ARRAYS)
     meta = _meta_from(header)
     ids = header.get("targets", {}).get("id")
     if not isinstance(ids, list):
@@ -307,12 +447,17 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
         raise InvalidInstanceError(
             "collects.window", "indices out of range of windows"
         )
+    wptr = _window_ptr(collects.window, len(windows))
+    if v1:
+        win, first = a["transitions.window"], a["transitions.first"]
+    else:
+        win, first = _decode_transitions(a, wptr)
     trans = Transitions(
         far=a["transitions.far"],
         ptr=a["transitions.ptr"],
-        window=a["transitions.window"],
-        first=a["transitions.first"],
-        window_ptr=_window_ptr(collects.window, len(windows)),
+        window=win,
+        first=first,
+        window_ptr=wptr,
     )
     return Instance(
         targets, windows, collects, slew, trans, a["scenarios.feasible"], meta
@@ -343,7 +488,7 @@ def instance_to_dict(inst: Instance) -> dict[str, Any]:
         "collects.start": c.start, "collects.end": c.end,
         "collects.los_start": c.los_start, "collects.los_end": c.los_end,
         "transitions.far": tr.far, "transitions.ptr": tr.ptr,
-        "transitions.window": tr.window, "transitions.first": tr.first,
+        **_encode_transitions(tr),
         "scenarios.feasible": inst.feasible,
     }
     return {"header": header, "arrays": arrays}
@@ -380,7 +525,8 @@ def plan_from_dict(data: Any) -> Plan:
         raise InvalidPlanError(
             "format", f"expected {PLAN_FORMAT!r}, found {data.get('format')!r}"
         )
-    if data.get("format_version") != FORMAT_VERSION:
+    ver = data.get("format_version")
+    if ver not in READABLE_VERSIONS or isinstance(ver, bool):
         raise InvalidPlanError(
             "format_version",
             f"version {data.get('format_version')!r} is not supported",

@@ -1,4 +1,5 @@
-"""File format v1: round trips, determinism, atomic writes, bad files."""
+"""File format v2 (and v1 reading): round trips, determinism, atomic writes,
+bad files."""
 
 from __future__ import annotations
 
@@ -31,6 +32,35 @@ def test_round_trip(tmp_path: Path, name: str):
     assert (tmp_path / "b.npz").read_bytes() == out.read_bytes()
 
 
+@pytest.mark.parametrize("name", ["random8", "one_target_two_windows"])
+def test_version_1_files_still_read(name: str):
+    """v1 stored windows and first followers as int32; v2 encodes them."""
+    old = io.read(DATA / f"format_v1_{name}.npz")
+    new = io.read(DATA / f"{name}.npz")
+    assert old == new
+    with zipfile.ZipFile(DATA / f"{name}.npz") as zf:
+        names = set(zf.namelist())
+    assert "transitions.window_step.npy" in names
+    assert "transitions.window.npy" not in names
+
+
+def test_dense_members_are_deflated_and_read_back(tmp_path: Path,
+                                                  monkeypatch):
+    inst, _ = random_instance(60, horizon=6 * 3600.0, seed=2)
+    plain = io.write(inst, tmp_path / "plain.npz")
+    monkeypatch.setattr(io, "DEFLATE_MIN_BYTES", 1000)
+    monkeypatch.setattr(io, "_CHUNK", 777)  # several encode/decode batches
+    packed = io.write(inst, tmp_path / "packed.npz")
+    with zipfile.ZipFile(packed) as zf:
+        kinds = {i.filename: i.compress_type for i in zf.infolist()}
+    assert kinds["transitions.window_step.npy"] == zipfile.ZIP_DEFLATED
+    assert kinds["header.json"] == zipfile.ZIP_STORED
+    assert packed.stat().st_size < plain.stat().st_size
+    assert io.read(packed) == inst == io.read(plain)
+    with np.load(packed) as z:  # still a plain npz
+        assert np.array_equal(z["collects.start"], inst.collects.start)
+
+
 def test_same_data_same_bytes(tmp_path: Path):
     a, ea = random_instance(30, seed=5)
     b, eb = random_instance(30, seed=5)
@@ -55,7 +85,7 @@ def test_readable_without_this_package(tmp_path: Path):
 
         header = json.loads(zf.read("header.json"))
     assert header["format"] == "tasking-opt-instance"
-    assert header["format_version"] == 1
+    assert header["format_version"] == 2
     assert header["arrays"]["collects.los_start"]["shape"] == [
         inst.num_collects, 3
     ]
@@ -104,6 +134,8 @@ BAD = {
     "los_not_unit.npz": ("collects.los_start", "not a unit vector"),
     "latitude_out_of_range.npz": ("targets.lat", "not in [-90, 90]"),
     "transition_points_outside_window.npz": ("transitions.first", "outside"),
+    "window_step_out_of_range.npz": ("transitions.window_step",
+                                     "decodes to window"),
     "epoch_not_utc.npz": ("meta.epoch", "must be UTC"),
     "negative_slew_rate.npz": ("agility.slew_rate", "must be > 0"),
     "collect_outside_window.npz": ("collects.start", "not inside its window"),

@@ -13,7 +13,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "validate",
         help="check instance, evaluation and plan files against the format",
-        description="Check each file against format v1 (shapes, dtypes, "
+        description="Check each file against format v2 (or v1; shapes, dtypes, "
         "ranges, ordering, indices, version). Prints 'ok' or the problem "
         "per file; exit code 0 iff every file is valid.",
     )

@@ -1,7 +1,9 @@
 """Regenerate the tiny instances and bad files in tests/data.
 
 Run from the repository root: ``python tests/data/make_data.py``. The files
-are committed; this script documents exactly how each was made. Good files
+are committed; this script documents exactly how each was made (the two
+``format_v1_*.npz`` files were written by the version-1 writer and are kept
+as they are, to test that old files still read). Good files
 are named after what they hold, bad files (in bad/) after their defect.
 """
 
@@ -67,6 +69,13 @@ def write_zip(path: Path, members: dict[str, bytes]) -> None:
             zf.writestr(zipfile.ZipInfo(name, (1980, 1, 1, 0, 0, 0)), data)
 
 
+def materialise(v) -> np.ndarray:
+    """An array, or a streamed member of the writer, as one array."""
+    if isinstance(v, io._Stream):
+        return np.concatenate([np.zeros(0, v.dtype), *v.chunks()])
+    return np.array(v)
+
+
 def write_bad(name: str, header: dict, arrays: dict) -> None:
     io._write_container(BAD / name, header, arrays)
 
@@ -85,7 +94,7 @@ def main() -> None:
 
     def mutate(name: str, *, header=None, arrays=None, drop=None) -> None:
         h = json.loads(json.dumps(good["header"]))
-        a = {k: np.array(v) for k, v in good["arrays"].items()}
+        a = {k: materialise(v) for k, v in good["arrays"].items()}
         if header:
             header(h)
         if arrays:
@@ -121,7 +130,9 @@ def main() -> None:
     mutate("latitude_out_of_range.npz",
            arrays=lambda a: a["targets.lat"].__setitem__(0, 91.0))
     mutate("transition_points_outside_window.npz",
-           arrays=lambda a: a["transitions.first"].__setitem__(0, 4))
+           arrays=lambda a: a["transitions.first_offset"].__setitem__(0, 4))
+    mutate("window_step_out_of_range.npz",
+           arrays=lambda a: a["transitions.window_step"].__setitem__(0, 9))
     mutate("epoch_not_utc.npz",
            header=lambda h: h["meta"].update(epoch="2024-06-01T00:00:00"))
     mutate("negative_slew_rate.npz",
