@@ -3,12 +3,13 @@
 Default: 1200 targets, 10 + 100 trajectories, full Table 1 model with
 120 x 120 gravity, RK4 10 s, 24 h (models/paper.toml, sigma 1000 m).
 Prints the wall time of targets, propagation, access, collects and write,
-and the instance's sizes.
+the instance's sizes and the peak memory.
 
     python benchmarks/bench_generate.py                 # nonlinear
     python benchmarks/bench_generate.py --linear        # STM ensemble
     python benchmarks/bench_generate.py --targets-csv \
         ../shared/data/landsat-samples/landsat_test_1200.csv
+    python benchmarks/bench_generate.py --targets 16868   # every WRS-2 scene
 
 Targets: a random subset of the WRS-2 land/coast scenes
 (``tasking_opt.targets.wrs2_targets``), or the list in ``--targets-csv``.
@@ -64,6 +65,9 @@ def main() -> None:
     ap.add_argument("--linear", action="store_true")
     ap.add_argument("--workers", type=int)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--keep", type=Path, metavar="STEM",
+                    help="also write the instance to STEM.npz and "
+                    "STEM.eval.npz, and time reading it back")
     args = ap.parse_args()
 
     over: dict = {"seed": args.seed}
@@ -114,6 +118,16 @@ def main() -> None:
     for k in ("targets", "propagation", "access", "collects", "write"):
         print(f"  {k:12s} {timings.get(k, 0.0):8.1f} s")
     print(f"  {'total':12s} {total:8.1f} s")
+    if args.keep:
+        from tasking_opt.io import read_instance
+
+        write(inst, args.keep.with_suffix(".npz"))
+        write(ev, args.keep.with_suffix(".eval.npz"))
+        t1 = time.perf_counter()
+        back = read_instance(args.keep.with_suffix(".npz"))
+        print(f"read back {args.keep.with_suffix('.npz')}: "
+              f"{time.perf_counter() - t1:.1f} s, equal: {back == inst}")
+        del back
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
     print(f"peak memory: main process {peak:.2f} GiB, largest propagation "
