@@ -599,7 +599,7 @@ def _check_transitions(
 
 
 #: Entries checked per batch: the checks make a few temporaries per entry.
-_ENTRY_CHUNK = 1 << 24
+_ENTRY_CHUNK = 1 << 20
 
 
 def _check_entries(ptr: NDArray, far: NDArray, win: NDArray,
@@ -614,8 +614,13 @@ def _check_entries(ptr: NDArray, far: NDArray, win: NDArray,
         # a decrease may only happen where a new row starts
         drops = np.flatnonzero(np.diff(win[max(lo_e - 1, 0):hi_e]) <= 0)
         drops += max(lo_e - 1, 0) + 1
-        if drops.size and not np.isin(drops, ptr).all():
-            _fail("transitions.window", "windows must increase within a row")
+        if drops.size:
+            starts = np.zeros(hi_e - lo_e, dtype=bool)
+            p = ptr[np.searchsorted(ptr, lo_e):np.searchsorted(ptr, hi_e)]
+            starts[p - lo_e] = True
+            if not starts[drops - lo_e].all():
+                _fail("transitions.window",
+                      "windows must increase within a row")
     for lo_e in range(0, e, _ENTRY_CHUNK):
         hi_e = min(lo_e + _ENTRY_CHUNK, e)
         w = win[lo_e:hi_e]

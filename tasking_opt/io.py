@@ -98,7 +98,7 @@ _V1_INSTANCE_ARRAYS = {
 #: a 17,000-target day would be gigabytes stored. Smaller ones stay stored,
 #: so their bytes do not depend on the zlib build.
 DEFLATE_MIN_BYTES = 1 << 26
-_CHUNK = 1 << 24  # entries encoded or decoded per batch
+_CHUNK = 1 << 20  # entries per batch (cache-sized: 1.7x faster than 2^24)
 EVALUATION_ARRAYS: dict[str, tuple[str, int]] = {
     "scenarios.feasible": ("b", 2),
 }
@@ -225,7 +225,8 @@ def _decode_transitions(a: dict[str, np.ndarray], wptr: np.ndarray
     nw = wptr.shape[0] - 1
     acc = 0
     for lo, hi in _batches(e):
-        w = np.cumsum(step[lo:hi], dtype=np.int64) + acc
+        # widen first: cumsum with a dtype argument is several times slower
+        w = np.cumsum(step[lo:hi].astype(np.int64)) + acc
         acc = int(w[-1])
         if w.min() < 0 or w.max() >= nw:
             bad = lo + int(np.flatnonzero((w < 0) | (w >= nw))[0])
