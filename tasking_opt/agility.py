@@ -45,6 +45,9 @@ __all__ = [
 ]
 
 _PAIR_CHUNK = 4_000_000  # candidate pairs evaluated per numpy batch
+#: Up to this many entries ``may_follow`` keeps a sorted int64 key per
+#: entry (128 MiB at the limit); larger days search inside the rows.
+KEYED_ENTRIES = 1 << 24
 
 
 @dataclass(frozen=True)
@@ -206,18 +209,6 @@ class Transitions:
     def num_entries(self) -> int:
         return int(self.window.shape[0])
 
-    @cached_property
-    def _row(self) -> NDArray[np.int64]:
-        counts = np.diff(self.ptr)
-        return np.repeat(np.arange(self.num_collects, dtype=np.int64), counts)
-
-    @cached_property
-    def _keys(self) -> NDArray[np.int64]:
-        # Rows are in order and windows increase within a row, so this key is
-        # globally sorted and one searchsorted answers many queries at once.
-        nw = int(self.window_ptr.shape[0]) - 1
-        return self._row * (nw + 1) + self.window.astype(np.int64)
-
     def may_follow(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.bool_]:
         """Whether collect ``b`` may follow collect ``a`` (vectorised).
 
@@ -248,13 +239,53 @@ class Transitions:
         if near.any() and self.num_entries:
             aa, bb = a[near], b[near]
             wb = np.searchsorted(self.window_ptr, bb, side="right") - 1
-            nw = int(self.window_ptr.shape[0]) - 1
-            key = aa * (nw + 1) + wb
-            pos = np.searchsorted(self._keys, key)
-            pos_c = np.minimum(pos, self.num_entries - 1)
-            hit = (pos < self.num_entries) & (self._keys[pos_c] == key)
-            out[near] = hit & (bb >= self.first[pos_c])
+            pos, hit = self._find(aa, wb)
+            out[near] = hit & (bb >= self.first[pos])
         return out.reshape(shape)
+
+    @cached_property
+    def _keys(self) -> NDArray[np.int64]:
+        # Rows are in order and windows increase within a row, so this key
+        # is globally sorted and one searchsorted answers many queries.
+        nw = int(self.window_ptr.shape[0]) - 1
+        row = np.repeat(np.arange(self.num_collects, dtype=np.int64),
+                        np.diff(self.ptr))
+        return row * (nw + 1) + self.window.astype(np.int64)
+
+    def _find(self, rows: NDArray[np.int64], windows: NDArray[np.int64]
+              ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+        """Entry of ``windows[i]`` in row ``rows[i]`` (position, found).
+
+        Up to :data:`KEYED_ENTRIES` entries, one searchsorted over a global
+        sorted key (fastest for the planners' many small queries). Beyond,
+        that key would cost gigabytes, so: one searchsorted in the row when
+        all queries share it, else a vectorised binary search in each row.
+        """
+        e = self.num_entries
+        if e <= KEYED_ENTRIES:
+            nw = int(self.window_ptr.shape[0]) - 1
+            key = rows * (nw + 1) + windows
+            pos = np.searchsorted(self._keys, key)
+            pc = np.minimum(pos, e - 1)
+            return pc, (pos < e) & (self._keys[pc] == key)
+        if rows.size and rows.min() == rows.max():
+            lo, hi = int(self.ptr[rows[0]]), int(self.ptr[rows[0] + 1])
+            pos = lo + np.searchsorted(self.window[lo:hi], windows)
+            end = np.full(pos.shape, hi)
+        else:
+            pos = self.ptr[rows].copy()
+            end = self.ptr[rows + 1]
+            top = end.copy()
+            act = np.flatnonzero(pos < top)
+            while act.size:
+                mid = (pos[act] + top[act]) // 2
+                go = self.window[mid] < windows[act]
+                pos[act] = np.where(go, mid + 1, pos[act])
+                top[act] = np.where(go, top[act], mid)
+                act = act[pos[act] < top[act]]
+        pc = np.minimum(pos, e - 1)
+        hit = (pos < end) & (self.window[pc] == windows)
+        return pc, hit
 
     def successors(self, a: int) -> NDArray[np.int64]:
         """All collects that may follow collect ``a``, sorted.
@@ -296,13 +327,19 @@ class Transitions:
 
     def num_successors(self) -> NDArray[np.int64]:
         """Number of successors of every collect."""
-        ends = np.minimum(
-            self.window_ptr[self.window.astype(np.int64) + 1],
-            self.far[self._row],
-        )
-        near = np.zeros(self.num_collects, dtype=np.int64)
-        np.add.at(near, self._row, ends - self.first)
-        return near + (self.num_collects - self.far.astype(np.int64))
+        n = self.num_collects
+        near = np.zeros(n, dtype=np.float64)
+        e = self.num_entries
+        step = 1 << 20
+        for lo in range(0, e, step):
+            hi = min(lo + step, e)
+            row = np.searchsorted(self.ptr, np.arange(lo, hi),
+                                  side="right") - 1
+            w = self.window[lo:hi].astype(np.int64)
+            ends = np.minimum(self.window_ptr[w + 1], self.far[row])
+            near += np.bincount(row, weights=ends - self.first[lo:hi],
+                                minlength=n)
+        return near.astype(np.int64) + (n - self.far.astype(np.int64))
 
 
 def _window_ptr(collect_window: NDArray, num_windows: int) -> NDArray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -113,3 +115,22 @@ def test_slew_model_rejects_bad_values():
         SlewModel(0.0, 1.0)
     with pytest.raises(InvalidInstanceError, match="settle_time"):
         SlewModel(1.0, float("nan"))
+
+
+@pytest.mark.parametrize("keyed", [True, False])
+def test_may_follow_by_key_and_by_row_search(monkeypatch, random8, keyed):
+    """Large days answer may_follow by a search inside each row instead of
+    a global key; both give the same relation (and the same per-row path
+    for queries that share one row)."""
+    from tasking_opt import agility
+
+    inst, _ = random8
+    monkeypatch.setattr(agility, "KEYED_ENTRIES", 10**9 if keyed else 0)
+    tr = dataclasses.replace(inst.transitions)  # no cached key
+    n = inst.num_collects
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    assert np.array_equal(tr.may_follow(a, b), brute_force_matrix(inst))
+    for i in range(0, n, 7):
+        assert np.array_equal(tr.may_follow(i, np.arange(n)),
+                              brute_force_matrix(inst)[i])
+    assert np.array_equal(tr.num_successors(), brute_force_matrix(inst).sum(1))
