@@ -286,12 +286,18 @@ class ForwardSearch:
             taken[self.target[a]] = True
             last = a
             steps += 1
-            if steps % 256 == 0:
+            # the caches are pure (same decisions without them); on a dense
+            # day a step caches ~10^3 lists of ~10^3 collects, so forgetting
+            # every 256 steps let them grow past 8 GB on 17,000 targets
+            if steps % _FORGET_EVERY == 0:
                 t = float(self.model.start[a])
                 self.model.forget_before(t)
                 for k in [k for k in self._value_cache
                           if k >= 0 and self.model.start[k] < t]:
                     del self._value_cache[k]
+
+
+_FORGET_EVERY = 16  # committed steps between cache clean-ups
 
 
 def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:
