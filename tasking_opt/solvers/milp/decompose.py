@@ -69,8 +69,13 @@ class Decomposed:
 class _Day:
     """Shared state: instance, weights, start order, the current plan."""
 
-    def __init__(self, instance: Instance, kind: str, params: SolveParams):
+    def __init__(
+        self, instance: Instance, kind: str, params: SolveParams,
+        allowed: NDArray[np.bool_] | None = None,
+    ):
         self.inst = instance
+        # collects subproblems may use (lagrangian-fixing: the survivors)
+        self.allowed = allowed
         self.kind = kind
         self.params = params
         self.formulation = params.options.get("formulation", "strong")
@@ -89,6 +94,8 @@ class _Day:
         lo, hi = np.searchsorted(self.s_sorted, [t0, t1], side="left")
         idx = np.sort(self.order[lo:hi]).astype(np.int64)
         idx = idx[~taken[self.inst.collects.target[idx]]]
+        if self.allowed is not None:
+            idx = idx[self.allowed[idx]]
         if prev >= 0 and idx.size:
             idx = idx[self.inst.may_follow(prev, idx)]
         if nxt >= 0 and idx.size:
@@ -125,7 +132,9 @@ def _warm_inside(plan: NDArray, idx: NDArray, tgt: NDArray) -> NDArray:
 
 def _block_length(day: _Day, block: float) -> float:
     span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
-    density = day.inst.num_collects / span
+    count = (day.inst.num_collects if day.allowed is None
+             else int(day.allowed.sum()))
+    density = max(count, 1) / span
     return max(min(block, SUB_COLLECTS / density), 60.0)
 
 

@@ -36,7 +36,7 @@ __all__ = ["DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpSolver"]
 # HiGHS trial stalled at a 120 % gap after 600 s), so auto switches to lns.
 DIRECT_MAX_COLLECTS = 60_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
-METHODS = ("auto", "direct", "rolling", "lns")
+METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
 
 def run_frontend(
@@ -135,6 +135,14 @@ class MilpSolver:
             str, "lagrangian", "global bound for decomposition: lagrangian "
             "(subgradient, compact longest path) | lp (strong LP by IPM) | "
             "none", choices=("lagrangian", "lp", "none")),
+        "fix_iterations": Option(
+            int, 200, "lagrangian-fixing: subgradient steps (longest "
+            "paths) for the multipliers", check=lambda v: v >= 1,
+            check_msg="must be >= 1"),
+        "fix_collects": Option(
+            int, 20_000, "lagrangian-fixing: largest reduced MILP tried "
+            "first (more surviving collects: solve a higher level first)",
+            check=lambda v: v >= 1, check_msg="must be >= 1"),
     }
 
     def available(self) -> bool:
@@ -170,6 +178,14 @@ class MilpSolver:
                                      timer)
             term, status, bound = out.termination, out.status, out.bound
             details.update(out.details)
+        elif method == "lagrangian-fixing":
+            from .fixing import solve_lagrangian_fixing
+
+            fx = solve_lagrangian_fixing(instance, params, init, timer)
+            plan, term, status, bound = (
+                fx.plan, fx.termination, fx.status, fx.bound
+            )
+            details.update(fx.details)
         else:
             from .decompose import solve_decomposed
 

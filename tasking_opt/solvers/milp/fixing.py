@@ -1,0 +1,337 @@
+"""Lagrangian variable fixing: prove that most collects cannot help.
+
+Dualising the at-most-one-per-target rows with multipliers ``lam >= 0``
+leaves a longest path over the transition DAG (an integral polytope), so
+
+    L(lam) = sum_t lam_t + max_path sum_{c in path} (w_c - lam_t(c)) >= OPT.
+
+The same relaxation bounds every plan that *uses* a given collect ``a``:
+with ``f(a)`` the best modified value of a sequence ending at ``a`` and
+``g(a)`` of one starting at ``a`` (both computed in one pass each,
+:mod:`.paths`),
+
+    UB(a) = f(a) + g(a) - 2 w'(a) + (w_a - lam_t(a)) + sum_t lam_t,
+
+``w' = max(w - lam, 0)`` being the weights the path uses (clipping only
+raises the bound). If ``UB(a) <= T`` no plan worth more than ``T`` uses
+``a``. Hence, for the kept set ``K_T = {a : UB(a) > T}``,
+
+    OPT <= max(T, OPT(K_T)),   and OPT = OPT(K_T) once OPT(K_T) >= T,
+
+where ``OPT(K_T)`` is the MILP over ``K_T`` only (either formulation, on
+the exact transitions restricted to ``K_T``). With ``T`` = the incumbent
+value ``z`` this is reduced-cost fixing: every plan better than ``z`` lies
+in ``K_z``, and the reduced MILP decides the instance. A better incumbent
+fixes more, so while ``K_z`` is too large, :func:`solve_lagrangian_fixing`
+improves the incumbent by LNS over ``K_z`` and re-fixes.
+
+The multipliers come from projected subgradient steps with Polyak's rule
+(target: the incumbent), every iterate's path repaired into a plan.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...instance import Instance
+from ...plan import Plan
+from ..base import SolutionStatus, SolveParams, Termination, Timer, collect_weights
+from .build import build
+from .matrix import solve_highs
+from .paths import VALUE_TOL, PathValues
+
+__all__ = [
+    "Fixed",
+    "collect_upper_bounds",
+    "solve_lagrangian_fixing",
+    "subgradient",
+]
+
+log = logging.getLogger("tasking_opt")
+
+
+@dataclass
+class Multipliers:
+    """Best multipliers found, their bound and the best repaired plan."""
+
+    lam: NDArray[np.float64]
+    bound: float
+    plan: NDArray[np.int64]
+    plan_value: float
+    iterations: int
+
+
+def _repair(path: NDArray[np.int64], tgt: NDArray, w: NDArray) -> NDArray:
+    """Keep each target's best collect on ``path`` (a feasible plan)."""
+    if path.size == 0:
+        return path
+    t = tgt[path]
+    order = np.lexsort((np.arange(path.size), -w[path], t))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = t[order][1:] != t[order][:-1]
+    return path[np.sort(order[first])]
+
+
+def subgradient(
+    pv: PathValues,
+    w: NDArray[np.float64],
+    tgt: NDArray[np.int64],
+    num_targets: int,
+    lower: float,
+    *,
+    iterations: int = 200,
+    time_limit: float = math.inf,
+    lam0: NDArray[np.float64] | None = None,
+    theta: float = 1.0,
+    patience: int = 10,
+) -> Multipliers:
+    """Projected subgradient on ``L(lam)`` with Polyak steps.
+
+    Parameters
+    ----------
+    pv
+        Path values over the collects of ``w``.
+    w
+        ``(m,)`` weights of the collects of ``pv``.
+    tgt
+        ``(m,)`` target of each, in ``0..num_targets-1``.
+    num_targets
+        Number of targets.
+    lower
+        Value of a known plan: Polyak's target, and where to stop.
+    iterations, time_limit
+        Stop after this many longest paths or seconds.
+    lam0
+        Start (default: every target's best weight, whose bound is the
+        trivial one, so that every later iterate can only improve on it).
+    theta, patience
+        Polyak factor, halved after ``patience`` steps without a better
+        bound.
+
+    Returns
+    -------
+    Multipliers
+        The multipliers with the smallest ``L`` seen.
+    """
+    timer = Timer(time_limit)
+    wmax = np.zeros(num_targets)
+    np.maximum.at(wmax, tgt, w)
+    lam = wmax.copy() if lam0 is None else np.asarray(lam0, float).copy()
+    best, best_lam = math.inf, lam.copy()
+    plan, plan_val = np.zeros(0, dtype=np.int64), -math.inf
+    stall = 0
+    it = 0
+    for it in range(1, iterations + 1):  # noqa: B007 (count reported)
+        wl = np.maximum(w - lam[tgt], 0.0)
+        _, _, val, path = pv.values(wl, backward=False)
+        L = val + float(lam.sum())
+        if best - 1e-12 * max(1.0, abs(L)) > L:
+            best, best_lam, stall = L, lam.copy(), 0
+        else:
+            stall += 1
+            if stall >= patience:
+                theta, stall = theta * 0.5, 0
+        rep = _repair(path, tgt, w)
+        rv = float(w[rep].sum())
+        if rv > plan_val:
+            plan, plan_val = rep, rv
+        lower = max(lower, rv)
+        g = np.ones(num_targets)
+        np.subtract.at(g, tgt[path], 1.0)
+        g[(lam <= 0) & (g > 0)] = 0.0  # projected: lam = 0 cannot go lower
+        norm = float(g @ g)
+        if (norm == 0 or theta < 1e-6 or timer.expired()
+                or best - lower <= 1e-9 * max(1.0, best)):
+            break
+        lam = np.maximum(0.0, lam - theta * (L - lower) / norm * g)
+    return Multipliers(best_lam, best, plan, plan_val, it)
+
+
+def collect_upper_bounds(
+    pv: PathValues,
+    w: NDArray[np.float64],
+    tgt: NDArray[np.int64],
+    lam: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], float]:
+    """``UB(a)`` for every collect, and ``L(lam)``.
+
+    Parameters
+    ----------
+    pv, w, tgt
+        As for :func:`subgradient`.
+    lam
+        ``(num_targets,)`` multipliers, ``>= 0``.
+
+    Returns
+    -------
+    ub, bound
+        ``ub[a]`` bounds the value of every plan that uses collect ``a``;
+        ``bound`` bounds every plan.
+    """
+    wr = w - lam[tgt]
+    wl = np.maximum(wr, 0.0)
+    f, g, val, _ = pv.values(wl)
+    s = float(lam.sum())
+    assert g is not None
+    return f + g - 2.0 * wl + wr + s, val + s
+
+
+@dataclass
+class Fixed:
+    """Outcome of :func:`solve_lagrangian_fixing`."""
+
+    plan: Plan
+    termination: Termination
+    status: SolutionStatus
+    bound: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def _kept(ub: NDArray, inc: float, tol: float, plan: NDArray) -> NDArray:
+    """Exact fixing at the incumbent: survivors, incumbent included."""
+    keep = ub > inc - tol
+    keep[plan] = True  # a warm start for the reduced MILP, worth inc
+    return keep
+
+
+def solve_lagrangian_fixing(
+    instance: Instance,
+    params: SolveParams,
+    init: Plan | None,
+    timer: Timer,
+) -> Fixed:
+    """Multipliers, fixing, and an exact MILP over the surviving collects.
+
+    1. Multipliers by subgradient (a share of the budget), each path also
+       repaired into a plan.
+    2. Exact fixing at the incumbent ``z``: keep ``K = {a : UB(a) > z}``
+       (less a rounding tolerance) and the incumbent's collects.
+    3. If ``|K| <= fix_collects``: the MILP over ``K`` (formulation
+       option), warm-started with the incumbent, with all the time left.
+       Every plan worth more than ``z`` lies in ``K``, so its optimum is
+       the instance's: ``OPTIMAL`` when HiGHS proves it; otherwise the
+       bound is ``max(z, reduced bound)`` capped by ``L``.
+    4. Else improve the incumbent by LNS over ``K`` only (a better ``z``
+       fixes more), a few more subgradient steps aimed at it, and repeat.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    params
+        Common options and the ``milp`` options (``objective``,
+        ``formulation`` of the reduced MILP, ``fix_iterations``,
+        ``fix_collects``, ``block``).
+    init
+        A feasible plan to start from (or None).
+    timer
+        The solve's clock.
+
+    Returns
+    -------
+    Fixed
+        Best plan; ``OPTIMAL`` only when it is proven; ``bound`` always
+        valid.
+    """
+    from .decompose import _Day, lns
+
+    o = params.options
+    kind = o["objective"]
+    w = collect_weights(instance, kind)
+    tgt = instance.collects.target.astype(np.int64)
+    nt = instance.num_targets
+    n = instance.num_collects
+    limit = params.time_limit if math.isfinite(params.time_limit) else 600.0
+    plan = (np.zeros(0, dtype=np.int64) if init is None
+            else np.asarray(init.collects, dtype=np.int64))
+    inc = float(w[plan].sum()) if plan.size else 0.0
+    details: dict[str, Any] = {"start_value": inc}
+    pv = PathValues(instance, float(w.max()) if n else 1.0)
+    details["path_build_s"] = round(timer.elapsed, 3)
+    mult = subgradient(
+        pv, w, tgt, nt, inc, iterations=int(o["fix_iterations"]),
+        time_limit=0.25 * limit,
+    )
+    its = mult.iterations
+    if mult.plan_value > inc + 1e-9:
+        plan, inc = mult.plan, mult.plan_value
+    lam = mult.lam
+    ub, L = collect_upper_bounds(pv, w, tgt, lam)
+    bound = min(L, mult.bound)
+    tol = VALUE_TOL * max(1.0, abs(bound))
+    keep = _kept(ub, inc, tol, plan)
+    details["lagrangian_bound"] = bound
+    details["multiplier_s"] = round(timer.elapsed, 3)
+    details["kept_first"] = int(keep.sum())
+    cap = int(o["fix_collects"])
+    term, status = Termination.TIME_LIMIT, SolutionStatus.FEASIBLE
+    rounds = 0
+    reduced: dict[str, Any] = {}
+    while bound - inc > tol:
+        left = timer.remaining
+        if left <= 0.5:
+            break
+        if int(keep.sum()) <= cap:
+            idx = np.flatnonzero(keep).astype(np.int64)
+            b = build(instance, o["formulation"], kind, idx)
+            out = solve_highs(
+                b.model, time_limit=max(left, 0.5), gap=params.gap,
+                threads=params.threads, seed=params.seed,
+                verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
+            )
+            reduced = {"collects": int(idx.size),
+                       "highs_status": out.details.get("highs_status"),
+                       "rows": out.details.get("rows"),
+                       "cols": out.details.get("cols"),
+                       "nodes": out.details.get("nodes"),
+                       "at_s": round(timer.elapsed, 2)}
+            if out.values is not None:
+                got = b.plan(out.values).collects
+                if float(w[got].sum()) > inc + 1e-12:
+                    plan, inc = got, float(w[got].sum())
+            # plans outside K are worth <= inc; inside <= reduced bound
+            rb = out.bound if out.bound is not None else math.inf
+            if out.termination == Termination.OPTIMAL:
+                rb = inc
+            bound = min(bound, max(inc, rb))
+            break
+        # too many survivors: a better incumbent fixes more
+        rounds += 1
+        day = _Day(instance, kind, params, allowed=keep)
+        until = timer.elapsed + 0.5 * left
+        new, _ = lns(day, plan, o["block"] * 0.5, timer, until,
+                     params.seed + rounds)
+        nv = float(w[new].sum())
+        if nv <= inc + 1e-9 and rounds > 1:
+            break  # LNS is stuck: the bound stays the Lagrangian one
+        if nv > inc + 1e-9:
+            plan, inc = new, nv
+        more = subgradient(
+            pv, w, tgt, nt, inc, iterations=max(20, its // 4),
+            time_limit=0.1 * timer.remaining, lam0=lam, theta=0.1,
+        )
+        its += more.iterations
+        if more.plan_value > inc + 1e-9:
+            plan, inc = more.plan, more.plan_value
+        if more.bound < bound:
+            lam, bound = more.lam, more.bound
+            ub, L = collect_upper_bounds(pv, w, tgt, lam)
+            bound = min(bound, L)
+        keep = _kept(ub, inc, tol, plan)
+    if bound - inc <= tol:
+        # the gap is within rounding of the path values: proven
+        term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
+        bound = inc
+    elif bound - inc <= params.gap * max(abs(bound), 1e-9):
+        term = Termination.GAP
+    details.update(
+        subgradient_iterations=its, lns_rounds=rounds, reduced=reduced,
+        kept=int(keep.sum()), collects=n, value=inc,
+    )
+    return Fixed(Plan(plan), term, status, float(bound), details)
