@@ -12,6 +12,8 @@ Usage::
     python benchmarks/bench_milp.py --targets 5000 --configs lns \\
         --time-limit 600
     python benchmarks/bench_milp.py --instance instances/default/*.npz
+    python benchmarks/bench_milp.py --targets --configs fixing pairwise \\
+        --instance /work/runs/paper/instances/paper-600t-sigma-1000m.npz
 
 Timings are wall-clock, model building included, on whatever machine runs
 it; note how loaded it is (``uptime`` is printed).
@@ -37,17 +39,30 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "rolling": {"formulation": "pairwise", "method": "rolling"},
     "lns": {"formulation": "pairwise", "method": "lns"},
     "lns-strong": {"formulation": "strong", "method": "lns"},
+    # Lagrangian fixing, then the MILP over the survivors (formulation =
+    # that of the reduced MILPs); -lp: multipliers from the strong LP duals
+    "fixing": {"formulation": "pairwise", "method": "lagrangian-fixing"},
+    "fixing-strong": {"formulation": "strong",
+                      "method": "lagrangian-fixing"},
+    "fixing-lp": {"formulation": "pairwise", "method": "lagrangian-fixing",
+                  "fix_multipliers": "lp"},
+    "fixing-lp-strong": {"formulation": "strong",
+                         "method": "lagrangian-fixing",
+                         "fix_multipliers": "lp"},
 }
 PAPER = {600: "130 s", 1200: "> 12 h (unfinished)"}
 
 
 def run(inst: Any, config: str, args: argparse.Namespace) -> dict:
     """One solve; returns a table row."""
+    extra: dict[str, Any] = {}
+    if args.fix_iterations and "lagrangian-fixing" in str(CONFIGS[config]):
+        extra["fix_iterations"] = args.fix_iterations
     t0 = time.perf_counter()
     res = solve(
         inst, solver="milp", objective=args.objective,
         time_limit=args.time_limit, threads=args.threads, seed=args.seed,
-        gap=args.gap, **CONFIGS[config],
+        gap=args.gap, **CONFIGS[config], **extra,
     )
     wall = time.perf_counter() - t0
     d = res.details
@@ -59,9 +74,20 @@ def run(inst: Any, config: str, args: argparse.Namespace) -> dict:
         "bound": res.bound if res.bound is not None else float("nan"),
         "gap_pct": 100 * res.gap if res.gap is not None else float("nan"),
         "build_s": d.get("build_s", float("nan")),
+        # lagrangian-fixing: collects in the last reduced MILP / level
+        "kept": _kept(d),
         "wall_s": wall,
         "paper": PAPER.get(inst.num_targets, "-"),
     }
+
+
+def _kept(d: dict) -> str:
+    """Collects left after fixing (last level or reduced MILP), if any."""
+    if d.get("reduced"):
+        return str(d["reduced"]["collects"])
+    if d.get("levels"):
+        return f"{d['levels'][-1]['collects']} (level)"
+    return str(d.get("kept", "-"))
 
 
 def main() -> None:
@@ -75,8 +101,10 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--gap", type=float, default=1e-4)
     p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    p.add_argument("--fix-iterations", type=int, default=None,
+                   help="lagrangian-fixing: subgradient steps")
+    args = p.parse_args()
     print(f"# load: {os.getloadavg()} on {os.cpu_count()} cores; "
           f"objective={args.objective} time_limit={args.time_limit} s "
           f"threads={args.threads}", flush=True)
@@ -90,7 +118,8 @@ def main() -> None:
         insts.append(inst)
     insts += [read_instance(f) for f in args.instance]
     cols = ["instance", "collects", "config", "method", "termination",
-            "objective", "bound", "gap_pct", "build_s", "wall_s", "paper"]
+            "objective", "bound", "gap_pct", "build_s", "kept", "wall_s",
+            "paper"]
     print(" | ".join(cols), flush=True)
     for inst in insts:
         for c in args.configs:

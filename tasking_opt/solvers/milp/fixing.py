@@ -10,10 +10,13 @@ with ``f(a)`` the best modified value of a sequence ending at ``a`` and
 ``g(a)`` of one starting at ``a`` (both computed in one pass each,
 :mod:`.paths`),
 
-    UB(a) = f(a) + g(a) - 2 w'(a) + (w_a - lam_t(a)) + sum_t lam_t,
+    UB(a) = f(a) + g(a) - (w_a - lam_t(a)) + sum_t lam_t.
 
-``w' = max(w - lam, 0)`` being the weights the path uses (clipping only
-raises the bound). If ``UB(a) <= T`` no plan worth more than ``T`` uses
+The modified weights are *not* clipped at 0: the network leaves out
+transitions into a window of the collect's own target (no plan uses them),
+so a relaxed path cannot always skip a collect, and clipping would weaken
+``L`` (measured: 100 targets, LP duals, 100.5 clipped against the LP's
+99.8 unclipped). If ``UB(a) <= T`` no plan worth more than ``T`` uses
 ``a``. Hence, for the kept set ``K_T = {a : UB(a) > T}``,
 
     OPT <= max(T, OPT(K_T)),   and OPT = OPT(K_T) once OPT(K_T) >= T,
@@ -49,6 +52,8 @@ from .paths import VALUE_TOL, PathValues
 __all__ = [
     "Fixed",
     "collect_upper_bounds",
+    "fixing_threshold",
+    "lp_multipliers",
     "solve_lagrangian_fixing",
     "subgradient",
 ]
@@ -128,8 +133,7 @@ def subgradient(
     stall = 0
     it = 0
     for it in range(1, iterations + 1):  # noqa: B007 (count reported)
-        wl = np.maximum(w - lam[tgt], 0.0)
-        _, _, val, path = pv.values(wl, backward=False)
+        _, _, val, path = pv.values(w - lam[tgt], backward=False)
         L = val + float(lam.sum())
         if best - 1e-12 * max(1.0, abs(L)) > L:
             best, best_lam, stall = L, lam.copy(), 0
@@ -175,11 +179,91 @@ def collect_upper_bounds(
         ``bound`` bounds every plan.
     """
     wr = w - lam[tgt]
-    wl = np.maximum(wr, 0.0)
-    f, g, val, _ = pv.values(wl)
+    f, g, val, _ = pv.values(wr)
     s = float(lam.sum())
     assert g is not None
-    return f + g - 2.0 * wl + wr + s, val + s
+    return f + g - wr + s, val + s
+
+
+def fixing_threshold(
+    ub: NDArray[np.float64], lower: float, max_collects: int, tol: float
+) -> float:
+    """Lowest level ``T >= lower`` whose kept set ``{ub > T}`` is small.
+
+    Parameters
+    ----------
+    ub
+        Collect upper bounds.
+    lower
+        The exact fixing level (incumbent value less the tolerance).
+    max_collects
+        Largest kept set wanted.
+    tol
+        Bounds closer than this are one tie group: on degenerate days
+        (many collects of equal weight) thousands of bounds tie, and a cut
+        through a tie would only follow rounding noise.
+
+    Returns
+    -------
+    float
+        ``lower`` if at most ``max_collects`` collects survive it; else
+        the lowest level between two tie groups that keeps at most
+        ``max_collects`` (at least the top group, even if larger).
+
+    Examples
+    --------
+    >>> fixing_threshold(np.array([3.0, 2.0, 2.0, 1.0]), 0.5, 3, 1e-9)
+    1.5
+    """
+    above = ub[ub > lower]
+    if above.size <= max_collects:
+        return lower
+    u = np.sort(above)[::-1]
+    brk = np.flatnonzero(u[:-1] - u[1:] > tol) + 1  # first of each group
+    if brk.size == 0:
+        return lower
+    ok = np.flatnonzero(brk <= max_collects)
+    j = int(ok[-1]) if ok.size else 0
+    return float(u[brk[j]] + 0.5 * (u[brk[j] - 1] - u[brk[j]]))
+
+
+def lp_multipliers(
+    instance: Instance,
+    time_limit: float,
+    threads: int | None = None,
+) -> NDArray[np.float64] | None:
+    """Target-row duals of the strong LP (IPM, no crossover), or None.
+
+    The strong LP is the Lagrangian dual over the path polytope, so its
+    target-row duals minimise ``L``: the best multipliers there are, where
+    the LP solves in time (synthetic 1200-target day: ~35 s; engine-made
+    days: not within minutes). Weights are reward x p (``expected``; the
+    ``scenario`` objective has the same weights).
+    """
+    from .matrix import _highs
+
+    b = build(instance, "strong", "expected")
+    h = _highs(b.model, relax=True)
+    h.setOptionValue("solver", "ipm")
+    h.setOptionValue("run_crossover", "off")
+    h.setOptionValue("time_limit", max(float(time_limit), 0.5))
+    if threads is not None:
+        h.setOptionValue("threads", int(threads))
+    h.run()
+    import highspy
+
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    rows = next(r for r in b.model.rows if r.name == "one_per_target")
+    dual = np.asarray(h.getSolution().row_dual)[
+        rows.offset: rows.offset + rows.size
+    ]
+    t, cnt = np.unique(b.ls.target, return_counts=True)
+    lam = np.zeros(instance.num_targets)
+    # a maximisation's <= rows have duals of one sign; HiGHS reports them
+    # as the objective's sensitivity, so take the magnitude
+    lam[t[cnt > 1]] = np.maximum(dual, 0.0)
+    return lam
 
 
 @dataclass
@@ -254,9 +338,15 @@ def solve_lagrangian_fixing(
     details: dict[str, Any] = {"start_value": inc}
     pv = PathValues(instance, float(w.max()) if n else 1.0)
     details["path_build_s"] = round(timer.elapsed, 3)
+    lam0 = None
+    if o["fix_multipliers"] == "lp":
+        lam0 = lp_multipliers(instance, 0.4 * limit, params.threads)
+        details["lp_multipliers"] = lam0 is not None
+        details["lp_s"] = round(timer.elapsed, 3)
     mult = subgradient(
         pv, w, tgt, nt, inc, iterations=int(o["fix_iterations"]),
-        time_limit=0.25 * limit,
+        time_limit=0.25 * limit, lam0=lam0,
+        theta=1.0 if lam0 is None else 0.05,
     )
     its = mult.iterations
     if mult.plan_value > inc + 1e-9:
@@ -270,31 +360,70 @@ def solve_lagrangian_fixing(
     details["multiplier_s"] = round(timer.elapsed, 3)
     details["kept_first"] = int(keep.sum())
     cap = int(o["fix_collects"])
+    level_cap = min(cap, int(o["fix_level_collects"]))
     term, status = Termination.TIME_LIMIT, SolutionStatus.FEASIBLE
     rounds = 0
+    levels: list[dict[str, Any]] = []
+    levelling = True
     reduced: dict[str, Any] = {}
+
+    def reduced_milp(keep: NDArray, time_limit: float) -> tuple[Any, int]:
+        nonlocal plan, inc
+        idx = np.flatnonzero(keep).astype(np.int64)
+        b = build(instance, o["formulation"], kind, idx)
+        out = solve_highs(
+            b.model, time_limit=max(time_limit, 0.5), gap=params.gap,
+            threads=params.threads, seed=params.seed,
+            verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
+        )
+        if out.values is not None:
+            got = b.plan(out.values).collects
+            if float(w[got].sum()) > inc + 1e-12:
+                plan, inc = got, float(w[got].sum())
+        return out, int(idx.size)
+
     while bound - inc > tol:
         left = timer.remaining
         if left <= 0.5:
             break
-        if int(keep.sum()) <= cap:
-            idx = np.flatnonzero(keep).astype(np.int64)
-            b = build(instance, o["formulation"], kind, idx)
-            out = solve_highs(
-                b.model, time_limit=max(left, 0.5), gap=params.gap,
-                threads=params.threads, seed=params.seed,
-                verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
-            )
-            reduced = {"collects": int(idx.size),
+        keep = _kept(ub, inc, tol, plan)
+        n_exact = int(keep.sum())
+        if levelling and n_exact > level_cap:
+            T = fixing_threshold(ub, inc - tol, level_cap, 10 * tol)
+            lk = ub > T
+            # a level is worth a MILP only if it is small: on degenerate
+            # days the top tie group alone can hold most collects
+            if inc - tol < T and int(lk.sum()) <= level_cap:
+                # a level above the incumbent: plans worth more than T use
+                # only K_T; if the MILP over K_T proves a value >= T, it is
+                # the optimum, else OPT <= T
+                lk[plan] = True
+                out, k = reduced_milp(lk, 0.25 * left)
+                rb = out.bound if out.bound is not None else math.inf
+                if out.termination == Termination.OPTIMAL:
+                    rb = inc
+                bound = min(bound, max(T + tol, rb))
+                levels.append({"level": T, "collects": k,
+                               "highs_status": out.details["highs_status"],
+                               "value": inc, "bound": bound,
+                               "at_s": round(timer.elapsed, 2)})
+                log.info("lagrangian-fixing: level %.6g, %d collects, "
+                         "%s, value %.6g, bound %.6g", T, k,
+                         out.details["highs_status"], inc, bound)
+                # proven: go lower with twice the collects; not: stop
+                # levelling and decide the instance at the incumbent
+                level_cap = min(cap, 2 * level_cap)
+                levelling = out.termination == Termination.OPTIMAL
+                continue
+            levelling = False  # no small level: decide at the incumbent
+        if n_exact <= cap:
+            out, k = reduced_milp(keep, left)
+            reduced = {"collects": k,
                        "highs_status": out.details.get("highs_status"),
                        "rows": out.details.get("rows"),
                        "cols": out.details.get("cols"),
                        "nodes": out.details.get("nodes"),
                        "at_s": round(timer.elapsed, 2)}
-            if out.values is not None:
-                got = b.plan(out.values).collects
-                if float(w[got].sum()) > inc + 1e-12:
-                    plan, inc = got, float(w[got].sum())
             # plans outside K are worth <= inc; inside <= reduced bound
             rb = out.bound if out.bound is not None else math.inf
             if out.termination == Termination.OPTIMAL:
@@ -323,7 +452,6 @@ def solve_lagrangian_fixing(
             lam, bound = more.lam, more.bound
             ub, L = collect_upper_bounds(pv, w, tgt, lam)
             bound = min(bound, L)
-        keep = _kept(ub, inc, tol, plan)
     if bound - inc <= tol:
         # the gap is within rounding of the path values: proven
         term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
@@ -331,7 +459,8 @@ def solve_lagrangian_fixing(
     elif bound - inc <= params.gap * max(abs(bound), 1e-9):
         term = Termination.GAP
     details.update(
-        subgradient_iterations=its, lns_rounds=rounds, reduced=reduced,
+        subgradient_iterations=its, lns_rounds=rounds, levels=levels,
+        reduced=reduced,
         kept=int(keep.sum()), collects=n, value=inc,
     )
     return Fixed(Plan(plan), term, status, float(bound), details)

@@ -185,6 +185,18 @@ def solve_highs(
     has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
     values = np.asarray(h.getSolution().col_value) if has else None
     obj = float(info.objective_function_value) if has else None
+    if (has and warm_start is not None and not relax and abs(
+            float(model.objective() @ values) + model.offset - obj
+    ) > 1e-6 * max(1.0, abs(obj))):
+        # HiGHS 1.16 can improve a MIP start inside presolve and report
+        # the better objective while handing back the start vector
+        # (measured: 60 targets, 59.2 reported, the start's 59.1 returned).
+        # Solve again without the start so value and vector agree.
+        return solve_highs(
+            model, time_limit=max(time_limit - h.getRunTime(), 0.5),
+            gap=gap, threads=threads, seed=seed, verbose=verbose,
+            warm_start=None, relax=relax, lp_solver=lp_solver,
+        )
     if relax:
         bound = obj if ms == K.kOptimal else None
     else:

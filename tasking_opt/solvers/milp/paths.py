@@ -1,6 +1,6 @@
 """Forward and backward longest-path values on the compact network, in C.
 
-For collect weights ``w >= 0`` the Lagrangian fixing test needs, for every
+For collect weights ``w`` (any sign) the Lagrangian fixing test needs, for every
 collect ``a``, the best value ``f(a)`` of a feasible sequence *ending* at
 ``a`` and the best value ``g(a)`` of one *starting* at ``a`` (both count
 ``w_a``). Both are longest paths on the acyclic network of the strong
@@ -127,7 +127,8 @@ class PathValues:
         Parameters
         ----------
         w
-            ``(m,)`` weights per local collect, ``0 <= w <= wmax``.
+            ``(m,)`` weights per local collect, ``w <= wmax`` (negative
+            allowed: arcs out of a collect then only cost more).
         backward
             Also compute ``g`` (else None).
 
@@ -155,8 +156,7 @@ class PathValues:
         x = int(pred[self._Z])
         while x >= 0 and x != self._R:
             # a zero-weight collect only passes through: leave it out
-            # (transitivity keeps the path feasible, the value unchanged)
-            if x < m and w[x] > 0:
+            if x < m and w[x] != 0:
                 path.append(x)
             x = int(pred[x])
         path_arr = np.asarray(path[::-1], dtype=np.int64)

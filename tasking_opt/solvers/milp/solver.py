@@ -28,7 +28,9 @@ from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
 from .matrix import HighsOutcome, highs_version, solve_highs, write_model
 
-__all__ = ["DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpSolver"]
+__all__ = [
+    "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
+]
 
 # Up to this many collects one MILP is the method of choice (measured: the
 # 27.6k-collect 1200-target day is proven optimal in 25-50 s by pairwise);
@@ -139,9 +141,17 @@ class MilpSolver:
             int, 200, "lagrangian-fixing: subgradient steps (longest "
             "paths) for the multipliers", check=lambda v: v >= 1,
             check_msg="must be >= 1"),
+        "fix_multipliers": Option(
+            str, "subgradient", "lagrangian-fixing: subgradient (from the "
+            "trivial bound) | lp (target duals of the strong LP by IPM, "
+            "then subgradient)", choices=("subgradient", "lp")),
+        "fix_level_collects": Option(
+            int, 8_000, "lagrangian-fixing: first level MILP above the "
+            "incumbent holds at most this many collects (doubling)",
+            check=lambda v: v >= 1, check_msg="must be >= 1"),
         "fix_collects": Option(
-            int, 20_000, "lagrangian-fixing: largest reduced MILP tried "
-            "first (more surviving collects: solve a higher level first)",
+            int, DIRECT_MAX_COLLECTS, "lagrangian-fixing: largest reduced "
+            "MILP (more survivors: LNS over them and fix again)",
             check=lambda v: v >= 1, check_msg="must be >= 1"),
     }
 
@@ -247,3 +257,20 @@ class MilpCvxpySolver(MilpSolver):
 
     def available(self) -> bool:
         return importlib.util.find_spec("cvxpy") is not None
+
+
+@register
+class MilpFixingSolver(MilpSolver):
+    """The ``milp`` solver with ``method="lagrangian-fixing"`` by default."""
+
+    name: ClassVar[str] = "milp-fixing"
+    description: ClassVar[str] = (
+        "milp with Lagrangian variable fixing: multipliers, collects no "
+        "better plan can use removed, exact MILP over the rest"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        **MilpSolver.options,
+        "method": Option(
+            str, "lagrangian-fixing", MilpSolver.options["method"].help,
+            choices=METHODS),
+    }

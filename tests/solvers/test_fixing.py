@@ -1,0 +1,180 @@
+"""Lagrangian variable fixing: path values, collect bounds, exactness.
+
+Brute force enumerates every feasible plan of tiny instances: no plan may
+be worth more than the bound of any collect it uses (so a collect removed
+at the incumbent is in no better plan), and the reduced MILP must reach
+the true optimum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.solvers import solve
+from tasking_opt.solvers.base import SolutionStatus, collect_weights
+from tasking_opt.solvers.milp.build import build
+from tasking_opt.solvers.milp.fixing import (
+    collect_upper_bounds,
+    fixing_threshold,
+    lp_multipliers,
+    subgradient,
+)
+from tasking_opt.solvers.milp.lagrangian import LongestPath
+from tasking_opt.solvers.milp.matrix import solve_highs
+from tasking_opt.solvers.milp.paths import PathValues
+from tasking_opt.synthetic import chain_instance, random_instance
+
+
+def _tiny(k: int, seed: int):
+    inst, _ = random_instance(
+        k, horizon=900, seed=seed, window_duration=(30, 80),
+        timing_sigma=(5, 30), collect_step=15.0,
+    )
+    return inst
+
+
+TINY = {
+    "chain5": lambda: chain_instance(5, p=0.7),
+    "rand4s0": lambda: _tiny(4, 0),
+    "rand5s1": lambda: _tiny(5, 1),
+    "rand6s2": lambda: _tiny(6, 2),
+    "rand8s0": lambda: _tiny(8, 0),
+}
+
+
+def all_plans(inst) -> list[list[int]]:
+    """Every feasible plan (chains, one collect per target), by DFS."""
+    n = inst.num_collects
+    tgt = inst.collects.target
+    succ = {a: [int(b) for b in inst.successors(a)] for a in range(n)}
+    out: list[list[int]] = []
+
+    def dfs(plan: list[int], used: frozenset) -> None:
+        out.append(plan)
+        for b in succ[plan[-1]]:
+            if tgt[b] not in used:
+                dfs([*plan, b], used | {tgt[b]})
+
+    for a in range(n):
+        dfs([a], frozenset({tgt[a]}))
+    return out
+
+
+@pytest.fixture(scope="module", params=sorted(TINY))
+def tiny(request):
+    inst = TINY[request.param]()
+    return inst, all_plans(inst)
+
+
+def test_path_values_match_batch_dp():
+    inst = random_instance(40, horizon=6 * 3600.0, seed=3)[0]
+    rng = np.random.default_rng(0)
+    pv = PathValues(inst, 1.0)
+    lp = LongestPath(inst)
+    for _ in range(5):
+        w = rng.uniform(-0.5, 1.0, inst.num_collects)
+        f, g, best, path = pv.values(w)
+        ref, _ = lp.solve(w)
+        assert best == pytest.approx(ref, abs=1e-7)
+        assert float(w[path].sum()) == pytest.approx(best, abs=1e-7)
+        # the best path through any collect is at most the longest path,
+        # and some collect attains it
+        through = f + g - w
+        assert through.max() == pytest.approx(max(best, through.max()))
+        assert through.max() <= best + 1e-7
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_no_plan_beats_the_bound_of_a_collect_it_uses(tiny, seed):
+    inst, plans = tiny
+    rng = np.random.default_rng(seed)
+    w = collect_weights(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    lam = rng.uniform(0, 1, inst.num_targets) * (seed > 0)
+    pv = PathValues(inst, float(w.max()))
+    ub, lag = collect_upper_bounds(pv, w, tgt, lam)
+    best = max(float(w[p].sum()) for p in plans)
+    assert lag >= best - 1e-7
+    for p in plans:
+        v = float(w[p].sum())
+        assert (ub[p] >= v - 1e-7).all()
+
+
+def test_subgradient_bound_is_valid(tiny):
+    inst, plans = tiny
+    w = collect_weights(inst, "nominal")
+    tgt = inst.collects.target.astype(np.int64)
+    pv = PathValues(inst, float(w.max()))
+    m = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=30)
+    best = max(float(w[p].sum()) for p in plans)
+    assert m.bound >= best - 1e-7
+    assert m.plan_value <= best + 1e-9
+    assert len(set(tgt[m.plan].tolist())) == m.plan.size
+
+
+@pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
+@pytest.mark.parametrize("formulation", ["pairwise", "strong"])
+def test_fixing_reaches_the_brute_force_optimum(tiny, objective, formulation):
+    inst, plans = tiny
+    kind = "expected" if objective == "scenario" else objective
+    w = collect_weights(inst, kind)
+    best = max(float(w[p].sum()) for p in plans)
+    res = solve(inst, solver="milp", method="lagrangian-fixing",
+                formulation=formulation, objective=objective,
+                time_limit=30, threads=1)
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(best, abs=1e-6)
+    assert res.bound >= best - 1e-6
+
+
+def test_removed_collects_are_in_no_better_plan(tiny):
+    inst, plans = tiny
+    w = collect_weights(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    pv = PathValues(inst, float(w.max()))
+    m = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=50)
+    ub, _ = collect_upper_bounds(pv, w, tgt, m.lam)
+    inc = m.plan_value
+    removed = np.flatnonzero(ub <= inc)
+    for p in plans:
+        if float(w[p].sum()) > inc + 1e-9:
+            assert not np.isin(p, removed).any()
+
+
+def test_reduced_optimum_equals_full_optimum():
+    inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
+    full = solve(inst, solver="milp", method="direct", time_limit=60,
+                 threads=1)
+    for form in ("pairwise", "strong"):
+        red = solve(inst, solver="milp-fixing", formulation=form,
+                    time_limit=60, threads=1)
+        assert red.status is SolutionStatus.OPTIMAL
+        assert red.objective == pytest.approx(full.objective, abs=1e-6)
+        assert red.details["kept"] <= inst.num_collects
+
+
+def test_lp_multipliers_attain_the_lp_bound():
+    inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
+    lam = lp_multipliers(inst, 60.0, threads=1)
+    assert lam is not None and (lam >= 0).all()
+    w = collect_weights(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    _, lag = collect_upper_bounds(
+        PathValues(inst, float(w.max())), w, tgt, lam
+    )
+    lp = solve_highs(build(inst, "strong", "expected").model, relax=True)
+    assert lag == pytest.approx(lp.bound, rel=1e-6)
+    res = solve(inst, solver="milp-fixing", fix_multipliers="lp",
+                time_limit=60, threads=1)
+    assert res.status is SolutionStatus.OPTIMAL
+
+
+def test_fixing_threshold_respects_ties():
+    ub = np.array([5.0, 4.0, 4.0 + 1e-12, 4.0, 3.0, 1.0])
+    # three collects tie at 4: a cut may not go through them
+    assert fixing_threshold(ub, 0.5, 2, 1e-9) == pytest.approx(4.5)
+    assert fixing_threshold(ub, 0.5, 4, 1e-9) == pytest.approx(3.5)
+    assert fixing_threshold(ub, 0.5, 10, 1e-9) == 0.5
+    # the top group alone is kept even if larger than wanted
+    assert fixing_threshold(np.full(4, 2.0), 0.0, 1, 1e-9) == 0.0
