@@ -367,12 +367,16 @@ def solve_lagrangian_fixing(
     levelling = True
     reduced: dict[str, Any] = {}
 
-    def reduced_milp(keep: NDArray, time_limit: float) -> tuple[Any, int]:
+    def reduced_milp(keep: NDArray, until: float) -> tuple[Any, int]:
+        """MILP over ``keep`` (and the incumbent) until ``until`` s."""
         nonlocal plan, inc
         idx = np.flatnonzero(keep).astype(np.int64)
         b = build(instance, o["formulation"], kind, idx)
+        # the build counts against the budget (2.3 M pair rows on a dense
+        # engine-made day take seconds)
+        tl = min(until, params.time_limit) - timer.elapsed
         out = solve_highs(
-            b.model, time_limit=max(time_limit, 0.5), gap=params.gap,
+            b.model, time_limit=max(tl, 0.5), gap=params.gap,
             threads=params.threads, seed=params.seed,
             verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
         )
@@ -398,7 +402,7 @@ def solve_lagrangian_fixing(
                 # only K_T; if the MILP over K_T proves a value >= T, it is
                 # the optimum, else OPT <= T
                 lk[plan] = True
-                out, k = reduced_milp(lk, 0.25 * left)
+                out, k = reduced_milp(lk, timer.elapsed + 0.25 * left)
                 rb = out.bound if out.bound is not None else math.inf
                 if out.termination == Termination.OPTIMAL:
                     rb = inc
@@ -416,8 +420,11 @@ def solve_lagrangian_fixing(
                 levelling = out.termination == Termination.OPTIMAL
                 continue
             levelling = False  # no small level: decide at the incumbent
-        if n_exact <= cap:
-            out, k = reduced_milp(keep, left)
+        # many survivors: one LNS round over them first (a better incumbent
+        # fixes more, and dense days need it: engine-made 600 targets, the
+        # MILP over all 32k collects stalls in presolve)
+        if n_exact <= cap and (n_exact <= level_cap or rounds >= 1):
+            out, k = reduced_milp(keep, params.time_limit)
             reduced = {"collects": k,
                        "highs_status": out.details.get("highs_status"),
                        "rows": out.details.get("rows"),
@@ -433,11 +440,14 @@ def solve_lagrangian_fixing(
         # too many survivors: a better incumbent fixes more
         rounds += 1
         day = _Day(instance, kind, params, allowed=keep)
-        until = timer.elapsed + 0.5 * left
+        # the first round leaves most of the time to the exact MILP when
+        # one fits; without one, LNS is all there is
+        share = 0.25 if n_exact <= cap else 0.5
+        until = timer.elapsed + share * left
         new, _ = lns(day, plan, o["block"] * 0.5, timer, until,
                      params.seed + rounds)
         nv = float(w[new].sum())
-        if nv <= inc + 1e-9 and rounds > 1:
+        if nv <= inc + 1e-9 and rounds > 1 and n_exact > cap:
             break  # LNS is stuck: the bound stays the Lagrangian one
         if nv > inc + 1e-9:
             plan, inc = new, nv
