@@ -46,7 +46,7 @@ from .build import build
 from .lagrangian import lagrangian_bound
 from .matrix import solve_highs
 
-__all__ = ["Decomposed", "collect_weight", "solve_decomposed"]
+__all__ = ["Decomposed", "collect_weight", "solve_decomposed", "target_lns"]
 
 log = logging.getLogger("tasking_opt")
 
@@ -213,6 +213,123 @@ def lns(
         if not improved and passes > 1:
             break
     return plan, passes
+
+
+def target_lns(
+    day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
+    sizes: tuple[int, ...] = (600, 1500, 3000, 6000),
+) -> tuple[NDArray[np.int64], int]:
+    """Passes of :func:`target_lns_pass` with growing regions.
+
+    Measured on the engine-made 600-target day (1000 m): LNS left three
+    targets below their best (533.4 of 534); regions of 600 collects moved
+    one, 1,500 the rest -- 534.0, the trivial bound, so proven optimal.
+    """
+    improved = 0
+    for size in sizes:
+        if timer.elapsed >= until:
+            break
+        plan, k = target_lns_pass(day, plan, timer, until, size)
+        improved += k
+        wmax = np.zeros(day.inst.num_targets)
+        np.maximum.at(wmax, day.inst.collects.target, day.w)
+        if not (day.w[plan] < wmax[day.inst.collects.target[plan]]
+                - 1e-9).any():
+            break
+    return plan, improved
+
+
+def target_lns_pass(
+    day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
+    region_collects: int = 600,
+) -> tuple[NDArray[np.int64], int]:
+    """Move targets imaged below their best weight to a better pass.
+
+    Time-window LNS cannot move a target from one pass to another hours
+    later: the target is taken outside the window. Here each neighbourhood
+    is *two* regions, around the target's planned collect and around its
+    best collects; both are freed together and re-solved as one MILP (the
+    candidates of each region fit between that region's fixed neighbours,
+    so splicing keeps the plan feasible by transitivity). Regions closer
+    than twice the slew horizon are merged into one.
+
+    Parameters
+    ----------
+    day
+        Shared state (weights, allowed collects, subproblem solver).
+    plan
+        Feasible plan in time order.
+    timer, until
+        Stop when ``timer.elapsed >= until``.
+    region_collects
+        About this many collects per region.
+
+    Returns
+    -------
+    plan, improved
+        The best plan and how many neighbourhoods improved it.
+    """
+    inst = day.inst
+    c = inst.collects
+    tgt = c.target
+    w = day.w
+    span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
+    r = 0.5 * region_collects * span / max(inst.num_collects, 1)
+    gap = 2.0 * inst.slew.horizon
+    wmax = np.zeros(inst.num_targets)
+    np.maximum.at(wmax, tgt, w)
+    improved = 0
+    low = plan[w[plan] < wmax[tgt[plan]] - 1e-9]
+    # worst shortfall first; ties by start (deterministic)
+    low = low[np.lexsort((day.start[low], w[low] - wmax[tgt[low]]))]
+    fails = 0
+    for a in low:
+        # dense days (engine-made 1200 targets) give no move at all: stop
+        # a pass after 20 fruitless neighbourhoods in a row
+        if timer.elapsed >= until or fails >= 20:
+            break
+        a = int(a)
+        if not np.isin(a, plan):
+            continue  # moved by an earlier neighbourhood
+        t = tgt[a]
+        best = np.flatnonzero((tgt == t) & (w >= wmax[t] - 1e-9))
+        if day.allowed is not None:
+            best = best[day.allowed[best]]
+        if best.size == 0:
+            continue
+        regs = sorted([
+            (float(day.start[a]) - r, float(day.start[a]) + r),
+            (float(day.start[best].min()) - r,
+             float(day.start[best].max()) + r),
+        ])
+        if regs[1][0] - regs[0][1] < gap:
+            regs = [(regs[0][0], max(regs[0][1], regs[1][1]))]
+        s = day.start[plan]
+        free = np.zeros(plan.size, dtype=bool)
+        for lo, hi in regs:
+            free |= (s >= lo) & (s < hi)
+        taken = np.zeros(inst.num_targets, dtype=bool)
+        taken[tgt[plan[~free]]] = True
+        parts = []
+        for lo, hi in regs:
+            before = np.flatnonzero(s < lo)
+            after = np.flatnonzero(s >= hi)
+            prev = int(plan[before[-1]]) if before.size else -1
+            nxt = int(plan[after[0]]) if after.size else -1
+            parts.append(day.candidates(lo, hi, taken, prev, nxt))
+        idx = np.unique(np.concatenate(parts))
+        warm = plan[free]
+        got = day.solve_sub(idx, warm, min(until - timer.elapsed, 5.0))
+        if w[got].sum() > w[warm].sum() + 1e-9:
+            cand = np.concatenate([plan[~free], got])
+            cand = cand[np.lexsort((cand, day.start[cand]))]
+            if is_feasible(Plan(cand), inst):  # the scorer's word
+                plan = cand.astype(np.int64)
+                improved += 1
+                fails = 0
+                continue
+        fails += 1
+    return plan, improved
 
 
 def solve_decomposed(

@@ -323,7 +323,7 @@ def solve_lagrangian_fixing(
         Best plan; ``OPTIMAL`` only when it is proven; ``bound`` always
         valid.
     """
-    from .decompose import _Day, lns
+    from .decompose import _Day, lns, target_lns
 
     o = params.options
     kind = o["objective"]
@@ -443,9 +443,12 @@ def solve_lagrangian_fixing(
         # the first round leaves most of the time to the exact MILP when
         # one fits; without one, LNS is all there is
         share = 0.25 if n_exact <= cap else 0.5
-        until = timer.elapsed + share * left
-        new, _ = lns(day, plan, o["block"] * 0.5, timer, until,
-                     params.seed + rounds)
+        end = timer.elapsed + share * left
+        new, _ = lns(day, plan, o["block"] * 0.5, timer,
+                     timer.elapsed + 0.6 * share * left, params.seed + rounds)
+        # then move targets imaged below their best to a better pass
+        new, moved = target_lns(day, new, timer, end)
+        details["target_moves"] = details.get("target_moves", 0) + moved
         nv = float(w[new].sum())
         if nv <= inc + 1e-9 and rounds > 1 and n_exact > cap:
             break  # LNS is stuck: the bound stays the Lagrangian one
