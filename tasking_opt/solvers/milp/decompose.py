@@ -218,6 +218,7 @@ def lns(
 def target_lns(
     day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
     sizes: tuple[int, ...] = (600, 1500, 3000, 6000),
+    sub_time: float = 5.0,
 ) -> tuple[NDArray[np.int64], int]:
     """Passes of :func:`target_lns_pass` with growing regions.
 
@@ -229,7 +230,7 @@ def target_lns(
     for size in sizes:
         if timer.elapsed >= until:
             break
-        plan, k = target_lns_pass(day, plan, timer, until, size)
+        plan, k = target_lns_pass(day, plan, timer, until, size, sub_time)
         improved += k
         wmax = np.zeros(day.inst.num_targets)
         np.maximum.at(wmax, day.inst.collects.target, day.w)
@@ -241,7 +242,7 @@ def target_lns(
 
 def target_lns_pass(
     day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
-    region_collects: int = 600,
+    region_collects: int = 600, sub_time: float = 5.0,
 ) -> tuple[NDArray[np.int64], int]:
     """Move targets imaged below their best weight to a better pass.
 
@@ -263,6 +264,8 @@ def target_lns_pass(
         Stop when ``timer.elapsed >= until``.
     region_collects
         About this many collects per region.
+    sub_time
+        Time limit of each neighbourhood's MILP, s.
 
     Returns
     -------
@@ -319,7 +322,7 @@ def target_lns_pass(
             parts.append(day.candidates(lo, hi, taken, prev, nxt))
         idx = np.unique(np.concatenate(parts))
         warm = plan[free]
-        got = day.solve_sub(idx, warm, min(until - timer.elapsed, 5.0))
+        got = day.solve_sub(idx, warm, min(until - timer.elapsed, sub_time))
         if w[got].sum() > w[warm].sum() + 1e-9:
             cand = np.concatenate([plan[~free], got])
             cand = cand[np.lexsort((cand, day.start[cand]))]

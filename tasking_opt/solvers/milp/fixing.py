@@ -60,6 +60,11 @@ __all__ = [
 
 log = logging.getLogger("tasking_opt")
 
+# A reduced MILP with more rows is not tried: HiGHS's presolve on the 2.3 M
+# pair rows of the engine-made 600-target day takes ~110 s and overruns a
+# 120-s limit by as much (measured: 231 s wall); LNS goes on instead.
+MAX_ROWS = 1_000_000
+
 
 @dataclass
 class Multipliers:
@@ -131,12 +136,17 @@ def subgradient(
     best, best_lam = math.inf, lam.copy()
     plan, plan_val = np.zeros(0, dtype=np.int64), -math.inf
     stall = 0
-    it = 0
-    for it in range(1, iterations + 1):  # noqa: B007 (count reported)
+    it = last_gain = 0
+    for it in range(1, iterations + 1):
+        if it - last_gain > 5 * patience:
+            # no better bound in 50 steps: on degenerate days (engine-made,
+            # p = 1 for most collects) the dual sits at the trivial bound
+            break
         _, _, val, path = pv.values(w - lam[tgt], backward=False)
         L = val + float(lam.sum())
         if best - 1e-12 * max(1.0, abs(L)) > L:
             best, best_lam, stall = L, lam.copy(), 0
+            last_gain = it
         else:
             stall += 1
             if stall >= patience:
@@ -372,6 +382,8 @@ def solve_lagrangian_fixing(
         nonlocal plan, inc
         idx = np.flatnonzero(keep).astype(np.int64)
         b = build(instance, o["formulation"], kind, idx)
+        if b.model.num_rows > MAX_ROWS:
+            return None, int(idx.size)
         # the build counts against the budget (2.3 M pair rows on a dense
         # engine-made day take seconds)
         tl = min(until, params.time_limit) - timer.elapsed
@@ -403,6 +415,9 @@ def solve_lagrangian_fixing(
                 # the optimum, else OPT <= T
                 lk[plan] = True
                 out, k = reduced_milp(lk, timer.elapsed + 0.25 * left)
+                if out is None:
+                    levelling = False
+                    continue
                 rb = out.bound if out.bound is not None else math.inf
                 if out.termination == Termination.OPTIMAL:
                     rb = inc
@@ -425,6 +440,10 @@ def solve_lagrangian_fixing(
         # MILP over all 32k collects stalls in presolve)
         if n_exact <= cap and (n_exact <= level_cap or rounds >= 1):
             out, k = reduced_milp(keep, params.time_limit)
+            if out is None:
+                cap = 0  # too many rows for HiGHS in time: LNS from here
+                details["reduced_too_big"] = k
+                continue
             reduced = {"collects": k,
                        "highs_status": out.details.get("highs_status"),
                        "rows": out.details.get("rows"),
@@ -451,7 +470,15 @@ def solve_lagrangian_fixing(
         details["target_moves"] = details.get("target_moves", 0) + moved
         nv = float(w[new].sum())
         if nv <= inc + 1e-9 and rounds > 1 and n_exact > cap:
-            break  # LNS is stuck: the bound stays the Lagrangian one
+            # LNS is stuck: last try, target moves over wide regions with
+            # the time left, then the bound stays the Lagrangian one
+            new, moved = target_lns(day, new, timer, limit,
+                                    sizes=(3000, 6000, 12000),
+                                    sub_time=30.0)
+            details["target_moves"] += moved
+            if float(w[new].sum()) > inc + 1e-9:
+                plan, inc = new, float(w[new].sum())
+            break
         if nv > inc + 1e-9:
             plan, inc = new, nv
         more = subgradient(

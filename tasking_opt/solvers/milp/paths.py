@@ -99,25 +99,35 @@ class PathValues:
         step = float(dt_out[has].min()) if has.any() else 1.0
         self.M = (max(float(wmax), 1e-12) / max(step, 1e-9)) * (1 + 1e-9)
         self.t = t
-        self._u, self._v, self._wsrc = u, v, wsrc
-        self._base = self.M * dt_out
-        # reversed graph: weight of a collect on the arcs entering it in
-        # reverse, i.e. the same arcs (cost of reversed arc = same cost)
-        order_f = np.lexsort((v, u))
-        order_b = np.lexsort((u, v))
-        self._f = (u[order_f], v[order_f], order_f)
-        self._b = (v[order_b], u[order_b], order_b)
         self._R, self._Z = R, Z
         self.num_arcs = int(u.shape[0])
+        base = self.M * dt_out
+        del dt_out
+        # One CSR layout per direction, fixed; only the arc costs change
+        # between calls. Kept lean (int32 indices, costs and weight owners
+        # stored in CSR order): a 17,000-target day has ~10^7 arcs.
+        self._f = self._layout(u, v, base, wsrc)
+        self._b = self._layout(v, u, base, wsrc)  # reversed: same costs
         del E
 
-    def _graph(self, which: tuple, cost: NDArray) -> csr_matrix:
-        a, b, order = which
-        data = np.maximum(cost[order], 1e-300)  # explicit zeros are arcs
+    def _layout(
+        self, a: NDArray, b: NDArray, base: NDArray, wsrc: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+        order = np.lexsort((b, a))
         indptr = np.concatenate(
             [[0], np.cumsum(np.bincount(a, minlength=self.N))]
-        )
-        return csr_matrix((data, b, indptr), shape=(self.N, self.N))
+        ).astype(np.int32)
+        ws = wsrc[order]
+        has = np.flatnonzero(ws >= 0).astype(np.int32)
+        return (indptr, b[order].astype(np.int32), base[order], has,
+                ws[has].astype(np.int32))
+
+    def _graph(self, which: tuple, w: NDArray) -> csr_matrix:
+        indptr, indices, base, has, owner = which
+        data = base.copy()
+        data[has] -= w[owner]
+        np.maximum(data, 1e-300, out=data)  # explicit zeros are arcs
+        return csr_matrix((data, indices, indptr), shape=(self.N, self.N))
 
     def values(
         self, w: NDArray[np.float64], backward: bool = True
@@ -144,10 +154,7 @@ class PathValues:
         if m == 0:
             z = np.zeros(0)
             return z, z, 0.0, np.zeros(0, dtype=np.int64)
-        cost = self._base.copy()
-        has = self._wsrc >= 0
-        cost[has] -= w[self._wsrc[has]]
-        gf = self._graph(self._f, cost)
+        gf = self._graph(self._f, w)
         d, pred = dijkstra(gf, indices=self._R, return_predecessors=True)
         f = self.M * (self.t[:m] - self.t[self._R]) - d[:m] + w
         best = float(self.M * (self.t[self._Z] - self.t[self._R])
@@ -162,7 +169,7 @@ class PathValues:
         path_arr = np.asarray(path[::-1], dtype=np.int64)
         g = None
         if backward:
-            gb = self._graph(self._b, cost)
+            gb = self._graph(self._b, w)
             db = dijkstra(gb, indices=self._Z)
             g = self.M * (self.t[self._Z] - self.t[:m]) - db[:m]
         return f, g, max(best, 0.0), path_arr

@@ -37,6 +37,12 @@ __all__ = [
 # the 115k-collect 5000-target day is left to decomposition (the issue's
 # HiGHS trial stalled at a 120 % gap after 600 s), so auto switches to lns.
 DIRECT_MAX_COLLECTS = 60_000
+# lagrangian-fixing decides the instance by one MILP up to this many
+# surviving collects: the synthetic 1200-target day (27.6k) is proven in
+# ~45 s that way, while on the engine-made 600-target day (32k collects,
+# 2.3 M pair rows) HiGHS overruns the time limit in presolve, and LNS with
+# target moves reaches the trivial bound instead.
+FIX_MAX_COLLECTS = 30_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -150,7 +156,7 @@ class MilpSolver:
             "incumbent holds at most this many collects (doubling)",
             check=lambda v: v >= 1, check_msg="must be >= 1"),
         "fix_collects": Option(
-            int, DIRECT_MAX_COLLECTS, "lagrangian-fixing: largest reduced "
+            int, FIX_MAX_COLLECTS, "lagrangian-fixing: largest reduced "
             "MILP (more survivors: LNS over them and fix again)",
             check=lambda v: v >= 1, check_msg="must be >= 1"),
     }
