@@ -24,12 +24,18 @@ so a relaxed path cannot always skip a collect, and clipping would weaken
 where ``OPT(K_T)`` is the MILP over ``K_T`` only (either formulation, on
 the exact transitions restricted to ``K_T``). With ``T`` = the incumbent
 value ``z`` this is reduced-cost fixing: every plan better than ``z`` lies
-in ``K_z``, and the reduced MILP decides the instance. A better incumbent
-fixes more, so while ``K_z`` is too large, :func:`solve_lagrangian_fixing`
-improves the incumbent by LNS over ``K_z`` and re-fixes.
+in ``K_z``, and the reduced MILP decides the instance. Levels ``T > z``
+with a small ``K_T`` are solved first where they exist (each proven one
+lowers the bound to ``T``). A better incumbent fixes more, so while
+``K_z`` is too large, :func:`solve_lagrangian_fixing` improves the
+incumbent by LNS over ``K_z`` (time windows, then target moves) and
+re-fixes.
 
 The multipliers come from projected subgradient steps with Polyak's rule
-(target: the incumbent), every iterate's path repaired into a plan.
+(target: the incumbent), every iterate's path repaired into a plan, or
+from the target-row duals of the strong LP (:func:`lp_multipliers`).
+The scenario objective has the expected objective's weights (one collect
+per target, ``p`` the scenario mean), so the same bounds hold for it.
 """
 
 from __future__ import annotations
@@ -435,10 +441,9 @@ def solve_lagrangian_fixing(
                 levelling = out.termination == Termination.OPTIMAL
                 continue
             levelling = False  # no small level: decide at the incumbent
-        # many survivors: one LNS round over them first (a better incumbent
-        # fixes more, and dense days need it: engine-made 600 targets, the
-        # MILP over all 32k collects stalls in presolve)
-        if n_exact <= cap and (n_exact <= level_cap or rounds >= 1):
+        # the exact MILP whenever it fits (models over MAX_ROWS rows are
+        # refused inside: dense engine-made days go on with LNS)
+        if n_exact <= cap:
             out, k = reduced_milp(keep, params.time_limit)
             if out is None:
                 cap = 0  # too many rows for HiGHS in time: LNS from here
