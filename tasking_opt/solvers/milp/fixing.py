@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -341,6 +341,10 @@ def solve_lagrangian_fixing(
     """
     from .decompose import _Day, lns, target_lns
 
+    lns_params = replace(
+        params, options={**params.options, "formulation": "pairwise"}
+    )
+
     o = params.options
     kind = o["objective"]
     w = collect_weights(instance, kind)
@@ -463,7 +467,11 @@ def solve_lagrangian_fixing(
             break
         # too many survivors: a better incumbent fixes more
         rounds += 1
-        day = _Day(instance, kind, params, allowed=keep)
+        # LNS subproblems always use pairwise: HiGHS solves those small
+        # MILPs much faster than the flow model (engine-made 600-target
+        # day, 60 s: 534.0 proven with pairwise LNS, 528.5 with strong
+        # LNS); ``formulation`` is the model of the exact reduced MILP
+        day = _Day(instance, kind, lns_params, allowed=keep)
         # the first round leaves most of the time to the exact MILP when
         # one fits; without one, LNS is all there is
         share = 0.25 if n_exact <= cap else 0.5
