@@ -289,7 +289,9 @@ def target_lns_pass(
     for a in low:
         # dense days (engine-made 1200 targets) give no move at all: stop
         # a pass after 20 fruitless neighbourhoods in a row
-        if timer.elapsed >= until or fails >= 20:
+        # and no neighbourhood that cannot finish: HiGHS's presolve of a
+        # big pairwise model does not stop at its time limit
+        if until - timer.elapsed < 0.5 * sub_time or fails >= 20:
             break
         a = int(a)
         if not np.isin(a, plan):

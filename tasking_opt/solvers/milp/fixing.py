@@ -365,7 +365,10 @@ def solve_lagrangian_fixing(
         details["lp_s"] = round(timer.elapsed, 3)
     mult = subgradient(
         pv, w, tgt, nt, inc, iterations=int(o["fix_iterations"]),
-        time_limit=0.25 * limit, lam0=lam0,
+        # 10 %: on the days measured fixing is decided by the incumbent
+        # more than by the last digits of L, and the exact MILP needs the
+        # time (synthetic 1200 targets: pairwise ~45-55 s under load)
+        time_limit=0.1 * limit, lam0=lam0,
         theta=1.0 if lam0 is None else 0.05,
     )
     its = mult.iterations
@@ -486,8 +489,7 @@ def solve_lagrangian_fixing(
             # LNS is stuck: last try, target moves over wide regions with
             # the time left, then the bound stays the Lagrangian one
             new, moved = target_lns(day, new, timer, limit,
-                                    sizes=(3000, 6000, 12000),
-                                    sub_time=30.0)
+                                    sizes=(3000, 6000), sub_time=20.0)
             details["target_moves"] += moved
             if float(w[new].sum()) > inc + 1e-9:
                 plan, inc = new, float(w[new].sum())
