@@ -126,7 +126,8 @@ class MilpSolver:
             "(default: highs; cvxpy for milp-cvxpy)",
             choices=("", *FRONTENDS)),
         "method": Option(
-            str, "auto", "auto | direct | rolling | lns (auto: direct up to "
+            str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
+            "(auto: lagrangian-fixing with the highs front end, else direct up to "
             f"{DIRECT_MAX_COLLECTS} collects, else lns)", choices=METHODS),
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
@@ -170,8 +171,14 @@ class MilpSolver:
         frontend = o["frontend"] or self.default_frontend
         method = o["method"]
         if method == "auto":
+            # measured (docs/milp.md): lagrangian-fixing proved the
+            # synthetic 1200-target day in 32 s (pairwise direct: 56 s),
+            # the engine-made 600-target day in 47 s (direct: stuck in
+            # presolve), and halved the 5000-target gap against lns; the
+            # other front ends only pass one model
             method = (
-                "direct" if instance.num_collects <= DIRECT_MAX_COLLECTS
+                "lagrangian-fixing" if frontend == "highs"
+                else "direct" if instance.num_collects <= DIRECT_MAX_COLLECTS
                 else "lns"
             )
         if method != "direct" and frontend != "highs":
