@@ -43,6 +43,11 @@ DIRECT_MAX_COLLECTS = 60_000
 # 2.3 M pair rows) HiGHS overruns the time limit in presolve, and LNS with
 # target moves reaches the trivial bound instead.
 FIX_MAX_COLLECTS = 30_000
+# auto uses lagrangian-fixing up to this many collects (the 5,000-target
+# day, 114,645); the one run on the 17,000-target day (387,262 collects)
+# was killed by the OOM killer at 24 GB after its first LNS round, so
+# auto keeps lns there until that is understood.
+FIX_AUTO_MAX = 200_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -127,8 +132,9 @@ class MilpSolver:
             choices=("", *FRONTENDS)),
         "method": Option(
             str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
-            "(auto: lagrangian-fixing with the highs front end, else direct up to "
-            f"{DIRECT_MAX_COLLECTS} collects, else lns)", choices=METHODS),
+            f"(auto, highs front end: lagrangian-fixing up to {FIX_AUTO_MAX} "
+            f"collects, else lns; other front ends: direct up to "
+            f"{DIRECT_MAX_COLLECTS}, else lns)", choices=METHODS),
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
@@ -176,11 +182,11 @@ class MilpSolver:
             # the engine-made 600-target day in 47 s (direct: stuck in
             # presolve), and halved the 5000-target gap against lns; the
             # other front ends only pass one model
-            method = (
-                "lagrangian-fixing" if frontend == "highs"
-                else "direct" if instance.num_collects <= DIRECT_MAX_COLLECTS
-                else "lns"
-            )
+            n = instance.num_collects
+            if frontend == "highs":
+                method = "lagrangian-fixing" if n <= FIX_AUTO_MAX else "lns"
+            else:
+                method = "direct" if n <= DIRECT_MAX_COLLECTS else "lns"
         if method != "direct" and frontend != "highs":
             raise SolverError(
                 f"method {method!r} needs frontend 'highs', got {frontend!r}"
