@@ -493,7 +493,9 @@ def solve_lagrangian_fixing(
             details["target_moves"] += moved
             if float(w[new].sum()) > inc + 1e-9:
                 plan, inc = new, float(w[new].sum())
-            break
+            elif rounds >= 8 or timer.remaining < 5.0:
+                break
+            # else: another round, other LNS offsets (seed + rounds)
         if nv > inc + 1e-9:
             plan, inc = new, nv
         more = subgradient(

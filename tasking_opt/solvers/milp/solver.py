@@ -177,11 +177,12 @@ class MilpSolver:
         frontend = o["frontend"] or self.default_frontend
         method = o["method"]
         if method == "auto":
-            # measured (docs/milp.md): lagrangian-fixing proved the
-            # synthetic 1200-target day in 32 s (pairwise direct: 56 s),
-            # the engine-made 600-target day in 47 s (direct: stuck in
-            # presolve), and halved the 5000-target gap against lns; the
-            # other front ends only pass one model
+            # measured (docs/milp.md): lagrangian-fixing proves the
+            # synthetic 1200-target day in 30 s (pairwise direct: 25 s,
+            # same load), reaches 533.7-534.0 of 534 on the engine-made
+            # 600-target day (direct: stuck at the warm start 528.3 in
+            # presolve), and halves the 5000-target gap of lns; the other
+            # front ends only pass one model
             n = instance.num_collects
             if frontend == "highs":
                 method = "lagrangian-fixing" if n <= FIX_AUTO_MAX else "lns"
