@@ -28,15 +28,28 @@ from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
 from .matrix import HighsOutcome, highs_version, solve_highs, write_model
 
-__all__ = ["DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpSolver"]
+__all__ = [
+    "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
+]
 
 # Up to this many collects one MILP is the method of choice (measured: the
 # 27.6k-collect 1200-target day is proven optimal in 25-50 s by pairwise);
 # the 115k-collect 5000-target day is left to decomposition (the issue's
 # HiGHS trial stalled at a 120 % gap after 600 s), so auto switches to lns.
 DIRECT_MAX_COLLECTS = 60_000
+# lagrangian-fixing decides the instance by one MILP up to this many
+# surviving collects: the synthetic 1200-target day (27.6k) is proven in
+# ~45 s that way, while on the engine-made 600-target day (32k collects,
+# 2.3 M pair rows) HiGHS overruns the time limit in presolve, and LNS with
+# target moves reaches the trivial bound instead.
+FIX_MAX_COLLECTS = 30_000
+# auto uses lagrangian-fixing up to this many collects (the 5,000-target
+# day, 114,645); the one run on the 17,000-target day (387,262 collects)
+# was killed by the OOM killer at 24 GB after its first LNS round, so
+# auto keeps lns there until that is understood.
+FIX_AUTO_MAX = 200_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
-METHODS = ("auto", "direct", "rolling", "lns")
+METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
 
 def run_frontend(
@@ -118,8 +131,10 @@ class MilpSolver:
             "(default: highs; cvxpy for milp-cvxpy)",
             choices=("", *FRONTENDS)),
         "method": Option(
-            str, "auto", "auto | direct | rolling | lns (auto: direct up to "
-            f"{DIRECT_MAX_COLLECTS} collects, else lns)", choices=METHODS),
+            str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
+            f"(auto, highs front end: lagrangian-fixing up to {FIX_AUTO_MAX} "
+            f"collects, else lns; other front ends: direct up to "
+            f"{DIRECT_MAX_COLLECTS}, else lns)", choices=METHODS),
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
@@ -135,6 +150,22 @@ class MilpSolver:
             str, "lagrangian", "global bound for decomposition: lagrangian "
             "(subgradient, compact longest path) | lp (strong LP by IPM) | "
             "none", choices=("lagrangian", "lp", "none")),
+        "fix_iterations": Option(
+            int, 200, "lagrangian-fixing: subgradient steps (longest "
+            "paths) for the multipliers", check=lambda v: v >= 1,
+            check_msg="must be >= 1"),
+        "fix_multipliers": Option(
+            str, "subgradient", "lagrangian-fixing: subgradient (from the "
+            "trivial bound) | lp (target duals of the strong LP by IPM, "
+            "then subgradient)", choices=("subgradient", "lp")),
+        "fix_level_collects": Option(
+            int, 8_000, "lagrangian-fixing: first level MILP above the "
+            "incumbent holds at most this many collects (doubling)",
+            check=lambda v: v >= 1, check_msg="must be >= 1"),
+        "fix_collects": Option(
+            int, FIX_MAX_COLLECTS, "lagrangian-fixing: largest reduced "
+            "MILP (more survivors: LNS over them and fix again)",
+            check=lambda v: v >= 1, check_msg="must be >= 1"),
     }
 
     def available(self) -> bool:
@@ -146,10 +177,17 @@ class MilpSolver:
         frontend = o["frontend"] or self.default_frontend
         method = o["method"]
         if method == "auto":
-            method = (
-                "direct" if instance.num_collects <= DIRECT_MAX_COLLECTS
-                else "lns"
-            )
+            # measured (docs/milp.md): lagrangian-fixing proves the
+            # synthetic 1200-target day in 30 s (pairwise direct: 25 s,
+            # same load), reaches 533.7-534.0 of 534 on the engine-made
+            # 600-target day (direct: stuck at the warm start 528.3 in
+            # presolve), and halves the 5000-target gap of lns; the other
+            # front ends only pass one model
+            n = instance.num_collects
+            if frontend == "highs":
+                method = "lagrangian-fixing" if n <= FIX_AUTO_MAX else "lns"
+            else:
+                method = "direct" if n <= DIRECT_MAX_COLLECTS else "lns"
         if method != "direct" and frontend != "highs":
             raise SolverError(
                 f"method {method!r} needs frontend 'highs', got {frontend!r}"
@@ -170,6 +208,14 @@ class MilpSolver:
                                      timer)
             term, status, bound = out.termination, out.status, out.bound
             details.update(out.details)
+        elif method == "lagrangian-fixing":
+            from .fixing import solve_lagrangian_fixing
+
+            fx = solve_lagrangian_fixing(instance, params, init, timer)
+            plan, term, status, bound = (
+                fx.plan, fx.termination, fx.status, fx.bound
+            )
+            details.update(fx.details)
         else:
             from .decompose import solve_decomposed
 
@@ -231,3 +277,20 @@ class MilpCvxpySolver(MilpSolver):
 
     def available(self) -> bool:
         return importlib.util.find_spec("cvxpy") is not None
+
+
+@register
+class MilpFixingSolver(MilpSolver):
+    """The ``milp`` solver with ``method="lagrangian-fixing"`` by default."""
+
+    name: ClassVar[str] = "milp-fixing"
+    description: ClassVar[str] = (
+        "milp with Lagrangian variable fixing: multipliers, collects no "
+        "better plan can use removed, exact MILP over the rest"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        **MilpSolver.options,
+        "method": Option(
+            str, "lagrangian-fixing", MilpSolver.options["method"].help,
+            choices=METHODS),
+    }
