@@ -496,27 +496,33 @@ def _short_windows(
     """
     t = geo.traj.t
     nt = t.size
-    cand = np.flatnonzero((k > 0) & (k < nt - 1) & (g < 0.0))
+    cand = np.flatnonzero(g < 0.0)
     if cand.size == 0:
         return _no_short()
     cj, ck = j[cand], k[cand]
     # Neighbouring margins: from the sorted pairs when the neighbour is a
-    # candidate pair too, else computed directly (it is invisible anyway).
+    # candidate pair too, else computed directly (it is invisible anyway);
+    # beyond the grid's ends there is no neighbour (a window in the first
+    # or last step is searched on that step alone).
     g_nb = []
     for dk in (-1, 1):
         nb = np.clip(cand + dk, 0, key.size - 1)
         known = key[nb] == key[cand] + dk
         gn = np.where(known, g[nb], 0.0)
-        unknown = ~known
+        outside = (ck + dk < 0) | (ck + dk > nt - 1)
+        unknown = ~known & ~outside
         if unknown.any():
             gn[unknown] = geo.on_grid(cj[unknown], ck[unknown] + dk)
+        gn[outside] = -np.inf
         g_nb.append(gn)
     gk = g[cand]
     peak = (gk >= g_nb[0]) & (gk > g_nb[1])
     if not peak.any():
         return _no_short()
     pj, pk = cj[peak], ck[peak]
-    lo, hi = t[pk - 1], t[pk + 1]
+    # both ends of the bracket are invisible grid epochs
+    lo0, hi0 = t[np.maximum(pk - 1, 0)], t[np.minimum(pk + 1, nt - 1)]
+    lo, hi = lo0, hi0
     # Golden-section search for the maximum of the margin on [lo, hi].
     x1 = hi - _GOLDEN * (hi - lo)
     x2 = lo + _GOLDEN * (hi - lo)
@@ -535,10 +541,10 @@ def _short_windows(
     found = np.maximum(f1, f2) >= 0.0
     if not found.any():
         return _no_short()
-    fj, fk, tp = pj[found], pk[found], best[found]
+    fj, tp = pj[found], best[found]
     # these brackets may straddle a grid epoch: use the general evaluator
-    start = _bisect(lambda x: geo.at(fj, x), t[fk - 1], tp, tol)
-    end = _bisect(lambda x: geo.at(fj, x), t[fk + 1], tp, tol)
+    start = _bisect(lambda x: geo.at(fj, x), lo0[found], tp, tol)
+    end = _bisect(lambda x: geo.at(fj, x), hi0[found], tp, tol)
     return fj, start, end
 
 

@@ -308,3 +308,22 @@ def test_coarse_grid_finds_the_fine_grid_windows(max_on, step, seed):
     np.testing.assert_array_equal(ct, ft)
     np.testing.assert_allclose(cs, fs, atol=0.02)
     np.testing.assert_allclose(ce, fe, atol=0.02)
+
+
+def test_short_window_in_the_last_grid_step_is_found():
+    """Regression (found by the property above): a 14.5 s window between
+    the last two epochs of a 90 s grid has no epoch after it to make its
+    margin a local maximum; it must still be found."""
+    lat, lon = random_points(300, 0)
+    kw = dict(max_off_nadir=17.0, tol=1e-3)
+    fine = find_windows(
+        circular_orbit(550e3, 97.6, 7200.0, 1.0), lat, lon, **kw)[0]
+    coarse = find_windows(
+        circular_orbit(550e3, 97.6, 7200.0, 90.0), lat, lon, **kw)[0]
+    i = int(np.flatnonzero(fine.target == 26)[0])
+    assert fine.start[i] > 7110.0 and fine.duration[i] < 20.0
+    ft, fs, fe = by_target(fine)
+    ct, cs, ce = by_target(coarse)
+    np.testing.assert_array_equal(ct, ft)
+    np.testing.assert_allclose(cs, fs, atol=0.02)
+    np.testing.assert_allclose(ce, fe, atol=0.02)
