@@ -240,3 +240,17 @@ def test_paper_refuses_instances_over_its_memory_limit() -> None:
     inst, _ = random_instance(30, horizon=3600.0, seed=0)
     with pytest.raises(SolverError, match="lagrangian"):
         solve(inst, "graph", method="paper", max_memory=10.0)
+
+
+def test_refuses_a_day_whose_lists_do_not_fit(monkeypatch, random8):
+    """A day too big for the DP's lists gets one clear error, not an
+    out-of-memory kill part way."""
+    from tasking_opt.solvers import graph
+
+    inst, _ = random8
+    monkeypatch.setattr(graph, "available_memory", lambda: 1000)
+    with pytest.raises(SolverError, match=r"graph: the longest-path DP .* "
+                       r"more than the 0\.0 GB available"):
+        solve(inst, solver="graph")
+    monkeypatch.setattr(graph, "available_memory", lambda: None)
+    assert solve(inst, solver="graph").plan is not None

@@ -40,7 +40,12 @@ from ..base import (
 )
 from .dag import ReducedDag, reduced_dag, to_networkx
 from .lagrangian import fill_gaps, lagrangian, repair
-from .longest import DagArrays, longest_path, longest_path_nx
+from .longest import (
+    DagArrays,
+    available_memory,
+    longest_path,
+    longest_path_nx,
+)
 from .paper import paper_longest_path
 
 __all__ = [
@@ -61,6 +66,23 @@ __all__ = [
 
 def _positive(v: float) -> bool:
     return v > 0
+
+
+def _check_memory(instance: Instance) -> None:
+    """Refuse, with a clear message, a day whose DP lists would not fit in
+    memory (the engine's 16,868-target day has 403 M entries: ~15 GB),
+    instead of being killed by the system part way."""
+    from ...exceptions import SolverError
+
+    need = DagArrays.memory_estimate(instance.transitions)
+    avail = available_memory()
+    if avail is not None and need > avail:
+        raise SolverError(
+            f"graph: the longest-path DP copies the "
+            f"{instance.transitions.num_entries:,} transition entries into "
+            f"Python lists (about {need / 1e9:.1f} GB), more than the "
+            f"{avail / 1e9:.1f} GB available; use greedy, mdp or milp on "
+            f"this instance")
 
 
 @register
@@ -116,6 +138,7 @@ class GraphSolver:
             _, path = paper_longest_path(instance, w, o["max_memory"])
             plan = np.asarray(path, dtype=np.int64)
         else:
+            _check_memory(instance)
             init = _warm_plan(instance, w, o, params, details)
             lam0 = None
             if o["init"] == "max":

@@ -31,9 +31,21 @@ from numpy.typing import NDArray
 from ...agility import Transitions
 from .dag import ReducedDag, reduced_dag, to_networkx
 
-__all__ = ["DagArrays", "longest_path", "longest_path_nx"]
+__all__ = ["DagArrays", "available_memory", "longest_path", "longest_path_nx"]
 
 _NEG = float("-inf")
+
+
+def available_memory() -> int | None:
+    """``MemAvailable`` of the machine, bytes (None where unknown)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
 
 
 class DagArrays:
@@ -42,6 +54,13 @@ class DagArrays:
     The DP indexes single elements millions of times; Python lists are
     several times faster than numpy arrays at that.
     """
+
+    @staticmethod
+    def memory_estimate(transitions: Transitions) -> int:
+        """Bytes the lists take: a pointer and an int object (28 bytes;
+        indices above 256 are not cached) per entry, and a few per collect.
+        """
+        return 36 * transitions.num_entries + 200 * transitions.num_collects
 
     def __init__(self, transitions: Transitions, start: NDArray) -> None:
         t = transitions
