@@ -42,6 +42,7 @@ __all__ = [
     "build_transitions",
     "certified_horizon",
     "physical_may_follow",
+    "ranges",
 ]
 
 _PAIR_CHUNK = 4_000_000  # candidate pairs evaluated per numpy batch
@@ -437,9 +438,10 @@ def build_transitions(
     )
     lo = np.minimum(lo, far)
 
-    walk = _walkable_windows(cw, wptr, g, lo, far)
+    wl, wh = _partner_range(cw, wptr, lo, far)
+    walk = _walkable_windows(cw, wptr, g, wl, wh)
     by_walk = walk[cw]
-    counts, rw, rf = _walk_rows(np.flatnonzero(walk), cw, wptr, g, lo, far)
+    counts, rw, rf = _walk_rows(np.flatnonzero(walk), wptr, g, far, wl, wh)
     dropped = 0
     if not by_walk.all():
         rows = np.flatnonzero(~by_walk)
@@ -481,34 +483,29 @@ class _Geometry:
                                    self.start[b], self.ls[b])
 
 
-def _turn(vec: NDArray, wptr: NDArray, times: NDArray, rate: float,
+def _turn(vec: NDArray, cw: NDArray, times: NDArray, rate: float,
           num_windows: int) -> NDArray[np.bool_]:
     """Per window: the line of sight turns slower than the slew between
     every two consecutive collects (then the suffix and staircase
     properties hold exactly, by the triangle inequality)."""
-    n = vec.shape[0]
     good = np.ones(num_windows, dtype=bool)
-    if n < 2:
+    if vec.shape[0] < 2:
         return good
     dot = np.einsum("ij,ij->i", vec[1:], vec[:-1])
     angle = np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
     ok = angle <= rate * np.diff(times) * (1.0 - 1e-9)
-    same = np.ones(n - 1, dtype=bool)
-    same[wptr[1:-1][(wptr[1:-1] > 0) & (wptr[1:-1] < n)] - 1] = False
-    bad = ~ok & same
-    cw_next = np.searchsorted(wptr, np.arange(1, n), side="right") - 1
-    good[cw_next[bad]] = False
+    bad = ~ok & (cw[1:] == cw[:-1])
+    good[cw[1:][bad]] = False
     return good
 
 
-def _walkable_windows(cw, wptr, g: _Geometry, lo, far) -> NDArray[np.bool_]:
+def _walkable_windows(cw, wptr, g: _Geometry, wl, wh) -> NDArray[np.bool_]:
     """Windows whose rows may be built by the staircase walk: the window
     itself turns slower than the slew at collect ends, and every partner
-    window in its rows' range at collect starts."""
+    window in its rows' range ``[wl, wh]`` at collect starts."""
     nw = wptr.shape[0] - 1
-    succ = _turn(g.ls, wptr, g.start, g.slew.rate, nw)
-    pred = _turn(g.le, wptr, g.end, g.slew.rate, nw)
-    wl, wh = _partner_range(cw, wptr, lo, far)
+    succ = _turn(g.ls, cw, g.start, g.slew.rate, nw)
+    pred = _turn(g.le, cw, g.end, g.slew.rate, nw)
     bad = np.concatenate([[0], np.cumsum(~succ)])
     nonempty = np.diff(wptr) > 0
     clean = bad[np.maximum(wh + 1, wl)] - bad[wl] == 0
@@ -530,17 +527,17 @@ def _partner_range(cw, wptr, lo, far) -> tuple[NDArray, NDArray]:
     return wl, np.maximum(wh, wl - 1)
 
 
-def _walk_rows(windows: NDArray, cw, wptr, g: _Geometry, lo, far
+def _walk_rows(windows: NDArray, wptr, g: _Geometry, far, wl, wh
                ) -> tuple[NDArray[np.int64], NDArray[np.int32],
                           NDArray[np.int32]]:
-    """Entries of every collect of the given (walkable) windows.
+    """Entries of every collect of the given (walkable) windows, whose rows
+    reach the partner windows ``[wl, wh]``.
 
     Returns the entry count of every collect (0 outside ``windows``) and
     the window and first-follower arrays in row order.
     """
-    n = cw.shape[0]
+    n = far.shape[0]
     counts = np.zeros(n, dtype=np.int64)
-    wl, wh = _partner_range(cw, wptr, lo, far)
     m = (wptr[windows + 1] - wptr[windows]).astype(np.int64)
     partners = np.maximum(wh[windows] - wl[windows] + 1, 0)
     cells = np.cumsum(m * partners)
@@ -572,8 +569,7 @@ def _walk_batch(wins, m, partners, wl, wptr, g: _Geometry, far) -> _Entries:
     the kept cells come out in the structure's row order unsorted."""
     np_ = int(partners.sum())
     pair_a = np.repeat(wins, partners)
-    pair_off = np.arange(np_) - np.repeat(np.cumsum(partners) - partners,
-                                          partners)
+    pair_off = ranges(0, partners)
     pair_w = wl[pair_a] + pair_off
     q = wptr[pair_w + 1] - wptr[pair_w]
     live = q > 0
@@ -603,20 +599,28 @@ def _walk_batch(wins, m, partners, wl, wptr, g: _Geometry, far) -> _Entries:
         act = act[(i[act] < mp[act]) & (k[act] < q[act])]
     filled = np.flatnonzero(cell >= 0)
     # row and partner window of each filled cell
-    row_of_cell = np.repeat(
-        np.repeat(wptr[wins], m) + _ranges(m), np.repeat(partners, m))
-    w_of_cell = np.repeat(wl[wins], m * partners) + _ranges(
-        np.repeat(partners, m))
+    row_of_cell = np.repeat(ranges(wptr[wins], m), np.repeat(partners, m))
+    w_of_cell = ranges(np.repeat(wl[wins], m), np.repeat(partners, m))
     return (row_of_cell[filled].astype(np.int32),
             w_of_cell[filled].astype(np.int32),
             cell[filled].astype(np.int32))
 
 
-def _ranges(counts: NDArray) -> NDArray[np.int64]:
-    """``concatenate([arange(c) for c in counts])``, vectorised."""
+def ranges(starts: ArrayLike, counts: ArrayLike) -> NDArray[np.int64]:
+    """Concatenation of ``arange(s, s + k)`` for each pair (vectorised).
+
+    Examples
+    --------
+    >>> ranges([5, 0], [2, 3]).tolist()
+    [5, 6, 0, 1, 2]
+    """
+    starts = np.asarray(starts, dtype=np.int64)
     counts = np.asarray(counts, dtype=np.int64)
     total = int(counts.sum())
-    return np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    shift = np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    return shift + np.arange(total, dtype=np.int64)
 
 
 def _scan_rows(rows: NDArray, cw, wptr, g: _Geometry, lo, far
@@ -637,8 +641,7 @@ def _scan_rows(rows: NDArray, cw, wptr, g: _Geometry, lo, far
         j1 = max(j1 - 1, j0 + 1)
         aa = np.repeat(rows[j0:j1], counts[j0:j1])
         if aa.size:
-            bb = np.repeat(lo[rows[j0:j1]], counts[j0:j1]) + _ranges(
-                counts[j0:j1])
+            bb = ranges(lo[rows[j0:j1]], counts[j0:j1])
             ok = g.ok(aa, bb)
             wb = cw[bb]
             # group boundaries of (a, window(b)); pairs are sorted by a, b

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .access import WindowSet, ground_points_ecef
+from .agility import ranges
 from .instance import Collects, Windows
 from .orbit.trajectory import Trajectories
 
@@ -52,8 +53,7 @@ def collect_times(
     count = np.floor((length - duration) / step + 1e-9).astype(np.int64) + 1
     count = np.where(length + 1e-9 >= duration, np.maximum(count, 0), 0)
     idx = np.repeat(np.arange(len(windows), dtype=np.int64), count)
-    k = np.arange(idx.size) - np.repeat(np.cumsum(count) - count, count)
-    start = windows.start[idx] + k * step
+    start = windows.start[idx] + ranges(0, count) * step
     return idx, start
 
 
@@ -102,10 +102,11 @@ def off_nadir_angle(
 
 
 def target_points(
-    collects: Collects, lat: ArrayLike, lon: ArrayLike, alt: ArrayLike
+    target: ArrayLike, lat: ArrayLike, lon: ArrayLike, alt: ArrayLike
 ) -> NDArray[np.float64]:
-    """``(n, 3)`` ITRF position of every collect's target, m."""
-    t = collects.target
+    """``(n, 3)`` ITRF positions of the targets ``target`` (e.g. of every
+    collect), m; ``lat``, ``lon``, ``alt`` are indexed by target."""
+    t = np.asarray(target)
     return ground_points_ecef(np.asarray(lat)[t], np.asarray(lon)[t],
                               np.asarray(alt)[t])
 
@@ -142,8 +143,7 @@ def make_collects(
     idx, start = collect_times(windows, duration, step)
     end = start + duration
     target = windows.target[idx]
-    p = ground_points_ecef(np.asarray(lat)[target], np.asarray(lon)[target],
-                           np.asarray(alt)[target])
+    p = target_points(target, lat, lon, alt)
     los_start = line_of_sight(traj, nominal, start, p)
     los_end = line_of_sight(traj, nominal, end, p)
     return Collects(target, idx, start, end, los_start, los_end)

@@ -203,7 +203,7 @@ def instance_from_trajectories(
         if len(collects):
             # a horizon from the geometry (about half the angle-free one)
             # halves the pairs to test and cuts a third of the entries
-            pts = target_points(collects, targets.lat, targets.lon,
+            pts = target_points(collects.target, targets.lat, targets.lon,
                                 targets.alt)
             horizon = certified_horizon(
                 slew, off_nadir_angle(traj, 0, collects.end, pts),

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
-from .agility import SlewModel, build_transitions
+from .agility import SlewModel, build_transitions, ranges
 from .instance import (
     Collects,
     EvaluationSet,
@@ -150,7 +150,7 @@ def random_instance(
     ncol = np.floor((we - ws - collect_duration) / collect_step).astype(int) + 1
     ncol = np.maximum(ncol, 0)
     cw = np.repeat(np.arange(wt.size), ncol)
-    k_in = np.arange(cw.size) - np.repeat(np.cumsum(ncol) - ncol, ncol)
+    k_in = ranges(0, ncol)
     cs = ws[cw] + k_in * collect_step
     ce = cs + collect_duration
 

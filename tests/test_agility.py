@@ -52,7 +52,8 @@ def test_walk_and_scan_agree_with_the_rule(rate):
     tr, dropped = build_transitions(c.window, c.start, c.end, c.los_start,
                                     c.los_end, slew, inst.num_windows)
     wptr = tr.window_ptr
-    walk = agility._turn(c.los_start, wptr, c.start, rate, inst.num_windows)
+    walk = agility._turn(c.los_start, np.asarray(c.window, np.int64),
+                         c.start, rate, inst.num_windows)
     assert walk.any()
     n = inst.num_collects
     a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")

@@ -115,7 +115,7 @@ def test_off_nadir_angle_matches_inertial_computation(nominal_case):
     _, tg, traj, ws = nominal_case
     c = make_collects(ws.to_windows(), traj, tg.lat, tg.lon, tg.alt,
                       duration=3.0, step=10.0)
-    pts = target_points(c, tg.lat, tg.lon, tg.alt)
+    pts = target_points(c.target, tg.lat, tg.lon, tg.alt)
     got = off_nadir_angle(traj, 0, c.end, pts)
     r, _ = traj.state_at(0, c.end)
     nadir = traj.ecef_to_eci(c.end, -r / np.linalg.norm(r, axis=1,
@@ -145,7 +145,7 @@ def test_certified_horizon_keeps_the_relation_exact(nominal_case):
     c = make_collects(ws.to_windows(), traj, tg.lat, tg.lon, tg.alt,
                       duration=3.0, step=10.0)
     slew = SlewModel(s.sensor.slew_rate, s.sensor.settle_time)
-    pts = target_points(c, tg.lat, tg.lon, tg.alt)
+    pts = target_points(c.target, tg.lat, tg.lon, tg.alt)
     h = certified_horizon(slew, off_nadir_angle(traj, 0, c.end, pts),
                           float(off_nadir_angle(traj, 0, c.start, pts).max()),
                           traj.nadir_rate(0))

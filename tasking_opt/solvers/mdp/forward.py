@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ...agility import ranges
 from ..base import Timer
 from .actions import ActionModel
 
@@ -117,7 +118,7 @@ class ForwardSearch:
         offs = np.concatenate([[0], np.cumsum(lens)])
         per = lens[inv]
         st = np.repeat(np.arange(sb.size), per)
-        pos = np.arange(st.size) - np.repeat(np.cumsum(per) - per, per)
+        pos = ranges(0, per)
         return st, flat[offs[inv][st] + pos], cut
 
     def _valid(self, st: NDArray[np.int64], act: NDArray[np.int64],

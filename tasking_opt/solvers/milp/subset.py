@@ -14,20 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ...agility import ranges
 from ...instance import Instance
 
 __all__ = ["LocalStructure", "local_structure", "ranges"]
-
-
-def ranges(starts: NDArray, counts: NDArray) -> NDArray[np.int64]:
-    """Concatenation of ``arange(s, s + k)`` for each pair (vectorised)."""
-    starts = np.asarray(starts, dtype=np.int64)
-    counts = np.asarray(counts, dtype=np.int64)
-    total = int(counts.sum())
-    if total == 0:
-        return np.zeros(0, dtype=np.int64)
-    shift = np.repeat(starts - (np.cumsum(counts) - counts), counts)
-    return shift + np.arange(total, dtype=np.int64)
 
 
 @dataclass(frozen=True)
