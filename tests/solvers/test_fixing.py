@@ -23,24 +23,9 @@ from tasking_opt.solvers.milp.fixing import (
 from tasking_opt.solvers.milp.lagrangian import LongestPath
 from tasking_opt.solvers.milp.matrix import solve_highs
 from tasking_opt.solvers.milp.paths import PathValues
-from tasking_opt.synthetic import chain_instance, random_instance
+from tasking_opt.synthetic import random_instance
 
-
-def _tiny(k: int, seed: int):
-    inst, _ = random_instance(
-        k, horizon=900, seed=seed, window_duration=(30, 80),
-        timing_sigma=(5, 30), collect_step=15.0,
-    )
-    return inst
-
-
-TINY = {
-    "chain5": lambda: chain_instance(5, p=0.7),
-    "rand4s0": lambda: _tiny(4, 0),
-    "rand5s1": lambda: _tiny(5, 1),
-    "rand6s2": lambda: _tiny(6, 2),
-    "rand8s0": lambda: _tiny(8, 0),
-}
+from ..helpers import TINY
 
 
 def all_plans(inst) -> list[list[int]]:

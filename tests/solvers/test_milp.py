@@ -25,22 +25,7 @@ from tasking_opt.solvers.milp.decompose import collect_weight
 from tasking_opt.solvers.milp.lagrangian import LongestPath, lagrangian_bound
 from tasking_opt.synthetic import chain_instance, random_instance
 
-
-def _tiny(k: int, seed: int):
-    inst, _ = random_instance(
-        k, horizon=900, seed=seed, window_duration=(30, 80),
-        timing_sigma=(5, 30), collect_step=15.0,
-    )
-    return inst
-
-
-TINY = {
-    "chain5": lambda: chain_instance(5, p=0.7),
-    "rand4s0": lambda: _tiny(4, 0),
-    "rand5s1": lambda: _tiny(5, 1),
-    "rand6s2": lambda: _tiny(6, 2),
-    "rand8s0": lambda: _tiny(8, 0),
-}
+from ..helpers import TINY, tiny_instance
 
 
 def brute_force(inst, weight) -> float:
@@ -92,7 +77,7 @@ def test_matches_brute_force(tiny, formulation, objective):
 @pytest.mark.parametrize("frontend", ["pyomo", "cvxpy"])
 @pytest.mark.parametrize("formulation", ["strong", "pairwise"])
 def test_front_ends_agree(frontend, formulation):
-    inst = _tiny(8, 0)
+    inst = tiny_instance(8, 0)
     ref = solve(inst, solver="milp", formulation="strong",
                 objective="expected", threads=1, gap=0.0)
     res = solve(inst, solver="milp", formulation=formulation,
@@ -102,7 +87,7 @@ def test_front_ends_agree(frontend, formulation):
 
 
 def test_milp_cvxpy_registered_name():
-    inst = _tiny(5, 1)
+    inst = tiny_instance(5, 1)
     a = solve(inst, solver="milp-cvxpy", objective="nominal", threads=1)
     b = solve(inst, solver="milp", objective="nominal", threads=1)
     assert a.details["frontend"] == "cvxpy"
@@ -118,7 +103,7 @@ def test_scenario_objective_equals_expected_on_medium_instance():
 
 
 def test_conflict_pairs_match_pairwise_check():
-    inst = _tiny(8, 1)
+    inst = tiny_instance(8, 1)
     n = inst.num_collects
     got = {tuple(sorted(map(int, p))) for p in conflict_pairs(inst)}
     a, b = np.triu_indices(n, 1)
@@ -179,7 +164,7 @@ def test_decomposition_feasible_with_valid_bound(method, bound):
 
 
 def test_longest_path_and_lagrangian_bound():
-    inst = _tiny(6, 2)
+    inst = tiny_instance(6, 2)
     w = collect_weight(inst, "nominal")
     value, path = LongestPath(inst).solve(w)
     assert value == pytest.approx(w[path].sum())
@@ -194,7 +179,7 @@ def test_longest_path_and_lagrangian_bound():
 def test_export_writes_readable_lp(tmp_path):
     import highspy
 
-    inst = _tiny(5, 1)
+    inst = tiny_instance(5, 1)
     out = tmp_path / "m.lp"
     res = solve(inst, solver="milp", export=str(out), threads=1)
     text = out.read_text()
