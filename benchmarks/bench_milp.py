@@ -35,6 +35,7 @@ from tasking_opt.synthetic import random_instance
 CONFIGS: dict[str, dict[str, Any]] = {
     "pairwise": {"formulation": "pairwise", "method": "direct"},
     "strong": {"formulation": "strong", "method": "direct"},
+    "clique": {"formulation": "clique", "method": "direct"},
     # decompositions: the formulation is that of the subproblems
     "rolling": {"formulation": "pairwise", "method": "rolling"},
     "lns": {"formulation": "pairwise", "method": "lns"},
@@ -42,6 +43,9 @@ CONFIGS: dict[str, dict[str, Any]] = {
     # Lagrangian fixing, then the MILP over the survivors (formulation =
     # that of the reduced MILPs); -lp: multipliers from the strong LP duals
     "fixing": {"formulation": "pairwise", "method": "lagrangian-fixing"},
+    "fixing-clique": {"formulation": "clique",
+                      "method": "lagrangian-fixing"},
+    "lns-clique": {"formulation": "clique", "method": "lns"},
     "fixing-strong": {"formulation": "strong",
                       "method": "lagrangian-fixing"},
     "fixing-lp": {"formulation": "pairwise", "method": "lagrangian-fixing",

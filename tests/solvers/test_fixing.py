@@ -99,7 +99,7 @@ def test_subgradient_bound_is_valid(tiny):
 
 
 @pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
-@pytest.mark.parametrize("formulation", ["pairwise", "strong"])
+@pytest.mark.parametrize("formulation", ["pairwise", "flow", "clique"])
 def test_fixing_reaches_the_brute_force_optimum(tiny, objective, formulation):
     inst, plans = tiny
     kind = "expected" if objective == "scenario" else objective
@@ -131,7 +131,7 @@ def test_reduced_optimum_equals_full_optimum():
     inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
     full = solve(inst, solver="milp", method="direct", time_limit=60,
                  threads=1)
-    for form in ("pairwise", "strong"):
+    for form in ("pairwise", "flow", "clique"):
         red = solve(inst, solver="milp-fixing", formulation=form,
                     time_limit=60, threads=1)
         assert red.status is SolutionStatus.OPTIMAL
@@ -148,7 +148,7 @@ def test_lp_multipliers_attain_the_lp_bound():
     _, lag = collect_upper_bounds(
         PathValues(inst, float(w.max())), w, tgt, lam
     )
-    lp = solve_highs(build(inst, "strong", "expected").model, relax=True)
+    lp = solve_highs(build(inst, "flow", "expected").model, relax=True)
     assert lag == pytest.approx(lp.bound, rel=1e-6)
     res = solve(inst, solver="milp-fixing", fix_multipliers="lp",
                 time_limit=60, threads=1)

@@ -60,7 +60,7 @@ def tiny(request):
     return inst, opt
 
 
-@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+@pytest.mark.parametrize("formulation", ["strong", "pairwise", "clique", "flow"])
 @pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
 def test_matches_brute_force(tiny, formulation, objective):
     inst, opt = tiny
@@ -75,7 +75,7 @@ def test_matches_brute_force(tiny, formulation, objective):
 
 
 @pytest.mark.parametrize("frontend", ["pyomo", "cvxpy"])
-@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+@pytest.mark.parametrize("formulation", ["strong", "pairwise", "clique", "flow"])
 def test_front_ends_agree(frontend, formulation):
     inst = tiny_instance(8, 0)
     ref = solve(inst, solver="milp", formulation="strong",
@@ -113,7 +113,7 @@ def test_conflict_pairs_match_pairwise_check():
     assert got == want
 
 
-@pytest.mark.parametrize("formulation", ["strong", "pairwise"])
+@pytest.mark.parametrize("formulation", ["strong", "pairwise", "clique", "flow"])
 def test_warm_start_vector_satisfies_model(formulation):
     inst, _ = random_instance(60, horizon=4 * 3600.0, seed=2)
     b = build(inst, formulation, "scenario")
@@ -205,7 +205,7 @@ def test_export_mps(tmp_path):
 @pytest.mark.parametrize(
     ("kw", "msg"),
     [
-        ({"formulation": "clique"}, "formulation"),
+        ({"formulation": "cliques"}, "formulation"),
         ({"objective": "profit"}, "objective"),
         ({"frontend": "gurobi"}, "frontend"),
         ({"method": "magic"}, "method"),
@@ -229,6 +229,7 @@ def test_empty_bound_is_finite_for_no_collects():
 
 @pytest.mark.parametrize(
     "name", ["milp-pairwise", "milp-strong", "milp-strong-scenario",
+             "milp-flow",
              "milp-lns"],
 )
 def test_solver_settings_files_load_and_solve(name):
@@ -254,3 +255,45 @@ def test_day_of_1200_targets_proven_optimal_by_pairwise():
                 objective="expected", threads=1, time_limit=300.0)
     assert res.termination == Termination.OPTIMAL
     assert res.objective == pytest.approx(1180.6, abs=1e-6)
+
+
+@pytest.mark.parametrize(("seed", "rate"), [(0, 1.0), (1, 1.0), (2, 0.1),
+                                           (3, 0.05)])
+def test_clique_rows_are_cliques_covering_every_conflict(seed, rate):
+    # slow slews (0.05-0.1 deg/s) give non-monotone runs: pair rows remain
+    inst, _ = random_instance(30, horizon=2 * 3600.0, seed=seed,
+                              slew_rate=rate)
+    b = build(inst, "clique", "expected")
+    rows = next(r for r in b.model.rows if r.name == "clique")
+    A = b.model.matrix()[rows.offset: rows.offset + rows.size]
+    n = inst.num_collects
+    a, c = np.triu_indices(n, 1)
+    conflict = ~inst.may_follow(a, c) & ~inst.may_follow(c, a)
+    same = inst.collects.target[a] == inst.collects.target[c]
+    covered = np.zeros((n, n), dtype=bool)
+    for r in range(A.shape[0]):
+        cols = A.indices[A.indptr[r]: A.indptr[r + 1]]
+        i, j = np.meshgrid(cols, cols, indexing="ij")
+        off = i != j
+        # a clique: every two of its collects conflict or share a target
+        assert (~inst.may_follow(i[off], j[off])
+                & ~inst.may_follow(j[off], i[off])
+                | (inst.collects.target[i[off]]
+                   == inst.collects.target[j[off]])).all()
+        covered[i[off], j[off]] = True
+    assert covered[a[conflict & ~same], c[conflict & ~same]].all()
+
+
+def test_clique_lp_is_between_optimum_and_pairwise():
+    from tasking_opt.solvers.milp.matrix import solve_highs
+
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=4)
+    lp = {f: solve_highs(build(inst, f, "expected").model, relax=True,
+                         threads=1).objective
+          for f in ("pairwise", "clique", "flow")}
+    opt = solve(inst, solver="milp", formulation="clique", gap=0.0,
+                threads=1, time_limit=60).objective
+    assert lp["pairwise"] >= lp["clique"] - 1e-6 >= opt - 1e-5
+    assert lp["flow"] >= opt - 1e-5
+    # and strictly tighter than the pair rows on this day
+    assert lp["clique"] < lp["pairwise"] - 1e-3

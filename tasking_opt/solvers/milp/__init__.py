@@ -1,8 +1,9 @@
-"""MILP planners: pairwise (the paper's baseline) and strong (flow) models.
+"""MILP planners: pairwise (the paper's baseline), clique and flow models.
 
 Registered solvers:
 
-* ``milp`` -- formulation ``strong`` | ``pairwise``, objective ``nominal`` |
+* ``milp`` -- formulation ``strong`` (= ``clique``) | ``pairwise`` |
+  ``flow``, objective ``nominal`` |
   ``expected`` | ``scenario``, front end ``highs`` (matrix straight to
   highspy) | ``pyomo`` | ``cvxpy``, method ``direct`` | ``rolling`` |
   ``lns`` for instances too big for one MILP (chosen by size by default);

@@ -15,15 +15,20 @@ from numpy.typing import NDArray
 from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
+from .clique import CliqueFormulation
 from .flow import FlowFormulation
 from .model import LinearModel
 from .objective import ScenarioColumns, set_objective
 from .pairwise import PairwiseFormulation
 from .subset import LocalStructure, local_structure
 
-__all__ = ["FORMULATIONS", "Built", "build"]
+__all__ = ["ALIASES", "FORMULATIONS", "Built", "build"]
 
-FORMULATIONS = ("strong", "pairwise")
+FORMULATIONS = ("strong", "pairwise", "clique", "flow")
+#: ``strong`` names the tight formulation to use: the clique model (its LP
+#: solves in seconds, HiGHS proves the synthetic 1200-target day with it);
+#: ``flow`` has the tightest LP (the Lagrangian dual) but solves slowly.
+ALIASES = {"strong": "clique"}
 
 
 @dataclass
@@ -73,7 +78,9 @@ def build(
     instance
         The instance.
     formulation
-        ``"strong"`` (flow on the compact network) or ``"pairwise"``.
+        ``"pairwise"`` (the paper's baseline), ``"clique"`` (window-pair
+        cliques, :mod:`.clique`), ``"flow"`` (unit flow on the compact
+        network, :mod:`.flow`) or ``"strong"`` (= ``"clique"``).
     objective
         ``"nominal"``, ``"expected"`` or ``"scenario"``.
     idx
@@ -89,10 +96,12 @@ def build(
             f"unknown formulation {formulation!r} "
             f"(known: {', '.join(FORMULATIONS)})"
         )
+    formulation = ALIASES.get(formulation, formulation)
     ls = local_structure(instance, idx)
     model = LinearModel()
     form: Any = (
-        FlowFormulation(ls) if formulation == "strong"
+        FlowFormulation(ls) if formulation == "flow"
+        else CliqueFormulation(instance, ls) if formulation == "clique"
         else PairwiseFormulation(instance, ls)
     )
     form.build(model)

@@ -4,7 +4,7 @@ One MILP over a 5,000-target day (10^5 collects, 3 x 10^6 compact entries)
 spends its whole budget in the root LP. Two decompositions keep every
 subproblem small, and both keep the plan feasible by construction:
 
-* **rolling horizon** -- walk the day in blocks; in each, solve the strong
+* **rolling horizon** -- walk the day in blocks; in each, solve the
   MILP over the collects that start in ``[T, T + block + overlap)``, image a
   target not yet taken and may follow the last committed collect; commit
   what starts before ``T + block``;
@@ -115,6 +115,7 @@ class _Day:
             b.model, time_limit=max(time_limit, 0.5),
             gap=self.params.gap, threads=self.params.threads,
             seed=self.params.seed, warm_start=ws,
+            presolve=self.params.options.get("presolve", "auto"),
         )
         self.subsolves += 1
         if out.values is None:
@@ -394,13 +395,13 @@ def solve_decomposed(
     bound = None
     if o["bound"] == "lp":
         left = max(limit - timer.elapsed, 1.0)
-        b = build(instance, "strong", kind)
+        b = build(instance, "flow", kind)
         out = solve_highs(b.model, relax=True, lp_solver="ipm",
                           time_limit=left, threads=params.threads)
         if out.bound is not None:
             # IPM stops at a relative duality gap of ~1e-8: pad by that
             bound = out.bound * (1 + 1e-7) + 1e-7
-            details["bound_source"] = "strong LP (IPM)"
+            details["bound_source"] = "flow LP (IPM)"
         else:
             from .solver import trivial_bound
 

@@ -33,7 +33,7 @@ re-fixes.
 
 The multipliers come from projected subgradient steps with Polyak's rule
 (target: the incumbent), every iterate's path repaired into a plan, or
-from the target-row duals of the strong LP (:func:`lp_multipliers`).
+from the target-row duals of the flow LP (:func:`lp_multipliers`).
 The scenario objective has the expected objective's weights (one collect
 per target, ``p`` the scenario mean), so the same bounds hold for it.
 """
@@ -248,9 +248,9 @@ def lp_multipliers(
     time_limit: float,
     threads: int | None = None,
 ) -> NDArray[np.float64] | None:
-    """Target-row duals of the strong LP (IPM, no crossover), or None.
+    """Target-row duals of the flow LP (IPM, no crossover), or None.
 
-    The strong LP is the Lagrangian dual over the path polytope, so its
+    The flow LP is the Lagrangian dual over the path polytope, so its
     target-row duals minimise ``L``: the best multipliers there are, where
     the LP solves in time (synthetic 1200-target day: ~35 s; engine-made
     days: not within minutes). Weights are reward x p (``expected``; the
@@ -258,7 +258,7 @@ def lp_multipliers(
     """
     from .matrix import _highs
 
-    b = build(instance, "strong", "expected")
+    b = build(instance, "flow", "expected")
     h = _highs(b.model, relax=True)
     h.setOptionValue("solver", "ipm")
     h.setOptionValue("run_crossover", "off")
@@ -341,8 +341,12 @@ def solve_lagrangian_fixing(
     """
     from .decompose import _Day, lns, target_lns
 
+    # LNS neighbourhoods are small: pairwise or clique rows (the flow
+    # model's LP is too slow to re-solve many times)
+    lns_form = ("clique" if params.options["formulation"]
+                in ("clique", "strong") else "pairwise")
     lns_params = replace(
-        params, options={**params.options, "formulation": "pairwise"}
+        params, options={**params.options, "formulation": lns_form}
     )
 
     o = params.options
@@ -404,6 +408,7 @@ def solve_lagrangian_fixing(
             b.model, time_limit=max(tl, 0.5), gap=params.gap,
             threads=params.threads, seed=params.seed,
             verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
+            presolve=o["presolve"],
         )
         if out.values is not None:
             got = b.plan(out.values).collects
@@ -470,10 +475,10 @@ def solve_lagrangian_fixing(
             break
         # too many survivors: a better incumbent fixes more
         rounds += 1
-        # LNS subproblems always use pairwise: HiGHS solves those small
-        # MILPs much faster than the flow model (engine-made 600-target
-        # day, 60 s: 534.0 proven with pairwise LNS, 528.5 with strong
-        # LNS); ``formulation`` is the model of the exact reduced MILP
+        # LNS subproblems use pairwise (or clique) rows: HiGHS solves
+        # those small MILPs much faster than the flow model (engine-made
+        # 600-target day, 60 s: 534.0 proven with pairwise LNS, 528.5 with
+        # flow LNS); ``formulation`` is the model of the exact reduced MILP
         day = _Day(instance, kind, lns_params, allowed=keep)
         # the first round leaves most of the time to the exact MILP when
         # one fits; without one, LNS is all there is

@@ -1,4 +1,4 @@
-"""The strong formulation: a unit flow on a compact transition network.
+"""The flow formulation: a unit flow on a compact transition network.
 
 A plan is a path through the collects in time order. Listing every arc
 ``a -> b`` of the transition DAG costs as many arcs as there are compatible
@@ -50,7 +50,7 @@ class FlowFormulation:
         The local transition structure of the collects in the model.
     """
 
-    name = "strong"
+    name = "flow"
 
     def __init__(self, ls: LocalStructure) -> None:
         self.ls = ls

@@ -7,7 +7,7 @@ leaves a longest path on the transition DAG with collect weights
     L(lam) = sum_t lam_t + max_path sum_{c in path} (w_c - lam_t(c)) >= OPT
 
 for *every* ``lam >= 0`` (weak duality), and ``min L`` equals the LP bound
-of the strong formulation (the path polytope is integral). Subgradient
+of the flow formulation (the path polytope is integral). Subgradient
 steps drive ``L`` down; each path, with repeated targets dropped, is also a
 feasible plan.
 

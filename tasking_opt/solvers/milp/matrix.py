@@ -22,7 +22,17 @@ from ...exceptions import SolverError
 from ..base import SolutionStatus, Termination
 from .model import LinearModel
 
-__all__ = ["HighsOutcome", "highs_version", "solve_highs", "write_model"]
+__all__ = [
+    "PRESOLVE_MAX_NONZEROS", "HighsOutcome", "highs_version", "solve_highs",
+    "write_model",
+]
+
+#: ``presolve="auto"`` switches HiGHS's presolve off above this many
+#: nonzeros. Measured (clique model, one thread): synthetic 1200-target day
+#: (0.6 M) proven optimal in 29 s with presolve, not in 120 s without;
+#: engine-made 600-target day (3.5 M) stuck in presolve for 3 minutes, and
+#: without it proven optimal in 91 s.
+PRESOLVE_MAX_NONZEROS = 2_000_000
 
 
 @dataclass
@@ -134,6 +144,7 @@ def solve_highs(
     warm_start: NDArray[np.float64] | None = None,
     relax: bool = False,
     lp_solver: str | None = None,
+    presolve: str = "auto",
 ) -> HighsOutcome:
     """Solve ``model`` (maximise) with HiGHS.
 
@@ -152,6 +163,10 @@ def solve_highs(
         HiGHS ``solver`` for the relaxation: ``"ipm"`` runs the interior
         point method without crossover (much faster than dual simplex on
         the flow model; the value is then optimal to IPM tolerance).
+    presolve
+        ``"on"``, ``"off"`` or ``"auto"``: off for MILPs with more than
+        :data:`PRESOLVE_MAX_NONZEROS` nonzeros, where HiGHS's presolve
+        (probing) takes minutes and finds little.
 
     Returns
     -------
@@ -163,6 +178,17 @@ def solve_highs(
 
     h = _highs(model, relax=relax)
     h.setOptionValue("output_flag", bool(verbose))
+    if not relax:
+        # measured on the engine-made 600-target day (clique model, 3.5 M
+        # nonzeros): symmetry detection took 84 s of a 180-s solve and
+        # its orbitopes did not shorten it; presolve did not finish in
+        # 3 minutes, while without it the root is reached in 20 s
+        h.setOptionValue("mip_detect_symmetry", False)
+        if presolve == "off" or (
+            presolve == "auto"
+            and model.matrix().nnz > PRESOLVE_MAX_NONZEROS
+        ):
+            h.setOptionValue("presolve", "off")
     if math.isfinite(time_limit):
         h.setOptionValue("time_limit", max(float(time_limit), 0.01))
     h.setOptionValue("mip_rel_gap", float(gap))
@@ -196,6 +222,7 @@ def solve_highs(
             model, time_limit=max(time_limit - h.getRunTime(), 0.5),
             gap=gap, threads=threads, seed=seed, verbose=verbose,
             warm_start=None, relax=relax, lp_solver=lp_solver,
+            presolve=presolve,
         )
     if relax:
         bound = obj if ms == K.kOptimal else None

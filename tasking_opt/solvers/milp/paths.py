@@ -3,7 +3,7 @@
 For collect weights ``w`` (any sign) the Lagrangian fixing test needs, for every
 collect ``a``, the best value ``f(a)`` of a feasible sequence *ending* at
 ``a`` and the best value ``g(a)`` of one *starting* at ``a`` (both count
-``w_a``). Both are longest paths on the acyclic network of the strong
+``w_a``). Both are longest paths on the acyclic network of the flow
 formulation (:mod:`.flow`): collect nodes, a suffix chain ``S`` and window
 chains ``U``, about ``5 m + E`` arcs.
 

@@ -26,7 +26,13 @@ from ..base import (
 )
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
-from .matrix import HighsOutcome, highs_version, solve_highs, write_model
+from .matrix import (
+    PRESOLVE_MAX_NONZEROS,
+    HighsOutcome,
+    highs_version,
+    solve_highs,
+    write_model,
+)
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
@@ -48,6 +54,12 @@ FIX_MAX_COLLECTS = 30_000
 # was killed by the OOM killer at 24 GB after its first LNS round, so
 # auto keeps lns there until that is understood.
 FIX_AUTO_MAX = 200_000
+# auto (highs front end) solves one MILP up to this many collects: with the
+# clique model and presolve off on big models, HiGHS's feasibility jump and
+# root proved the engine-made 600-target day at 2500 m optimal in 94 s
+# (lagrangian-fixing: 0.47 % gap at 120 s) and reached 0.23 % on the
+# 1200-target day (64,712 collects; fixing: 4.0 %)
+AUTO_DIRECT_MAX = 80_000
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -64,7 +76,9 @@ def run_frontend(
         "verbose": params.verbose,
     }
     if frontend == "highs":
-        return solve_highs(model, warm_start=warm, **kw)
+        return solve_highs(model, warm_start=warm,
+                           presolve=params.options.get("presolve", "auto"),
+                           **kw)
     if frontend == "pyomo":
         from .pyomo_model import solve_pyomo
 
@@ -107,32 +121,40 @@ def trivial_bound(instance: Instance, kind: str) -> float:
 
 @register
 class MilpSolver:
-    """MILP planner (HiGHS) with pairwise or strong (flow) formulation."""
+    """MILP planner (HiGHS): pairwise, clique or flow formulation."""
 
     name: ClassVar[str] = "milp"
     description: ClassVar[str] = (
-        "MILP (HiGHS): pairwise conflicts or strong flow formulation; "
+        "MILP (HiGHS): pairwise, clique (strong) or flow formulation; "
         "nominal/expected/scenario objective; rolling/LNS for big days"
     )
     default_frontend: ClassVar[str] = "highs"
     options: ClassVar[dict[str, Option]] = {
-        # pairwise is the default because it is what HiGHS solves fastest
-        # here (1200-target day: proven optimal in 25-50 s); the flow
-        # model's LP is tighter but dual simplex is slow on it (docs/milp.md)
+        # clique is the default: on the engine-made days its model is 2x
+        # smaller than the pair rows and HiGHS solves it (pairwise: stuck
+        # in presolve); on the sparse synthetic 1200-target day pairwise
+        # is a little faster (25 s against 32 s, docs/milp.md)
         "formulation": Option(
-            str, "pairwise", "pairwise | strong (flow on the compact "
-            "network; also the subproblem model of rolling/lns)",
+            str, "clique", "pairwise (the paper's pair rows) | clique "
+            "(window-pair cliques: tight LP, solved in seconds) | strong "
+            "(= clique) | flow (unit flow on the compact network: the "
+            "tightest LP, slow to solve)",
             choices=FORMULATIONS),
         "objective": Option(
             str, "expected", "nominal | expected | scenario",
             choices=OBJECTIVES),
+        "presolve": Option(
+            str, "auto", "HiGHS presolve: auto (off above "
+            f"{PRESOLVE_MAX_NONZEROS:,} nonzeros) | on | off",
+            choices=("auto", "on", "off")),
         "frontend": Option(
             str, "", "highs (matrix to highspy) | pyomo | cvxpy "
             "(default: highs; cvxpy for milp-cvxpy)",
             choices=("", *FRONTENDS)),
         "method": Option(
             str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
-            f"(auto, highs front end: lagrangian-fixing up to {FIX_AUTO_MAX} "
+            f"(auto, highs front end: direct up to {AUTO_DIRECT_MAX}, "
+            f"lagrangian-fixing up to {FIX_AUTO_MAX} "
             f"collects, else lns; other front ends: direct up to "
             f"{DIRECT_MAX_COLLECTS}, else lns)", choices=METHODS),
         "export": Option(
@@ -148,7 +170,7 @@ class MilpSolver:
             check=lambda v: v >= 0, check_msg="must be >= 0 s"),
         "bound": Option(
             str, "lagrangian", "global bound for decomposition: lagrangian "
-            "(subgradient, compact longest path) | lp (strong LP by IPM) | "
+            "(subgradient, compact longest path) | lp (flow LP by IPM) | "
             "none", choices=("lagrangian", "lp", "none")),
         "fix_iterations": Option(
             int, 200, "lagrangian-fixing: subgradient steps (longest "
@@ -156,7 +178,7 @@ class MilpSolver:
             check_msg="must be >= 1"),
         "fix_multipliers": Option(
             str, "subgradient", "lagrangian-fixing: subgradient (from the "
-            "trivial bound) | lp (target duals of the strong LP by IPM, "
+            "trivial bound) | lp (target duals of the flow LP by IPM, "
             "then subgradient)", choices=("subgradient", "lp")),
         "fix_level_collects": Option(
             int, 8_000, "lagrangian-fixing: first level MILP above the "
@@ -177,15 +199,18 @@ class MilpSolver:
         frontend = o["frontend"] or self.default_frontend
         method = o["method"]
         if method == "auto":
-            # measured (docs/milp.md): lagrangian-fixing proves the
-            # synthetic 1200-target day in 30 s (pairwise direct: 25 s,
-            # same load), reaches 533.7-534.0 of 534 on the engine-made
-            # 600-target day (direct: stuck at the warm start 528.3 in
-            # presolve), and halves the 5000-target gap of lns; the other
+            # measured (docs/milp.md): one clique MILP proves the
+            # synthetic 1200-target day in 32 s and the engine-made
+            # 600-target day (2500 m) in 94 s, 0.23 % on the 1200-target
+            # one; lagrangian-fixing bounds the 5,000-target day; the other
             # front ends only pass one model
             n = instance.num_collects
             if frontend == "highs":
-                method = "lagrangian-fixing" if n <= FIX_AUTO_MAX else "lns"
+                method = (
+                    "direct" if n <= AUTO_DIRECT_MAX
+                    else "lagrangian-fixing" if n <= FIX_AUTO_MAX
+                    else "lns"
+                )
             else:
                 method = "direct" if n <= DIRECT_MAX_COLLECTS else "lns"
         if method != "direct" and frontend != "highs":
