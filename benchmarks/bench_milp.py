@@ -33,24 +33,27 @@ from tasking_opt.synthetic import random_instance
 
 # name -> milp options
 CONFIGS: dict[str, dict[str, Any]] = {
+    # what `tasking-opt solve --solver milp` does by default
+    "auto": {},
     "pairwise": {"formulation": "pairwise", "method": "direct"},
+    # strong = clique (window-pair clique rows); flow: unit-flow network
     "strong": {"formulation": "strong", "method": "direct"},
     "clique": {"formulation": "clique", "method": "direct"},
+    "flow": {"formulation": "flow", "method": "direct"},
     # decompositions: the formulation is that of the subproblems
     "rolling": {"formulation": "pairwise", "method": "rolling"},
     "lns": {"formulation": "pairwise", "method": "lns"},
-    "lns-strong": {"formulation": "strong", "method": "lns"},
+    "lns-flow": {"formulation": "flow", "method": "lns"},
     # Lagrangian fixing, then the MILP over the survivors (formulation =
     # that of the reduced MILPs); -lp: multipliers from the strong LP duals
     "fixing": {"formulation": "pairwise", "method": "lagrangian-fixing"},
     "fixing-clique": {"formulation": "clique",
                       "method": "lagrangian-fixing"},
     "lns-clique": {"formulation": "clique", "method": "lns"},
-    "fixing-strong": {"formulation": "strong",
-                      "method": "lagrangian-fixing"},
+    "fixing-flow": {"formulation": "flow", "method": "lagrangian-fixing"},
     "fixing-lp": {"formulation": "pairwise", "method": "lagrangian-fixing",
                   "fix_multipliers": "lp"},
-    "fixing-lp-strong": {"formulation": "strong",
+    "fixing-lp-flow": {"formulation": "flow",
                          "method": "lagrangian-fixing",
                          "fix_multipliers": "lp"},
 }

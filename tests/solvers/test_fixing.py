@@ -163,3 +163,16 @@ def test_fixing_threshold_respects_ties():
     assert fixing_threshold(ub, 0.5, 10, 1e-9) == 0.5
     # the top group alone is kept even if larger than wanted
     assert fixing_threshold(np.full(4, 2.0), 0.0, 1, 1e-9) == 0.0
+
+
+def test_harvest_on_the_whole_day_when_too_many_survive():
+    # fix_collects=1: no exact reduced MILP fits, so HiGHS first runs on
+    # the whole day's clique model; its plan and bound are used
+    inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
+    full = solve(inst, solver="milp", method="direct", time_limit=60,
+                 threads=1, gap=0.0)
+    res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=60,
+                threads=1, gap=0.0)
+    assert "harvest_s" in res.details
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(full.objective, abs=1e-6)

@@ -206,6 +206,7 @@ def test_export_mps(tmp_path):
     ("kw", "msg"),
     [
         ({"formulation": "cliques"}, "formulation"),
+        ({"presolve": "maybe"}, "presolve"),
         ({"objective": "profit"}, "objective"),
         ({"frontend": "gurobi"}, "frontend"),
         ({"method": "magic"}, "method"),
@@ -297,3 +298,21 @@ def test_clique_lp_is_between_optimum_and_pairwise():
     assert lp["flow"] >= opt - 1e-5
     # and strictly tighter than the pair rows on this day
     assert lp["clique"] < lp["pairwise"] - 1e-3
+
+
+@pytest.mark.parametrize("presolve", ["on", "off"])
+def test_presolve_setting_does_not_change_the_optimum(presolve):
+    inst = tiny_instance(8, 0)
+    ref = solve(inst, solver="milp", method="direct", gap=0.0, threads=1)
+    res = solve(inst, solver="milp", method="direct", presolve=presolve,
+                gap=0.0, threads=1)
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(ref.objective, abs=1e-9)
+
+
+def test_auto_solves_small_days_as_one_clique_milp():
+    inst = tiny_instance(6, 2)
+    res = solve(inst, solver="milp", threads=1)
+    assert res.details["method"] == "direct"
+    assert res.details["formulation"] == "clique"
+    assert res.status is SolutionStatus.OPTIMAL

@@ -70,6 +70,12 @@ log = logging.getLogger("tasking_opt")
 # pair rows of the engine-made 600-target day takes ~110 s and overruns a
 # 120-s limit by as much (measured: 231 s wall); LNS goes on instead.
 MAX_ROWS = 1_000_000
+# Days with more survivors than ``fix_collects`` and at most this many
+# collects first give HiGHS this share of the time on the whole day's
+# clique model: its feasibility jump found 3504.8 on the synthetic
+# 5,000-target day in 92 s, where 600 s of LNS had reached 3475.9.
+HARVEST_MAX_COLLECTS = 200_000
+HARVEST_SHARE = 0.3
 
 
 @dataclass
@@ -282,6 +288,24 @@ def lp_multipliers(
     return lam
 
 
+def _harvest(
+    instance: Instance, kind: str, plan: NDArray[np.int64],
+    params: SolveParams, o: dict[str, Any], time_limit: float,
+) -> tuple[NDArray[np.int64] | None, float | None]:
+    """Best plan HiGHS finds on the whole day's clique model in time, and
+    its bound (None without one)."""
+    b = build(instance, "clique", kind)
+    out = solve_highs(
+        b.model, time_limit=max(time_limit, 0.5), gap=params.gap,
+        threads=params.threads, seed=params.seed, verbose=params.verbose,
+        warm_start=b.warm_start(Plan(plan)), presolve=o["presolve"],
+    )
+    hb = out.bound if out.termination != Termination.OPTIMAL else out.objective
+    if out.values is None:
+        return None, hb
+    return b.plan(out.values).collects, hb
+
+
 @dataclass
 class Fixed:
     """Outcome of :func:`solve_lagrangian_fixing`."""
@@ -383,6 +407,19 @@ def solve_lagrangian_fixing(
     bound = min(L, mult.bound)
     tol = VALUE_TOL * max(1.0, abs(bound))
     keep = _kept(ub, inc, tol, plan)
+    if int(keep.sum()) > int(o["fix_collects"]) and n <= HARVEST_MAX_COLLECTS:
+        # too many survivors for one exact MILP: let HiGHS's heuristics
+        # (feasibility jump first) improve the start on the whole day's
+        # clique model before the LNS rounds
+        got, hb = _harvest(instance, kind, plan, params, o,
+                           HARVEST_SHARE * timer.remaining)
+        details["harvest_s"] = round(timer.elapsed, 3)
+        if got is not None and float(w[got].sum()) > inc + 1e-12:
+            plan, inc = got, float(w[got].sum())
+            details["harvest_value"] = inc
+            keep = _kept(ub, inc, tol, plan)
+        if hb is not None:  # HiGHS's bound holds for the whole day
+            bound = min(bound, max(hb, inc))
     details["lagrangian_bound"] = bound
     details["multiplier_s"] = round(timer.elapsed, 3)
     details["kept_first"] = int(keep.sum())

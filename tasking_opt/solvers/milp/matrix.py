@@ -23,8 +23,8 @@ from ..base import SolutionStatus, Termination
 from .model import LinearModel
 
 __all__ = [
-    "PRESOLVE_MAX_NONZEROS", "HighsOutcome", "highs_version", "solve_highs",
-    "write_model",
+    "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
+    "HighsOutcome", "highs_version", "solve_highs", "write_model",
 ]
 
 #: ``presolve="auto"`` switches HiGHS's presolve off above this many
@@ -33,6 +33,10 @@ __all__ = [
 #: engine-made 600-target day (3.5 M) stuck in presolve for 3 minutes, and
 #: without it proven optimal in 91 s.
 PRESOLVE_MAX_NONZEROS = 2_000_000
+#: Feasibility jump is skipped when the time limit is below this many
+#: seconds per nonzero (measured, one thread, clique model: 13-16 s for
+#: 3.5 M nonzeros, 82 s for 14.4 M, 92 s for 10.5 M; with margin).
+FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
 
 
 @dataclass
@@ -184,11 +188,18 @@ def solve_highs(
         # its orbitopes did not shorten it; presolve did not finish in
         # 3 minutes, while without it the root is reached in 20 s
         h.setOptionValue("mip_detect_symmetry", False)
+        nnz = model.matrix().nnz
         if presolve == "off" or (
-            presolve == "auto"
-            and model.matrix().nnz > PRESOLVE_MAX_NONZEROS
+            presolve == "auto" and nnz > PRESOLVE_MAX_NONZEROS
         ):
             h.setOptionValue("presolve", "off")
+        if math.isfinite(time_limit) and (
+            time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
+        ):
+            # HiGHS's feasibility jump does not watch the clock (82 s on
+            # the 14 M-nonzero engine-made 1200-target day): run it only
+            # when it can finish inside the limit
+            h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
     if math.isfinite(time_limit):
         h.setOptionValue("time_limit", max(float(time_limit), 0.01))
     h.setOptionValue("mip_rel_gap", float(gap))

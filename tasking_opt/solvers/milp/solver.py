@@ -276,10 +276,14 @@ class MilpSolver:
             # the backend found nothing better in time: keep the warm start
             plan = init
             out.status = SolutionStatus.FEASIBLE
-        if out.bound is None or not math.isfinite(out.bound):
-            # HiGHS stopped before its root LP: fall back to the bound the
-            # target rows give (every target at its best collect).
-            out.bound = trivial_bound(instance, o["objective"])
+        tb = trivial_bound(instance, o["objective"])
+        if out.bound is None or not math.isfinite(out.bound) or (
+                out.bound > tb):
+            # HiGHS stopped before its root LP (its dual bound is then the
+            # sum of all positive costs, 60428.8 on the engine-made
+            # 1200-target day): the bound the target rows give (every
+            # target at its best collect) is better and always valid.
+            out.bound = tb
             out.details["bound_source"] = "targets"
         else:
             out.bound = float(out.bound)
