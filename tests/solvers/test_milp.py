@@ -316,3 +316,22 @@ def test_auto_solves_small_days_as_one_clique_milp():
     assert res.details["method"] == "direct"
     assert res.details["formulation"] == "clique"
     assert res.status is SolutionStatus.OPTIMAL
+
+
+def test_rolling_out_of_budget_finishes_with_the_warm_start():
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import SolveParams, Timer
+    from tasking_opt.solvers.milp.decompose import _Day, rolling_horizon
+
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=5)
+    init = greedy_plan(inst).collects
+    params = make_params("milp", threads=1)
+    assert isinstance(params, SolveParams)
+    day = _Day(inst, "expected", params)
+    # a zero budget: no block is solved, the warm start is the plan
+    plan = rolling_horizon(day, init, 1800.0, 300.0, Timer(60.0), 0.0)
+    assert is_feasible(Plan(plan), inst)
+    assert day.w[plan].sum() >= day.w[init].sum() - 1e-9
+    # a small budget: some blocks solved, the rest from the warm start
+    plan = rolling_horizon(day, init, 1800.0, 300.0, Timer(60.0), 0.3)
+    assert is_feasible(Plan(plan), inst)

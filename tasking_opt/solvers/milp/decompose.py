@@ -53,6 +53,10 @@ log = logging.getLogger("tasking_opt")
 # Subproblems aim at this many collects: big enough to see a few orbits'
 # worth of trade-offs, small enough that the strong LP solves in seconds.
 SUB_COLLECTS = 4_000
+# Above this many transition entries the Lagrangian bound is not tried: its
+# numpy path DP keeps int64 copies of the entries (the engine's 16,868-target
+# day, 403 M entries, went past 19 GB); the bound is then the target one.
+LAGRANGIAN_MAX_ENTRIES = 64_000_000
 
 
 @dataclass
@@ -139,6 +143,18 @@ def _block_length(day: _Day, block: float) -> float:
     return max(min(block, SUB_COLLECTS / density), 60.0)
 
 
+def _local_length(day: _Day, t: float, L: float) -> float:
+    """Block length from ``t``: ``L``, shortened (to no less than 60 s) so
+    the block holds at most :data:`SUB_COLLECTS` collects. On the engine's
+    16,868-target day the average block of 368 s held up to 14,618
+    candidates over the poles, and each such MILP took ~30 s."""
+    lo = int(np.searchsorted(day.s_sorted, t, side="left"))
+    k = lo + SUB_COLLECTS
+    if k >= day.s_sorted.shape[0]:
+        return L
+    return max(min(L, float(day.s_sorted[k]) - t), 60.0)
+
+
 def rolling_horizon(
     day: _Day, init: NDArray[np.int64], block: float, overlap: float,
     timer: Timer, budget: float,
@@ -155,22 +171,51 @@ def rolling_horizon(
     ahead = min(overlap, L)
     stop = timer.elapsed + budget
     while t <= t_end:
-        idx = day.candidates(t, t + L + ahead, taken, last, -1)
+        if timer.elapsed >= stop or timer.expired():
+            # out of budget: the warm start's remaining chain finishes the
+            # day (a sub-chain of a chain is a chain, the relation being
+            # transitive), so the plan is whole and feasible
+            rest = _rest_of(day, init, last, taken)
+            if rest.size:
+                plan.append(rest)
+            log.info("rolling: budget spent at %.0f s of the day; the "
+                     "warm start fills the rest (%d collects)", t, rest.size)
+            break
+        # dense stretches (polar passes) get shorter blocks: at most
+        # SUB_COLLECTS collects per block, like the average block
+        Lt = _local_length(day, t, L)
+        idx = day.candidates(t, t + Lt + min(ahead, Lt), taken, last, -1)
         warm = _warm_inside(init, idx, tgt)
         blocks_left = max(1.0, (t_end - t) / L)
         share = max((stop - timer.elapsed) / blocks_left, 0.5)
         got = day.solve_sub(idx, warm, share)
         log.info("rolling: block at %.0f s, %d candidates, %d taken",
                  t, idx.size, got.size)
-        commit = got[day.start[got] < t + L]
+        commit = got[day.start[got] < t + Lt]
         if commit.size:
             plan.append(commit)
             taken[tgt[commit]] = True
             last = int(commit[-1])
-        t += L
+        t += Lt
     out = np.concatenate(plan) if plan else np.zeros(0, dtype=np.int64)
     # never worse than the warm start
     return out if day.w[out].sum() >= day.w[init].sum() else init
+
+
+def _rest_of(
+    day: _Day, init: NDArray[np.int64], last: int, taken: NDArray[np.bool_]
+) -> NDArray[np.int64]:
+    """The collects of chain ``init`` that may follow ``last`` and image a
+    target not yet taken, in order (a chain that may follow ``last``)."""
+    inst = day.inst
+    rest = np.asarray(init, dtype=np.int64)
+    if last >= 0 and rest.size:
+        rest = rest[day.start[rest] > day.start[last]]
+        ok = inst.may_follow(last, rest)
+        # from the first follower on: later collects follow it, hence last
+        first = int(np.argmax(ok)) if ok.any() else rest.size
+        rest = rest[first:]
+    return rest[~taken[inst.collects.target[rest]]]
 
 
 def lns(
@@ -189,7 +234,7 @@ def lns(
         off = rng.uniform(0, L) if passes else 0.0
         t0 = t_lo - off
         while t0 < t_hi and timer.elapsed < until:
-            t1 = t0 + L
+            t1 = t0 + _local_length(day, t0, L)
             s = day.start[plan]
             inside = (s >= t0) & (s < t1)
             before = np.flatnonzero(s < t0)
@@ -407,6 +452,12 @@ def solve_decomposed(
 
             bound = trivial_bound(instance, kind)
             details["bound_source"] = "targets (LP unfinished)"
+    elif want_bound and (
+            instance.transitions.num_entries > LAGRANGIAN_MAX_ENTRIES):
+        from .solver import trivial_bound
+
+        bound = trivial_bound(instance, kind)
+        details["bound_source"] = "targets (too many entries for the path DP)"
     elif want_bound:
         left = max(limit - timer.elapsed, 1.0)
         lag = lagrangian_bound(
