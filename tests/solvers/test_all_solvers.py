@@ -51,6 +51,11 @@ def _cases() -> list[tuple[str, dict]]:
             out += [(name, {"objective": c}) for c in obj.choices]
         else:
             out.append((name, {}))
+        form = opts.get("formulation")
+        if form is not None and form.choices:
+            # every constraint set too (the default one ran above)
+            out += [(name, {"formulation": f}) for f in form.choices
+                    if f != form.default]
     return out
 
 
