@@ -289,16 +289,20 @@ def lp_multipliers(
 
 
 def _harvest(
-    instance: Instance, kind: str, plan: NDArray[np.int64],
-    params: SolveParams, o: dict[str, Any], time_limit: float,
+    instance: Instance, kind: str, params: SolveParams, o: dict[str, Any],
+    time_limit: float,
 ) -> tuple[NDArray[np.int64] | None, float | None]:
     """Best plan HiGHS finds on the whole day's clique model in time, and
     its bound (None without one)."""
     b = build(instance, "clique", kind)
+    # no warm start: feasibility jump then starts from scratch. From the
+    # 3475.9 start it found nothing better on the synthetic 5,000-target
+    # day (33 s); from scratch it found 3504.8 (92 s). The caller keeps
+    # the better of the two plans.
     out = solve_highs(
         b.model, time_limit=max(time_limit, 0.5), gap=params.gap,
         threads=params.threads, seed=params.seed, verbose=params.verbose,
-        warm_start=b.warm_start(Plan(plan)), presolve=o["presolve"],
+        presolve=o["presolve"],
     )
     hb = out.bound if out.termination != Termination.OPTIMAL else out.objective
     if out.values is None:
@@ -411,7 +415,7 @@ def solve_lagrangian_fixing(
         # too many survivors for one exact MILP: let HiGHS's heuristics
         # (feasibility jump first) improve the start on the whole day's
         # clique model before the LNS rounds
-        got, hb = _harvest(instance, kind, plan, params, o,
+        got, hb = _harvest(instance, kind, params, o,
                            HARVEST_SHARE * timer.remaining)
         details["harvest_s"] = round(timer.elapsed, 3)
         if got is not None and float(w[got].sum()) > inc + 1e-12:
