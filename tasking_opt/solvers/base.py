@@ -37,6 +37,8 @@ __all__ = [
     "collect_weights",
     "make_result",
     "register",
+    "target_best",
+    "trivial_bound",
 ]
 
 OBJECTIVES = ("nominal", "expected", "scenario")
@@ -298,6 +300,29 @@ def collect_weights(instance: Instance, kind: str) -> NDArray[np.float64]:
     """
     r = np.asarray(instance.collect_reward, dtype=np.float64)
     return r if kind == "nominal" else r * instance.p
+
+
+def target_best(
+    target: NDArray[np.integer], weight: NDArray[np.float64], num_targets: int
+) -> NDArray[np.float64]:
+    """Best collect weight of each target (0 for a target without collects).
+
+    Examples
+    --------
+    >>> target_best(np.array([0, 0, 2]), np.array([1.0, 3.0, 2.0]), 4)
+    array([3., 0., 2., 0.])
+    """
+    best = np.zeros(num_targets)
+    np.maximum.at(best, target, weight)
+    return best
+
+
+def trivial_bound(instance: Instance, kind: str) -> float:
+    """Sum over targets of their best collect's weight (always valid)."""
+    w = collect_weights(instance, kind)
+    return float(
+        target_best(instance.collects.target, w, instance.num_targets).sum()
+    )
 
 
 def objective_of(s: Score, kind: str) -> float:

@@ -37,6 +37,7 @@ from ..base import (
     collect_weights,
     make_result,
     register,
+    target_best,
 )
 from .dag import ReducedDag, reduced_dag, to_networkx
 from .lagrangian import fill_gaps, lagrangian, repair
@@ -142,8 +143,8 @@ class GraphSolver:
             init = _warm_plan(instance, w, o, params, details)
             lam0 = None
             if o["init"] == "max":
-                lam0 = np.zeros(instance.num_targets)
-                np.maximum.at(lam0, instance.collects.target, w)
+                lam0 = target_best(instance.collects.target, w,
+                                   instance.num_targets)
             path_solver = None
             if o["backend"] == "networkx":
                 dag = reduced_dag(instance.transitions)

@@ -40,7 +40,14 @@ from numpy.typing import NDArray
 from ...evaluate import is_feasible
 from ...instance import Instance
 from ...plan import Plan
-from ..base import SolutionStatus, SolveParams, Termination, Timer
+from ..base import (
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    target_best,
+    trivial_bound,
+)
 from ..base import collect_weights as collect_weight
 from .build import build
 from .lagrangian import lagrangian_bound
@@ -84,6 +91,8 @@ class _Day:
         self.params = params
         self.formulation = params.options.get("formulation", "strong")
         self.w = collect_weight(instance, kind)
+        self.wmax = target_best(instance.collects.target, self.w,
+                                instance.num_targets)
         self.start = instance.collects.start
         self.order = np.argsort(self.start, kind="stable")
         self.s_sorted = self.start[self.order]
@@ -278,9 +287,7 @@ def target_lns(
             break
         plan, k = target_lns_pass(day, plan, timer, until, size, sub_time)
         improved += k
-        wmax = np.zeros(day.inst.num_targets)
-        np.maximum.at(wmax, day.inst.collects.target, day.w)
-        if not (day.w[plan] < wmax[day.inst.collects.target[plan]]
+        if not (day.w[plan] < day.wmax[day.inst.collects.target[plan]]
                 - 1e-9).any():
             break
     return plan, improved
@@ -325,8 +332,7 @@ def target_lns_pass(
     span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
     r = 0.5 * region_collects * span / max(inst.num_collects, 1)
     gap = 2.0 * inst.slew.horizon
-    wmax = np.zeros(inst.num_targets)
-    np.maximum.at(wmax, tgt, w)
+    wmax = day.wmax
     improved = 0
     low = plan[w[plan] < wmax[tgt[plan]] - 1e-9]
     # worst shortfall first; ties by start (deterministic)
@@ -448,14 +454,10 @@ def solve_decomposed(
             bound = out.bound * (1 + 1e-7) + 1e-7
             details["bound_source"] = "flow LP (IPM)"
         else:
-            from .solver import trivial_bound
-
             bound = trivial_bound(instance, kind)
             details["bound_source"] = "targets (LP unfinished)"
     elif want_bound and (
             instance.transitions.num_entries > LAGRANGIAN_MAX_ENTRIES):
-        from .solver import trivial_bound
-
         bound = trivial_bound(instance, kind)
         details["bound_source"] = "targets (too many entries for the path DP)"
     elif want_bound:

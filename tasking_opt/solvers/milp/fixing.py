@@ -50,7 +50,14 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 from ...plan import Plan
-from ..base import SolutionStatus, SolveParams, Termination, Timer, collect_weights
+from ..base import (
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    collect_weights,
+    target_best,
+)
 from .build import build
 from .matrix import solve_highs
 from .paths import VALUE_TOL, PathValues
@@ -142,8 +149,7 @@ def subgradient(
         The multipliers with the smallest ``L`` seen.
     """
     timer = Timer(time_limit)
-    wmax = np.zeros(num_targets)
-    np.maximum.at(wmax, tgt, w)
+    wmax = target_best(tgt, w, num_targets)
     lam = wmax.copy() if lam0 is None else np.asarray(lam0, float).copy()
     best, best_lam = math.inf, lam.copy()
     plan, plan_val = np.zeros(0, dtype=np.int64), -math.inf

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...instance import Instance
-from ..base import Timer
+from ..base import Timer, target_best
 from .subset import ranges
 
 __all__ = ["LongestPath", "lagrangian_bound"]
@@ -182,8 +182,7 @@ def lagrangian_bound(
     lp = LongestPath(instance)
     tgt = instance.collects.target.astype(np.int64)
     nt = instance.num_targets
-    wmax = np.zeros(nt)
-    np.maximum.at(wmax, tgt, weight)
+    wmax = target_best(tgt, weight, nt)
     lam = (
         np.zeros(nt) if lam0 is None
         else np.asarray(lam0, dtype=float).copy()

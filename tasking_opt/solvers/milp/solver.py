@@ -23,6 +23,7 @@ from ..base import (
     collect_weights,
     make_result,
     register,
+    trivial_bound,
 )
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
@@ -109,14 +110,6 @@ def heuristic_plan(instance: Instance, kind: str) -> Plan:
     except (ImportError, SolverError):  # too big for its label matrices
         pass
     return max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
-
-
-def trivial_bound(instance: Instance, kind: str) -> float:
-    """Sum over targets of their best collect's weight (always valid)."""
-    w = collect_weights(instance, kind)
-    best = np.zeros(instance.num_targets)
-    np.maximum.at(best, instance.collects.target, w)
-    return float(best.sum())
 
 
 @register
