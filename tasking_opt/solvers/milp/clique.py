@@ -26,10 +26,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ...agility import ranges
 from ...instance import Instance
-from .common import add_target_rows
-from .conflicts import conflict_pairs
 from .model import LinearModel
+from .pairwise import PairwiseFormulation
 from .subset import LocalStructure
 
 __all__ = ["CliqueFormulation", "window_cliques"]
@@ -124,8 +124,6 @@ def window_cliques(
     nr = rect.shape[0]
     nu = rect[:, 1] - rect[:, 0] + 1
     nv = rect[:, 3] - rect[:, 2] + 1
-    from ...agility import ranges
-
     rows_u = np.repeat(np.arange(nr), nu)
     cols_u = ranges(rect[:, 0], nu)
     rows_v = np.repeat(np.arange(nr), nv)
@@ -138,33 +136,20 @@ def window_cliques(
     return row, col, nr + ng
 
 
-class CliqueFormulation:
-    """Builds the clique model for the collects of a local structure."""
+class CliqueFormulation(PairwiseFormulation):
+    """The pairwise model with window-pair clique rows for the pairs."""
 
     name = "clique"
 
     def __init__(self, instance: Instance, ls: LocalStructure) -> None:
-        self.instance = instance
-        self.ls = ls
-        self.num_pairs = 0
+        super().__init__(instance, ls)
         self.num_cliques = 0
 
-    def build(self, model: LinearModel) -> None:
-        """Add ``x``, the target rows and the window-pair clique rows."""
-        m = self.ls.size
-        x = model.add_columns("x", m, 0.0, 1.0, integer=True)
-        self.offsets = {"x": x}
-        add_target_rows(model, self.ls, x)
-        pairs = conflict_pairs(self.instance, self.ls.idx)
-        self.num_pairs = int(pairs.shape[0])
+    def add_conflict_rows(
+        self, model: LinearModel, x: int, pairs: NDArray[np.int64]
+    ) -> None:
+        """One clique row per rectangle of :func:`window_cliques`."""
         win = self.instance.collects.window[self.ls.idx].astype(np.int64)
         row, col, nr = window_cliques(win, pairs)
-        del pairs
         self.num_cliques = int(nr)
         model.add_rows("clique", nr, row, x + col, 1.0, -np.inf, 1.0)
-
-    def complete(self, chosen: NDArray[np.int64], ncols: int) -> NDArray:
-        """Column values of the plan ``chosen`` (local indices)."""
-        v = np.zeros(ncols)
-        v[self.offsets["x"] + np.asarray(chosen, dtype=np.int64)] = 1.0
-        return v

@@ -34,14 +34,20 @@ class PairwiseFormulation:
         self.num_pairs = 0
 
     def build(self, model: LinearModel) -> None:
-        """Add ``x``, the target rows and one row per conflict pair."""
+        """Add ``x``, the target rows and the conflict rows."""
         m = self.ls.size
         x = model.add_columns("x", m, 0.0, 1.0, integer=True)
         self.offsets = {"x": x}
         add_target_rows(model, self.ls, x)
         pairs = conflict_pairs(self.instance, self.ls.idx)
+        self.num_pairs = int(pairs.shape[0])
+        self.add_conflict_rows(model, x, pairs)
+
+    def add_conflict_rows(
+        self, model: LinearModel, x: int, pairs: NDArray[np.int64]
+    ) -> None:
+        """``x_a + x_b <= 1`` for every conflict pair (local indices)."""
         p = pairs.shape[0]
-        self.num_pairs = p
         model.add_rows(
             "conflict", p,
             np.repeat(np.arange(p), 2), x + pairs.reshape(-1), 1.0,
