@@ -335,3 +335,23 @@ def test_rolling_out_of_budget_finishes_with_the_warm_start():
     # a small budget: some blocks solved, the rest from the warm start
     plan = rolling_horizon(day, init, 1800.0, 300.0, Timer(60.0), 0.3)
     assert is_feasible(Plan(plan), inst)
+
+
+def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
+    # HiGHS checks its own time limit between phases only; the guard's
+    # callbacks stop it inside them. A deadline already past must stop the
+    # solve at once, and the warm start must come back as the plan.
+    from tasking_opt.solvers.milp import matrix
+
+    inst, _ = random_instance(300, horizon=8 * 3600.0, seed=3)
+    ref = solve(inst, solver="milp", method="direct", threads=1,
+                gap=0.0, time_limit=60)
+    assert ref.status is SolutionStatus.OPTIMAL
+    monkeypatch.setattr(matrix, "CLOCK_GUARD_S", -1e6)
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                gap=0.0, time_limit=60)
+    assert res.termination is Termination.TIME_LIMIT
+    assert res.status is SolutionStatus.FEASIBLE
+    assert is_feasible(res.plan, inst)
+    assert res.objective <= ref.objective + 1e-9
+    assert res.bound >= ref.objective - 1e-9

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,11 @@ PRESOLVE_MAX_NONZEROS = 2_000_000
 #: seconds per nonzero (measured, one thread, clique model: 13-16 s for
 #: 3.5 M nonzeros, 82 s for 14.4 M, 92 s for 10.5 M; with margin).
 FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
+#: HiGHS checks its ``time_limit`` between phases only: one root cut round
+#: on the engine-made 600-target day (5000 m) ran 22 s past a 60-s limit.
+#: Its interrupt callbacks fire inside the simplex, IPM and MIP loops, so a
+#: wall-clock guard this many seconds after the limit stops it there.
+CLOCK_GUARD_S = 0.5
 
 
 @dataclass
@@ -137,6 +143,22 @@ def write_model(model: LinearModel, path: str | Path) -> Path:
     return path
 
 
+def _guard_clock(h: Any, deadline: float) -> None:
+    """Interrupt ``h`` from its simplex/IPM/MIP loops after ``deadline``.
+
+    ``deadline`` is a :func:`time.monotonic` value. The check is one clock
+    read per callback; HiGHS ends with ``kInterrupt`` and keeps its
+    incumbent and dual bound.
+    """
+    def check(event: Any) -> None:
+        if time.monotonic() > deadline:
+            event.interrupt()
+
+    h.cbSimplexInterrupt += check
+    h.cbIpmInterrupt += check
+    h.cbMipInterrupt += check
+
+
 def solve_highs(
     model: LinearModel,
     *,
@@ -202,6 +224,8 @@ def solve_highs(
             h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
     if math.isfinite(time_limit):
         h.setOptionValue("time_limit", max(float(time_limit), 0.01))
+        _guard_clock(h, time.monotonic() + max(float(time_limit), 0.01)
+                     + CLOCK_GUARD_S)
     h.setOptionValue("mip_rel_gap", float(gap))
     h.setOptionValue("random_seed", int(seed))
     if threads is not None:
