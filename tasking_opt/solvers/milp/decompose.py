@@ -124,13 +124,19 @@ class _Day:
             return np.zeros(0, dtype=np.int64)
         b = build(self.inst, self.formulation, self.kind, idx)
         ws = b.warm_start(Plan(warm))
+        limit = max(time_limit, 0.5)
         out = solve_highs(
-            b.model, time_limit=max(time_limit, 0.5),
+            b.model, time_limit=limit,
             gap=self.params.gap, threads=self.params.threads,
             seed=self.params.seed, warm_start=ws,
             presolve=self.params.options.get("presolve", "auto"),
         )
         self.subsolves += 1
+        if out.runtime > limit + 5.0:
+            log.info("subproblem: HiGHS ran %.1f s for a %.1f-s limit "
+                     "(%d collects, %d nonzeros, %s)", out.runtime, limit,
+                     idx.size, out.details.get("nonzeros", -1),
+                     out.details.get("highs_status", "?"))
         if out.values is None:
             return warm
         got = b.plan(out.values).collects
