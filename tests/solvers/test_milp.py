@@ -355,3 +355,27 @@ def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
     assert is_feasible(res.plan, inst)
     assert res.objective <= ref.objective + 1e-9
     assert res.bound >= ref.objective - 1e-9
+
+
+@pytest.mark.parametrize("rows_per_column, expected", [(3, "on"), (60, "off")])
+def test_auto_presolve_off_on_dense_models(rows_per_column, expected):
+    # HiGHS's presolve ignored a 2.6-s limit for 30 s on a dense engine
+    # block (204 nonzeros per column): auto turns it off above 50
+    from tasking_opt.solvers.milp.matrix import solve_highs
+    from tasking_opt.solvers.milp.model import LinearModel
+
+    n = 40
+    m = LinearModel()
+    m.add_columns("x", n, integer=True)
+    rng = np.random.default_rng(0)
+    rows = rows_per_column * n // 4  # rows of 4 columns each
+    cols = np.concatenate([rng.choice(n, 4, replace=False)
+                           for _ in range(rows)])
+    m.add_rows("pack", rows, np.repeat(np.arange(rows), 4), cols, 1.0,
+               -np.inf, 1.0)
+    m.cost = rng.uniform(0.5, 1.0, n)
+    out = solve_highs(m, time_limit=30, threads=1)
+    assert out.details["presolve"] == expected
+    assert out.status is SolutionStatus.OPTIMAL
+    x = out.values > 0.5
+    assert (m.matrix() @ x <= 1).all()

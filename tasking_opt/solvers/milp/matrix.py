@@ -25,6 +25,7 @@ from .model import LinearModel
 
 __all__ = [
     "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
+    "PRESOLVE_MAX_NONZEROS_PER_COLUMN",
     "HighsOutcome", "highs_version", "solve_highs", "write_model",
 ]
 
@@ -34,6 +35,12 @@ __all__ = [
 #: engine-made 600-target day (3.5 M) stuck in presolve for 3 minutes, and
 #: without it proven optimal in 91 s.
 PRESOLVE_MAX_NONZEROS = 2_000_000
+#: ... and above this many nonzeros per column, whatever the size: on the
+#: dense engine-made days presolve's clique merging does not stop at the
+#: time limit. Measured: a 1,952-collect block of the engine's 5,000-target
+#: day (204 per column, 398 k nonzeros) spent 30.6 s in presolve for a
+#: 2.6-s limit; the synthetic 1200-target day, where presolve pays, has 23.
+PRESOLVE_MAX_NONZEROS_PER_COLUMN = 50
 #: Feasibility jump is skipped when the time limit is below this many
 #: seconds per nonzero (measured, one thread, clique model: 13-16 s for
 #: 3.5 M nonzeros, 82 s for 14.4 M, 92 s for 10.5 M; with margin).
@@ -191,8 +198,9 @@ def solve_highs(
         the flow model; the value is then optimal to IPM tolerance).
     presolve
         ``"on"``, ``"off"`` or ``"auto"``: off for MILPs with more than
-        :data:`PRESOLVE_MAX_NONZEROS` nonzeros, where HiGHS's presolve
-        (probing) takes minutes and finds little.
+        :data:`PRESOLVE_MAX_NONZEROS` nonzeros or more than
+        :data:`PRESOLVE_MAX_NONZEROS_PER_COLUMN` per column, where HiGHS's
+        presolve (probing, clique merging) takes minutes and finds little.
 
     Returns
     -------
@@ -212,9 +220,14 @@ def solve_highs(
         h.setOptionValue("mip_detect_symmetry", False)
         nnz = model.matrix().nnz
         if presolve == "off" or (
-            presolve == "auto" and nnz > PRESOLVE_MAX_NONZEROS
+            presolve == "auto" and (
+                nnz > PRESOLVE_MAX_NONZEROS
+                or nnz > PRESOLVE_MAX_NONZEROS_PER_COLUMN * model.num_cols)
         ):
             h.setOptionValue("presolve", "off")
+            presolve_used = "off"
+        else:
+            presolve_used = "on"
         if math.isfinite(time_limit) and (
             time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
         ):
@@ -295,6 +308,7 @@ def solve_highs(
         "simplex_iterations": int(info.simplex_iteration_count),
     }
     if not relax:
+        details["presolve"] = presolve_used
         details["nodes"] = int(info.mip_node_count)
         details["mip_gap"] = float(info.mip_gap)
     return HighsOutcome(

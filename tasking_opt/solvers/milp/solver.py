@@ -29,6 +29,7 @@ from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
 from .matrix import (
     PRESOLVE_MAX_NONZEROS,
+    PRESOLVE_MAX_NONZEROS_PER_COLUMN,
     HighsOutcome,
     highs_version,
     solve_highs,
@@ -138,7 +139,8 @@ class MilpSolver:
             choices=OBJECTIVES),
         "presolve": Option(
             str, "auto", "HiGHS presolve: auto (off above "
-            f"{PRESOLVE_MAX_NONZEROS:,} nonzeros) | on | off",
+            f"{PRESOLVE_MAX_NONZEROS:,} nonzeros or "
+            f"{PRESOLVE_MAX_NONZEROS_PER_COLUMN} per column) | on | off",
             choices=("auto", "on", "off")),
         "frontend": Option(
             str, "", "highs (matrix to highspy) | pyomo | cvxpy "
