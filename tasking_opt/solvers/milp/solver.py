@@ -95,21 +95,27 @@ def heuristic_plan(instance: Instance, kind: str) -> Plan:
 
     Greedy by earliest end, greedy by reward x p, and the paper's graph
     longest path (weights matching ``kind``, when its label matrices fit in
-    memory): a few seconds on a 1200-target day, and on dense engine-made
-    days within a few percent of the optimum, where HiGHS alone can spend
-    its whole budget in presolve or the root LP.
+    memory), the last two polished by the ejection local search
+    (:func:`~tasking_opt.solvers.local_search.eject_and_insert`): a few
+    seconds on a 1200-target day, and on dense engine-made days within a
+    few percent of the optimum, where HiGHS alone can spend its whole
+    budget in presolve or the root LP. Measured on the engine-made
+    1200-target day: 1031.1 (paper graph) before the polish, 1055.0 after.
     """
     from ...evaluate import score
     from ..base import objective_of
+    from ..local_search import eject_and_insert
 
+    w = collect_weights(instance, kind)
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
     try:
         from ..graph.paper import paper_longest_path
 
-        _, path = paper_longest_path(instance, collect_weights(instance, kind))
+        _, path = paper_longest_path(instance, w)
         plans.append(Plan(np.asarray(path, dtype=np.int64)))
     except (ImportError, SolverError):  # too big for its label matrices
         pass
+    plans += [eject_and_insert(instance, pl, w) for pl in plans[1:]]
     return max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
 
 

@@ -1,0 +1,77 @@
+"""The ejection local search that polishes the MILP's warm start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.evaluate import is_feasible
+from tasking_opt.plan import Plan
+from tasking_opt.solvers import solve
+from tasking_opt.solvers.base import collect_weights
+from tasking_opt.solvers.greedy import greedy_plan
+from tasking_opt.solvers.local_search import eject_and_insert
+from tasking_opt.synthetic import random_instance
+
+from ..helpers import TINY
+
+
+def _dense_day(seed: int, rate: float = 1.0):
+    # a crowded 2-hour day: the greedy plans leave targets short
+    inst, _ = random_instance(150, horizon=2 * 3600.0, seed=seed,
+                              slew_rate=rate)
+    return inst
+
+
+@pytest.mark.parametrize("seed, rate", [(0, 1.0), (1, 0.3), (2, 2.0)])
+@pytest.mark.parametrize("rule", ["earliest", "probability"])
+def test_polished_plan_is_feasible_and_never_worse(seed, rate, rule):
+    inst = _dense_day(seed, rate)
+    w = collect_weights(inst, "expected")
+    p0 = greedy_plan(inst, rule)
+    p1 = eject_and_insert(inst, p0, w)
+    assert is_feasible(p1, inst)
+    tgt = inst.collects.target[p1.collects]
+    assert np.unique(tgt).size == tgt.size  # one collect per target
+    assert w[p1.collects].sum() >= w[p0.collects].sum() - 1e-9
+
+
+def test_polish_improves_crowded_days_and_stays_below_the_optimum():
+    inst = _dense_day(0)
+    w = collect_weights(inst, "expected")
+    p0 = greedy_plan(inst)
+    p1 = eject_and_insert(inst, p0, w)
+    # greedy by earliest end leaves reward on this day: the search must
+    # recover some of it, and can never pass the proven optimum
+    assert w[p1.collects].sum() > w[p0.collects].sum() + 1.0
+    opt = solve(inst, solver="milp", method="direct", warm_start=False,
+                gap=0.0, threads=1, time_limit=60)
+    assert w[p1.collects].sum() <= opt.objective + 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(TINY))
+def test_polish_on_tiny_days(name):
+    inst = TINY[name]()
+    w = collect_weights(inst, "expected")
+    p1 = eject_and_insert(inst, greedy_plan(inst), w)
+    assert is_feasible(p1, inst)
+
+
+def test_polish_is_deterministic_and_stops_at_its_time_limit():
+    inst = _dense_day(1)
+    w = collect_weights(inst, "expected")
+    p0 = greedy_plan(inst)
+    a = eject_and_insert(inst, p0, w)
+    b = eject_and_insert(inst, p0, w)
+    assert np.array_equal(a.collects, b.collects)
+    # no time: the plan comes back as it was
+    c = eject_and_insert(inst, p0, w, time_limit=0.0)
+    assert np.array_equal(np.sort(c.collects), np.sort(p0.collects))
+
+
+def test_polish_of_empty_plan_inserts_collects():
+    inst = _dense_day(2)
+    w = collect_weights(inst, "expected")
+    p = eject_and_insert(inst, Plan(np.zeros(0, dtype=np.int64)), w)
+    assert is_feasible(p, inst)
+    assert p.collects.size > 0
