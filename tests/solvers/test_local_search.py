@@ -25,11 +25,12 @@ def _dense_day(seed: int, rate: float = 1.0):
 
 @pytest.mark.parametrize("seed, rate", [(0, 1.0), (1, 0.3), (2, 2.0)])
 @pytest.mark.parametrize("rule", ["earliest", "probability"])
-def test_polished_plan_is_feasible_and_never_worse(seed, rate, rule):
+@pytest.mark.parametrize("depth", [0, 1])
+def test_polished_plan_is_feasible_and_never_worse(seed, rate, rule, depth):
     inst = _dense_day(seed, rate)
     w = collect_weights(inst, "expected")
     p0 = greedy_plan(inst, rule)
-    p1 = eject_and_insert(inst, p0, w)
+    p1 = eject_and_insert(inst, p0, w, depth=depth)
     assert is_feasible(p1, inst)
     tgt = inst.collects.target[p1.collects]
     assert np.unique(tgt).size == tgt.size  # one collect per target

@@ -90,17 +90,21 @@ def run_frontend(
     return solve_cvxpy(model, **kw)
 
 
-def heuristic_plan(instance: Instance, kind: str) -> Plan:
+def heuristic_plan(
+    instance: Instance, kind: str, polish_time: float = math.inf
+) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
     Greedy by earliest end, greedy by reward x p, and the paper's graph
     longest path (weights matching ``kind``, when its label matrices fit in
-    memory), the last two polished by the ejection local search
+    memory); the best of them is polished for at most ``polish_time``
+    seconds by the ejection local search
     (:func:`~tasking_opt.solvers.local_search.eject_and_insert`): a few
     seconds on a 1200-target day, and on dense engine-made days within a
     few percent of the optimum, where HiGHS alone can spend its whole
     budget in presolve or the root LP. Measured on the engine-made
-    1200-target day: 1031.1 (paper graph) before the polish, 1055.0 after.
+    1200-target day: 1031.1 (paper graph) before the polish, 1054.7 after
+    (1.3 s).
     """
     from ...evaluate import score
     from ..base import objective_of
@@ -115,8 +119,10 @@ def heuristic_plan(instance: Instance, kind: str) -> Plan:
         plans.append(Plan(np.asarray(path, dtype=np.int64)))
     except (ImportError, SolverError):  # too big for its label matrices
         pass
-    plans += [eject_and_insert(instance, pl, w) for pl in plans[1:]]
-    return max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
+    best = max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
+    polished = eject_and_insert(instance, best, w, time_limit=polish_time)
+    return max([best, polished],
+               key=lambda pl: objective_of(score(pl, instance), kind))
 
 
 @register
@@ -220,7 +226,11 @@ class MilpSolver:
             )
         init = params.initial_plan
         if init is None and o["warm_start"]:
-            init = heuristic_plan(instance, o["objective"])
+            # the polish gets at most a tenth of the budget: on the
+            # engine-made 5,000-target day one pass takes minutes
+            init = heuristic_plan(
+                instance, o["objective"],
+                polish_time=0.1 * params.time_limit)
         details: dict[str, Any] = {
             "formulation": o["formulation"], "objective": o["objective"],
             "frontend": frontend, "method": method,
