@@ -106,12 +106,12 @@ def _put_back(
     ok = ch.fits(chain, np.concatenate(alts))
     oks = np.split(ok, np.cumsum([a.size for a in alts])[:-1])
     best = [float(w[a[o]].max()) if o.any() else 0.0
-            for a, o in zip(alts, oks)]
+            for a, o in zip(alts, oks, strict=True)]
     if depth == 0 and sum(best) <= need + 1e-9:
         return chain, 0.0
     back = 0.0
     mf = ch.inst.may_follow
-    for a, o in zip(alts, oks):
+    for a, o in zip(alts, oks, strict=True):
         done = False
         cand = a[o]
         for x in cand[np.argsort(-w[cand], kind="stable")]:
