@@ -76,3 +76,22 @@ def test_polish_of_empty_plan_inserts_collects():
     p = eject_and_insert(inst, Plan(np.zeros(0, dtype=np.int64)), w)
     assert is_feasible(p, inst)
     assert p.collects.size > 0
+
+
+@pytest.mark.parametrize("kind", ["nominal", "expected"])
+def test_milp_warm_start_is_polished(kind):
+    from tasking_opt.evaluate import score
+    from tasking_opt.solvers.base import objective_of
+    from tasking_opt.solvers.milp.solver import heuristic_plan
+
+    inst = _dense_day(0)
+    hp = heuristic_plan(inst, kind)
+    assert is_feasible(hp, inst)
+    value = objective_of(score(hp, inst), kind)
+    for rule in ("earliest", "probability"):
+        raw = objective_of(score(greedy_plan(inst, rule), inst), kind)
+        assert value >= raw - 1e-9
+    # polishing the warm start again finds nothing more
+    w = collect_weights(inst, kind)
+    again = eject_and_insert(inst, hp, w)
+    assert w[again.collects].sum() == pytest.approx(w[hp.collects].sum())
