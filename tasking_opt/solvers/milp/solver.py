@@ -168,7 +168,8 @@ class MilpSolver:
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
             bool, True, "start from the best of greedy and the paper's "
-            "graph plan when no initial_plan"),
+            "graph plan, polished by ejection local search (at most a "
+            "tenth of the time limit), when no initial_plan"),
         "block": Option(
             float, 5700.0, "decomposition time block, s (about one orbit)",
             check=lambda v: v > 0, check_msg="must be > 0 s"),
