@@ -95,3 +95,27 @@ def test_milp_warm_start_is_polished(kind):
     w = collect_weights(inst, kind)
     again = eject_and_insert(inst, hp, w)
     assert w[again.collects].sum() == pytest.approx(w[hp.collects].sum())
+
+
+def test_iterated_search_is_seeded_and_never_below_one_polish():
+    from tasking_opt.solvers.local_search import iterated_ejection
+
+    inst = _dense_day(0)
+    w = collect_weights(inst, "expected")
+    p0 = greedy_plan(inst)
+    once = eject_and_insert(inst, p0, w)
+    a = iterated_ejection(inst, p0, w, kicks=20, seed=3)
+    b = iterated_ejection(inst, p0, w, kicks=20, seed=3)
+    assert is_feasible(a, inst)
+    assert np.array_equal(a.collects, b.collects)
+    assert w[a.collects].sum() >= w[once.collects].sum() - 1e-9
+    none = iterated_ejection(inst, p0, w, kicks=0)
+    assert np.array_equal(none.collects, once.collects)
+
+
+def test_bad_polish_kicks_is_refused():
+    from tasking_opt.exceptions import SolverError
+
+    inst = TINY["rand4s0"]()
+    with pytest.raises(SolverError, match="polish_kicks"):
+        solve(inst, solver="milp", polish_kicks=-1)

@@ -91,15 +91,16 @@ def run_frontend(
 
 
 def heuristic_plan(
-    instance: Instance, kind: str, polish_time: float = math.inf
+    instance: Instance, kind: str, polish_time: float = math.inf,
+    kicks: int = 0, seed: int = 0,
 ) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
     Greedy by earliest end, greedy by reward x p, and the paper's graph
     longest path (weights matching ``kind``, when its label matrices fit in
     memory); the best of them is polished for at most ``polish_time``
-    seconds by the ejection local search
-    (:func:`~tasking_opt.solvers.local_search.eject_and_insert`): a few
+    seconds by the ejection local search with ``kicks`` kicks
+    (:func:`~tasking_opt.solvers.local_search.iterated_ejection`): a few
     seconds on a 1200-target day, and on dense engine-made days within a
     few percent of the optimum, where HiGHS alone can spend its whole
     budget in presolve or the root LP. Measured on the engine-made
@@ -108,7 +109,7 @@ def heuristic_plan(
     """
     from ...evaluate import score
     from ..base import objective_of
-    from ..local_search import eject_and_insert
+    from ..local_search import iterated_ejection
 
     w = collect_weights(instance, kind)
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
@@ -120,7 +121,8 @@ def heuristic_plan(
     except (ImportError, SolverError):  # too big for its label matrices
         pass
     best = max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
-    polished = eject_and_insert(instance, best, w, time_limit=polish_time)
+    polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
+                                 time_limit=polish_time)
     return max([best, polished],
                key=lambda pl: objective_of(score(pl, instance), kind))
 
@@ -168,8 +170,13 @@ class MilpSolver:
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
             bool, True, "start from the best of greedy and the paper's "
-            "graph plan, polished by ejection local search (at most a "
-            "tenth of the time limit), when no initial_plan"),
+            "graph plan, polished by iterated ejection local search (at "
+            "most a quarter of the time limit for one MILP, a tenth for "
+            "decompositions), when no initial_plan"),
+        "polish_kicks": Option(
+            int, 50, "warm start: kicks of the iterated ejection search "
+            "after its first polish (0: polish only)",
+            check=lambda v: v >= 0, check_msg="must be >= 0"),
         "block": Option(
             float, 5700.0, "decomposition time block, s (about one orbit)",
             check=lambda v: v > 0, check_msg="must be > 0 s"),
@@ -227,11 +234,16 @@ class MilpSolver:
             )
         init = params.initial_plan
         if init is None and o["warm_start"]:
-            # the polish gets at most a tenth of the budget: on the
-            # engine-made 5,000-target day one pass takes minutes
+            # the polish gets at most a quarter of the budget for one
+            # MILP (on the engine-made 1200-target day HiGHS's root and
+            # 40 s of branching did not improve the start) and a tenth
+            # for the decompositions (on the 5,000-target day one pass
+            # takes minutes, and the bound needs the time)
+            share = 0.25 if method == "direct" else 0.1
             init = heuristic_plan(
                 instance, o["objective"],
-                polish_time=0.1 * params.time_limit)
+                polish_time=share * params.time_limit,
+                kicks=o["polish_kicks"], seed=params.seed)
         details: dict[str, Any] = {
             "formulation": o["formulation"], "objective": o["objective"],
             "frontend": frontend, "method": method,
