@@ -33,16 +33,35 @@ __all__ = ["eject_and_insert", "iterated_ejection"]
 _DEEP_TRIES = 8
 
 
-class _Chain:
-    """The plan being improved, with the instance's lookups."""
+def _splice(chain: NDArray[np.int64], i: int, j: int,
+            c: int) -> NDArray[np.int64]:
+    """``chain`` with ``chain[i:j]`` replaced by collect ``c``."""
+    return np.concatenate([chain[:i], [c], chain[j:]]).astype(np.int64)
 
-    def __init__(self, instance: Instance, plan: NDArray[np.int64]):
+
+class _Chain:
+    """The instance's lookups for the search, computed once per search."""
+
+    def __init__(self, instance: Instance, weights: NDArray[np.float64]):
         c = instance.collects
         self.inst = instance
         self.start = c.start
         self.target = c.target.astype(np.int64)
-        order = np.argsort(self.start[plan], kind="stable")
-        self.plan = np.asarray(plan, dtype=np.int64)[order]
+        self.w = np.asarray(weights, dtype=np.float64)
+        T = instance.num_targets
+        self.wmax = target_best(self.target, self.w, T)
+        self.by_target = np.argsort(self.target, kind="stable")
+        self.ptr = np.concatenate(
+            [[0], np.cumsum(np.bincount(self.target, minlength=T))])
+
+    def of_target(self, t: int) -> NDArray[np.int64]:
+        """The collects of target ``t``."""
+        return self.by_target[self.ptr[t]:self.ptr[t + 1]]
+
+    def sorted(self, plan: Plan) -> NDArray[np.int64]:
+        """The plan's collects in time order."""
+        g = np.asarray(plan.collects, dtype=np.int64)
+        return g[np.argsort(self.start[g], kind="stable")]
 
     def fits(self, chain: NDArray[np.int64],
              cand: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -82,11 +101,9 @@ class _Chain:
         return i, j
 
 
-
 def _put_back(
     ch: _Chain, chain: NDArray[np.int64], ejected: NDArray[np.int64],
-    w: NDArray[np.float64], by_target: NDArray[np.int64],
-    ptr: NDArray[np.int64], need: float, depth: int = 0,
+    need: float, depth: int = 0,
 ) -> tuple[NDArray[np.int64], float]:
     """Re-insert the ejected targets, heaviest first; the weight put back.
 
@@ -99,9 +116,9 @@ def _put_back(
     each side of one of its alternatives, whose targets are put back in
     turn (``depth - 1``), when that adds weight.
     """
-    tgt = ch.target
+    tgt, w = ch.target, ch.w
     ej = ejected[np.argsort(-w[ejected], kind="stable")]
-    alts = [by_target[ptr[tgt[r]]:ptr[tgt[r] + 1]] for r in ej]
+    alts = [ch.of_target(tgt[r]) for r in ej]
     alts = [a[w[a] > 0] for a in alts]
     ok = ch.fits(chain, np.concatenate(alts))
     oks = np.split(ok, np.cumsum([a.size for a in alts])[:-1])
@@ -110,35 +127,30 @@ def _put_back(
     if depth == 0 and sum(best) <= need + 1e-9:
         return chain, 0.0
     back = 0.0
-    mf = ch.inst.may_follow
     for a, o in zip(alts, oks, strict=True):
         done = False
         cand = a[o]
         for x in cand[np.argsort(-w[cand], kind="stable")]:
-            k = int(np.searchsorted(ch.start[chain], ch.start[x]))
-            if (k == 0 or mf(chain[k - 1], x)) and (
-                    k == chain.size or mf(x, chain[k])):
-                chain = np.concatenate(
-                    [chain[:k], [x], chain[k:]]).astype(np.int64)
+            x = int(x)
+            if ch.fits(chain, np.array([x]))[0]:
+                k = int(np.searchsorted(ch.start[chain], ch.start[x]))
+                chain = _splice(chain, k, k, x)
                 back += float(w[x])
                 done = True
                 break
         if done or depth == 0:
             continue
         for x in a[np.argsort(-w[a], kind="stable")][:_DEEP_TRIES]:
-            run = ch.blocking(chain, int(x), 1)
+            x = int(x)
+            run = ch.blocking(chain, x, 1)
             if run is None or run[0] == run[1]:
                 continue
             i, j = run
             ej2 = chain[i:j]
             lost = float(w[ej2].sum())
-            if w[x] - lost + sum(
-                    float(w[by_target[ptr[tgt[r]]:ptr[tgt[r] + 1]]].max())
-                    for r in ej2) <= 1e-9:
+            if w[x] - lost + float(ch.wmax[tgt[ej2]].sum()) <= 1e-9:
                 continue  # cannot add weight even if all come back
-            new = np.concatenate([chain[:i], [x], chain[j:]]).astype(
-                np.int64)
-            new, back2 = _put_back(ch, new, ej2, w, by_target, ptr,
+            new, back2 = _put_back(ch, _splice(chain, i, j, x), ej2,
                                    lost - float(w[x]), depth - 1)
             if w[x] - lost + back2 > 1e-9:
                 chain = new
@@ -197,18 +209,22 @@ def eject_and_insert(
     >>> bool(w[p1.collects].sum() >= w[p0.collects].sum())
     True
     """
+    ch = _Chain(instance, weights)
+    return Plan(_polish(ch, ch.sorted(plan), max_block, depth, passes,
+                        time_limit))
+
+
+def _polish(
+    ch: _Chain, chain: NDArray[np.int64], max_block: int, depth: int,
+    passes: int, time_limit: float,
+) -> NDArray[np.int64]:
+    """:func:`eject_and_insert` on the time-ordered ``chain``."""
     t_end = time.monotonic() + time_limit
-    ch = _Chain(instance, plan.collects)
-    w = np.asarray(weights, dtype=np.float64)
-    tgt = ch.target
-    T = instance.num_targets
-    wmax = target_best(tgt, w, T)
-    by_target = np.argsort(tgt, kind="stable")
-    ptr = np.concatenate([[0], np.cumsum(np.bincount(tgt, minlength=T))])
-    chain = ch.plan
+    w, tgt, wmax = ch.w, ch.target, ch.wmax
+    start = chain
     for _ in range(passes):
         moves = 0
-        have = np.zeros(T)
+        have = np.zeros(wmax.shape[0])
         have[tgt[chain]] = w[chain]
         short = np.flatnonzero(have < wmax - 1e-9)
         # largest shortfall first, ties by target (deterministic)
@@ -219,7 +235,7 @@ def eject_and_insert(
             mine = tgt[chain] == t
             now = float(w[chain[mine]].sum())
             base = chain[~mine]
-            cand = by_target[ptr[t]:ptr[t + 1]]
+            cand = ch.of_target(t)
             cand = cand[w[cand] > now + 1e-9]
             cand = cand[np.argsort(-w[cand], kind="stable")]
             for c in cand:
@@ -229,12 +245,10 @@ def eject_and_insert(
                     continue
                 i, j = run
                 ejected = base[i:j]
-                new = np.concatenate([base[:i], [c], base[j:]]).astype(
-                    np.int64)
+                new = _splice(base, i, j, c)
                 gain = w[c] - now - float(w[ejected].sum())
                 if ejected.size:
-                    new, back = _put_back(ch, new, ejected, w, by_target,
-                                          ptr, -gain, depth)
+                    new, back = _put_back(ch, new, ejected, -gain, depth)
                     gain += back
                 if gain > 1e-9:
                     chain = new
@@ -242,12 +256,11 @@ def eject_and_insert(
                     break
         if moves == 0 or time.monotonic() > t_end:
             break
-    out = Plan(chain)
     ok = chain.size < 2 or bool(
-        instance.may_follow(chain[:-1], chain[1:]).all())
-    if not ok or w[chain].sum() < w[plan.collects].sum():
-        return plan  # cannot happen (each splice is checked); be safe
-    return out
+        ch.inst.may_follow(chain[:-1], chain[1:]).all())
+    if not ok or w[chain].sum() < w[start].sum():
+        return start  # cannot happen (each splice is checked); be safe
+    return chain
 
 
 def iterated_ejection(
@@ -293,20 +306,19 @@ def iterated_ejection(
         A feasible plan, never of lower total weight than ``plan``.
     """
     t_end = time.monotonic() + time_limit
-    w = np.asarray(weights, dtype=np.float64)
-    best = eject_and_insert(instance, plan, w, time_limit=time_limit)
-    value = float(w[best.collects].sum())
+    ch = _Chain(instance, weights)
+    w = ch.w
+    best = _polish(ch, ch.sorted(plan), 6, 0, 20, time_limit)
+    value = float(w[best].sum())
     rng = np.random.default_rng(seed)
     for _ in range(kicks):
         left = t_end - time.monotonic()
         if left <= 0:
             break
-        c = best.collects
-        i = int(rng.integers(0, max(c.size - kick_size, 1)))
-        kicked = Plan(np.concatenate([c[:i], c[i + kick_size:]]))
-        cand = eject_and_insert(instance, kicked, w, passes=3,
-                                time_limit=left)
-        v = float(w[cand.collects].sum())
+        i = int(rng.integers(0, max(best.size - kick_size, 1)))
+        kicked = np.concatenate([best[:i], best[i + kick_size:]])
+        cand = _polish(ch, kicked, 6, 0, 3, left)
+        v = float(w[cand].sum())
         if v > value + 1e-9:
             best, value = cand, v
-    return best
+    return Plan(best)

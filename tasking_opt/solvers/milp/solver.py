@@ -120,11 +120,14 @@ def heuristic_plan(
         plans.append(Plan(np.asarray(path, dtype=np.int64)))
     except (ImportError, SolverError):  # too big for its label matrices
         pass
-    best = max(plans, key=lambda pl: objective_of(score(pl, instance), kind))
+    def value(pl: Plan) -> float:
+        return objective_of(score(pl, instance), kind)
+
+    values = [value(pl) for pl in plans]
+    best = plans[int(np.argmax(values))]
     polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
                                  time_limit=polish_time)
-    return max([best, polished],
-               key=lambda pl: objective_of(score(pl, instance), kind))
+    return polished if value(polished) > max(values) else best
 
 
 @register
