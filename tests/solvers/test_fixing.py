@@ -20,7 +20,6 @@ from tasking_opt.solvers.milp.fixing import (
     lp_multipliers,
     subgradient,
 )
-from tasking_opt.solvers.milp.lagrangian import LongestPath
 from tasking_opt.solvers.milp.matrix import solve_highs
 from tasking_opt.solvers.milp.paths import PathValues
 from tasking_opt.synthetic import random_instance
@@ -52,16 +51,17 @@ def tiny(request):
     return inst, all_plans(inst)
 
 
-def test_path_values_match_batch_dp():
+def test_path_values_are_consistent():
     inst = random_instance(40, horizon=6 * 3600.0, seed=3)[0]
     rng = np.random.default_rng(0)
-    pv = PathValues(inst, 1.0)
-    lp = LongestPath(inst)
+    pv = PathValues(inst)
     for _ in range(5):
         w = rng.uniform(-0.5, 1.0, inst.num_collects)
         f, g, best, path = pv.values(w)
-        ref, _ = lp.solve(w)
-        assert best == pytest.approx(ref, abs=1e-7)
+        assert best == pytest.approx(max(0.0, g.max(), f.max()), abs=1e-9)
+        assert pv.best_path(w)[0] == best
+        if path.size > 1:
+            assert inst.may_follow(path[:-1], path[1:]).all()
         assert float(w[path].sum()) == pytest.approx(best, abs=1e-7)
         # the best path through any collect is at most the longest path,
         # and some collect attains it
@@ -77,7 +77,7 @@ def test_no_plan_beats_the_bound_of_a_collect_it_uses(tiny, seed):
     w = collect_weights(inst, "expected")
     tgt = inst.collects.target.astype(np.int64)
     lam = rng.uniform(0, 1, inst.num_targets) * (seed > 0)
-    pv = PathValues(inst, float(w.max()))
+    pv = PathValues(inst)
     ub, lag = collect_upper_bounds(pv, w, tgt, lam)
     best = max(float(w[p].sum()) for p in plans)
     assert lag >= best - 1e-7
@@ -90,7 +90,7 @@ def test_subgradient_bound_is_valid(tiny):
     inst, plans = tiny
     w = collect_weights(inst, "nominal")
     tgt = inst.collects.target.astype(np.int64)
-    pv = PathValues(inst, float(w.max()))
+    pv = PathValues(inst)
     m = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=30)
     best = max(float(w[p].sum()) for p in plans)
     assert m.bound >= best - 1e-7
@@ -117,7 +117,7 @@ def test_removed_collects_are_in_no_better_plan(tiny):
     inst, plans = tiny
     w = collect_weights(inst, "expected")
     tgt = inst.collects.target.astype(np.int64)
-    pv = PathValues(inst, float(w.max()))
+    pv = PathValues(inst)
     m = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=50)
     ub, _ = collect_upper_bounds(pv, w, tgt, m.lam)
     inc = m.plan_value
@@ -146,7 +146,7 @@ def test_lp_multipliers_attain_the_lp_bound():
     w = collect_weights(inst, "expected")
     tgt = inst.collects.target.astype(np.int64)
     _, lag = collect_upper_bounds(
-        PathValues(inst, float(w.max())), w, tgt, lam
+        PathValues(inst), w, tgt, lam
     )
     lp = solve_highs(build(inst, "flow", "expected").model, relax=True)
     assert lag == pytest.approx(lp.bound, rel=1e-6)

@@ -199,7 +199,7 @@ def test_paper_method_equals_the_pairwise_rule(seed: int) -> None:
         paper_rule(inst, w))
 
 
-def test_networkx_backend_matches_numpy() -> None:
+def test_networkx_backend_matches_the_dp() -> None:
     # equal longest paths may differ on ties, and so may the multipliers
     # after one step: compare the first bound
     inst, _ = random_instance(40, horizon=3600.0, seed=5)

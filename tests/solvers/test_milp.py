@@ -22,7 +22,8 @@ from tasking_opt.solvers.greedy import greedy_plan
 from tasking_opt.solvers.milp.build import build
 from tasking_opt.solvers.milp.conflicts import conflict_pairs
 from tasking_opt.solvers.milp.decompose import collect_weight
-from tasking_opt.solvers.milp.lagrangian import LongestPath, lagrangian_bound
+from tasking_opt.solvers.milp.lagrangian import lagrangian_bound
+from tasking_opt.solvers.milp.paths import PathValues
 from tasking_opt.synthetic import chain_instance, random_instance
 
 from ..helpers import TINY, tiny_instance
@@ -166,7 +167,7 @@ def test_decomposition_feasible_with_valid_bound(method, bound):
 def test_longest_path_and_lagrangian_bound():
     inst = tiny_instance(6, 2)
     w = collect_weight(inst, "nominal")
-    value, path = LongestPath(inst).solve(w)
+    value, path = PathValues(inst).best_path(w)
     assert value == pytest.approx(w[path].sum())
     if path.size > 1:
         assert inst.may_follow(path[:-1], path[1:]).all()

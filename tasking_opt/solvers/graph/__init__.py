@@ -15,7 +15,7 @@ Edge weights are the reward (``weights="nominal"``) or reward x p
 (``"expected"``); the objective reported is the matching one.
 ``backend="networkx"`` runs the longest paths with
 :func:`networkx.dag_longest_path` on the explicit reduced DAG instead of the
-own DP (same result, slower).
+own compiled DP (same result, slower).
 """
 
 from __future__ import annotations
@@ -70,18 +70,17 @@ def _positive(v: float) -> bool:
 
 
 def _check_memory(instance: Instance) -> None:
-    """Refuse, with a clear message, a day whose DP lists would not fit in
-    memory (the engine's 16,868-target day has 403 M entries: ~15 GB),
-    instead of being killed by the system part way."""
+    """Refuse, with a clear message, a day whose DP work arrays would not
+    fit in memory, instead of being killed by the system part way."""
     from ...exceptions import SolverError
 
     need = DagArrays.memory_estimate(instance.transitions)
     avail = available_memory()
     if avail is not None and need > avail:
         raise SolverError(
-            f"graph: the longest-path DP copies the "
-            f"{instance.transitions.num_entries:,} transition entries into "
-            f"Python lists (about {need / 1e9:.1f} GB), more than the "
+            f"graph: the longest-path DP over "
+            f"{instance.num_collects:,} collects needs about "
+            f"{need / 1e9:.1f} GB, more than the "
             f"{avail / 1e9:.1f} GB available; use greedy, mdp or milp on "
             f"this instance")
 
@@ -116,8 +115,8 @@ class GraphSolver:
         "patience": Option(int, 3, "Lagrangian: iterations without a "
                            "better bound before theta is halved",
                            check=lambda v: v >= 1, check_msg="must be >= 1"),
-        "backend": Option(str, "numpy", "longest path: numpy (own DP) | "
-                          "networkx", choices=("numpy", "networkx")),
+        "backend": Option(str, "dp", "longest path: dp (own compiled DP) "
+                          "| networkx", choices=("dp", "networkx")),
         "max_memory": Option(float, 2.0e9, "paper: bytes allowed for the "
                              "visited-target sets", check=_positive,
                              check_msg="must be > 0"),

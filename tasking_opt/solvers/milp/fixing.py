@@ -56,9 +56,9 @@ from ..base import (
     Termination,
     Timer,
     collect_weights,
-    target_best,
 )
 from .build import build
+from .lagrangian import subgradient
 from .matrix import solve_highs
 from .paths import VALUE_TOL, PathValues
 
@@ -83,106 +83,6 @@ MAX_ROWS = 1_000_000
 # 5,000-target day in 92 s, where 600 s of LNS had reached 3475.9.
 HARVEST_MAX_COLLECTS = 200_000
 HARVEST_SHARE = 0.3
-
-
-@dataclass
-class Multipliers:
-    """Best multipliers found, their bound and the best repaired plan."""
-
-    lam: NDArray[np.float64]
-    bound: float
-    plan: NDArray[np.int64]
-    plan_value: float
-    iterations: int
-
-
-def _repair(path: NDArray[np.int64], tgt: NDArray, w: NDArray) -> NDArray:
-    """Keep each target's best collect on ``path`` (a feasible plan)."""
-    if path.size == 0:
-        return path
-    t = tgt[path]
-    order = np.lexsort((np.arange(path.size), -w[path], t))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = t[order][1:] != t[order][:-1]
-    return path[np.sort(order[first])]
-
-
-def subgradient(
-    pv: PathValues,
-    w: NDArray[np.float64],
-    tgt: NDArray[np.int64],
-    num_targets: int,
-    lower: float,
-    *,
-    iterations: int = 200,
-    time_limit: float = math.inf,
-    lam0: NDArray[np.float64] | None = None,
-    theta: float = 1.0,
-    patience: int = 10,
-) -> Multipliers:
-    """Projected subgradient on ``L(lam)`` with Polyak steps.
-
-    Parameters
-    ----------
-    pv
-        Path values over the collects of ``w``.
-    w
-        ``(m,)`` weights of the collects of ``pv``.
-    tgt
-        ``(m,)`` target of each, in ``0..num_targets-1``.
-    num_targets
-        Number of targets.
-    lower
-        Value of a known plan: Polyak's target, and where to stop.
-    iterations, time_limit
-        Stop after this many longest paths or seconds.
-    lam0
-        Start (default: every target's best weight, whose bound is the
-        trivial one, so that every later iterate can only improve on it).
-    theta, patience
-        Polyak factor, halved after ``patience`` steps without a better
-        bound.
-
-    Returns
-    -------
-    Multipliers
-        The multipliers with the smallest ``L`` seen.
-    """
-    timer = Timer(time_limit)
-    wmax = target_best(tgt, w, num_targets)
-    lam = wmax.copy() if lam0 is None else np.asarray(lam0, float).copy()
-    best, best_lam = math.inf, lam.copy()
-    plan, plan_val = np.zeros(0, dtype=np.int64), -math.inf
-    stall = 0
-    it = last_gain = 0
-    for it in range(1, iterations + 1):
-        if it - last_gain > 5 * patience:
-            # no better bound in 50 steps: on degenerate days (engine-made,
-            # p = 1 for most collects) the dual sits at the trivial bound
-            break
-        _, _, val, path = pv.values(w - lam[tgt], backward=False)
-        L = val + float(lam.sum())
-        if best - 1e-12 * max(1.0, abs(L)) > L:
-            best, best_lam, stall = L, lam.copy(), 0
-            last_gain = it
-        else:
-            stall += 1
-            if stall >= patience:
-                theta, stall = theta * 0.5, 0
-        rep = _repair(path, tgt, w)
-        rv = float(w[rep].sum())
-        if rv > plan_val:
-            plan, plan_val = rep, rv
-        lower = max(lower, rv)
-        g = np.ones(num_targets)
-        np.subtract.at(g, tgt[path], 1.0)
-        g[(lam <= 0) & (g > 0)] = 0.0  # projected: lam = 0 cannot go lower
-        norm = float(g @ g)
-        if (norm == 0 or theta < 1e-6 or timer.expired()
-                or best - lower <= 1e-9 * max(1.0, best)):
-            break
-        lam = np.maximum(0.0, lam - theta * (L - lower) / norm * g)
-    return Multipliers(best_lam, best, plan, plan_val, it)
 
 
 def collect_upper_bounds(
@@ -394,7 +294,7 @@ def solve_lagrangian_fixing(
             else np.asarray(init.collects, dtype=np.int64))
     inc = float(w[plan].sum()) if plan.size else 0.0
     details: dict[str, Any] = {"start_value": inc}
-    pv = PathValues(instance, float(w.max()) if n else 1.0)
+    pv = PathValues(instance)
     details["path_build_s"] = round(timer.elapsed, 3)
     lam0 = None
     if o["fix_multipliers"] == "lp":

@@ -1,0 +1,281 @@
+"""Longest chains of collects on the compact transition structure, compiled.
+
+A plan is a chain of collects, each of which may follow the one before.
+The compact structure of :mod:`tasking_opt.agility` says which:
+
+* every collect with index ``>= far[a]`` may follow ``a`` (a suffix);
+* for each CSR entry ``e`` of row ``a``, every collect of the window of
+  ``first[e]`` from ``first[e]`` on may follow ``a`` (a window tail).
+
+So the longest chain for any collect weights is a DP over collects in
+start order that never lists arcs:
+
+    g(a) = w(a) + max(0, SG(far[a]), max_e SW(first[e]))
+
+with ``SG(i)`` the best ``g`` at index ``>= i`` and ``SW(i)`` the best
+``g`` in ``i``'s window from ``i`` on. Every successor starts later, so in
+decreasing start order its value is final; ``SG`` is extended lazily down
+to the queried index (it only ever touches successors), so one pass is
+``O(n + nnz)``. The forward values ``f(a)`` (best chain *ending* at ``a``)
+run in increasing start order, with a Fenwick tree of prefix maxima keyed
+by ``far`` and the entries grouped by the window they enter.
+
+The DP is sequential in time (a numpy batch of independent collects holds
+about one collect on a paper day), so it is compiled with numba: 0.13 s a
+pass on the engine-made 5,000-target day (278,810 collects, 37 M entries),
+against 3-5 s for ``scipy.sparse.csgraph.dijkstra`` on the equivalent flow
+network and several seconds for the numpy batch DP it replaces. It reads
+the instance's own arrays, so it needs no per-entry copies (the Python-list
+DP it also replaces took 36 bytes an entry, ~15 GB on a 17,000-target day).
+Values are exact sums (no potentials), ties go to the lowest index.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from ..agility import Transitions
+
+__all__ = ["ChainStructure", "chain_values", "longest_chain"]
+
+
+@dataclass(frozen=True)
+class ChainStructure:
+    """The arrays the chain DP reads, for all collects or a subset.
+
+    Attributes
+    ----------
+    order
+        ``(m,)`` collects by increasing start (ties by index).
+    far
+        ``(m,)`` every collect ``>= far[a]`` may follow ``a``.
+    ptr, first
+        CSR entries: row ``a`` holds ``first[ptr[a]:ptr[a+1]]``, the first
+        collect of a window tail that may follow ``a``.
+    same_next
+        ``(m,)`` bool: collect ``a + 1`` is in ``a``'s window.
+    """
+
+    order: NDArray[np.int64]
+    far: NDArray[np.integer]
+    ptr: NDArray[np.integer]
+    first: NDArray[np.integer]
+    same_next: NDArray[np.bool_]
+    _reverse: dict[str, NDArray] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+
+    @property
+    def size(self) -> int:
+        return int(self.far.shape[0])
+
+    @classmethod
+    def from_arrays(
+        cls,
+        start: NDArray[np.floating],
+        far: NDArray[np.integer],
+        ptr: NDArray[np.integer],
+        first: NDArray[np.integer],
+        window: NDArray[np.integer],
+    ) -> ChainStructure:
+        """Structure from the compact arrays and each collect's window.
+
+        Parameters
+        ----------
+        start
+            ``(m,)`` start time of each collect.
+        far, ptr, first
+            As in :class:`~tasking_opt.agility.Transitions` (global or
+            local indices; windows must be contiguous index ranges).
+        window
+            ``(m,)`` window of each collect.
+        """
+        m = int(far.shape[0])
+        same = np.zeros(m, dtype=bool)
+        if m > 1:
+            same[:-1] = window[1:] == window[:-1]
+        # increasing start; equal starts cannot follow each other
+        order = np.argsort(np.asarray(start), kind="stable").astype(np.int64)
+        return cls(order, far, ptr, first, same)
+
+    @classmethod
+    def from_transitions(
+        cls, transitions: Transitions, start: NDArray[np.floating]
+    ) -> ChainStructure:
+        """Structure of a whole instance, on its own arrays (no copies)."""
+        t = transitions
+        wptr = t.window_ptr
+        window = np.repeat(np.arange(wptr.shape[0] - 1), np.diff(wptr))
+        return cls.from_arrays(start, t.far, t.ptr, t.first, window)
+
+    def reverse(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Entries grouped by the window they enter (for forward values).
+
+        Returns
+        -------
+        wid, wpos, rto, rfrom
+            Window number of each collect, the first reverse entry of each
+            window (one more at the end), and the entries sorted by the
+            collect they enter (``rto``) with their rows (``rfrom``).
+        """
+        r = self._reverse
+        if not r:
+            m = self.size
+            wid = np.zeros(m, dtype=np.int64)
+            if m > 1:
+                wid[1:] = np.cumsum(~self.same_next[:-1])
+            counts = np.diff(np.asarray(self.ptr, dtype=np.int64))
+            rfrom = np.repeat(np.arange(m, dtype=np.int64), counts)
+            srt = np.argsort(self.first, kind="stable")
+            rto = np.asarray(self.first)[srt]
+            rfrom = rfrom[srt]
+            nw = int(wid[-1]) + 1 if m else 0
+            wstart = np.flatnonzero(np.r_[True, ~self.same_next[:-1]]) \
+                if m else np.zeros(0, dtype=np.int64)
+            wpos = np.searchsorted(rto, np.r_[wstart, m], side="left")
+            r.update(wid=wid, wpos=wpos.astype(np.int64)[: nw + 1],
+                     rto=rto, rfrom=rfrom)
+        return r["wid"], r["wpos"], r["rto"], r["rfrom"]
+
+
+@numba.njit(cache=True, nogil=True)
+def _backward(w, order, far, ptr, first, same_next):  # pragma: no cover
+    n = w.shape[0]
+    val = np.zeros(n)
+    nxt = np.full(n, -1, dtype=np.int64)
+    sw = np.zeros(n)                          # best in own window, >= i
+    swi = np.full(n, -1, dtype=np.int64)
+    sg = np.full(n + 1, -np.inf)              # best at index >= i (lazy)
+    sgi = np.full(n + 1, -1, dtype=np.int64)
+    g = n                                     # sg[g:] is final
+    for k in range(n - 1, -1, -1):
+        c = order[k]
+        best = 0.0
+        arg = -1
+        f = far[c]
+        if f < n:
+            while g > f:
+                g -= 1
+                if val[g] >= sg[g + 1]:
+                    sg[g] = val[g]
+                    sgi[g] = g
+                else:
+                    sg[g] = sg[g + 1]
+                    sgi[g] = sgi[g + 1]
+            if sg[f] > best:
+                best = sg[f]
+                arg = sgi[f]
+        for e in range(ptr[c], ptr[c + 1]):
+            i = first[e]
+            if sw[i] > best:
+                best = sw[i]
+                arg = swi[i]
+        v = w[c] + best
+        val[c] = v
+        nxt[c] = arg
+        if same_next[c] and sw[c + 1] > v:
+            sw[c] = sw[c + 1]
+            swi[c] = swi[c + 1]
+        else:
+            sw[c] = v
+            swi[c] = c
+    return val, nxt
+
+
+@numba.njit(cache=True, nogil=True)
+def _forward(w, order, far, wid, wpos, rto, rfrom):  # pragma: no cover
+    n = w.shape[0]
+    val = np.zeros(n)
+    tree = np.full(n + 1, -np.inf)  # Fenwick: prefix max keyed by far
+    pos = wpos[:-1].copy()          # next reverse entry of each window
+    wbest = np.full(pos.shape[0], -np.inf)
+    for k in range(n):
+        c = order[k]
+        best = 0.0
+        j = c + 1
+        while j > 0:
+            if tree[j] > best:
+                best = tree[j]
+            j -= j & (-j)
+        v_ = wid[c]
+        q = pos[v_]
+        end = wpos[v_ + 1]
+        rb = wbest[v_]
+        # entries into c's window at or before c: their rows start earlier
+        while q < end and rto[q] <= c:
+            p = rfrom[q]
+            if val[p] > rb:
+                rb = val[p]
+            q += 1
+        pos[v_] = q
+        wbest[v_] = rb
+        if rb > best:
+            best = rb
+        v = w[c] + best
+        val[c] = v
+        j = far[c] + 1
+        while j <= n:
+            if v > tree[j]:
+                tree[j] = v
+            j += j & (-j)
+    return val
+
+
+def longest_chain(
+    cs: ChainStructure, weights: NDArray[np.floating]
+) -> tuple[float, NDArray[np.int64], NDArray[np.float64]]:
+    """Maximum-weight chain of collects (targets may repeat).
+
+    Parameters
+    ----------
+    cs
+        The structure.
+    weights
+        ``(m,)`` collect weights (any sign).
+
+    Returns
+    -------
+    value, path, g
+        Its value (``>= 0``: the empty chain), its collects in time order
+        (collects of weight 0 only pass through and are left out, which
+        keeps the chain feasible by transitivity), and ``g[a]``, the best
+        value of a chain starting at ``a`` (``w_a`` included).
+    """
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    m = cs.size
+    if m == 0:
+        return 0.0, np.zeros(0, dtype=np.int64), np.zeros(0)
+    val, nxt = _backward(w, cs.order, cs.far, cs.ptr, cs.first, cs.same_next)
+    c = int(np.argmax(val))
+    total = float(val[c])
+    if total <= 0:
+        return 0.0, np.zeros(0, dtype=np.int64), val
+    path = []
+    while c >= 0:
+        if w[c] != 0:
+            path.append(c)
+        c = int(nxt[c])
+    return total, np.asarray(path, dtype=np.int64), val
+
+
+def chain_values(
+    cs: ChainStructure, weights: NDArray[np.floating]
+) -> NDArray[np.float64]:
+    """``f[a]``: the best value of a chain *ending* at ``a`` (``w_a`` in).
+
+    Parameters
+    ----------
+    cs
+        The structure.
+    weights
+        ``(m,)`` collect weights (any sign).
+    """
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if cs.size == 0:
+        return np.zeros(0)
+    wid, wpos, rto, rfrom = cs.reverse()
+    return _forward(w, cs.order, cs.far, wid, wpos, rto, rfrom)
