@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -46,9 +47,33 @@ __all__ = [
 ]
 
 _PAIR_CHUNK = 4_000_000  # candidate pairs evaluated per numpy batch
-#: Up to this many entries ``may_follow`` keeps a sorted int64 key per
-#: entry (128 MiB at the limit); larger days search inside the rows.
-KEYED_ENTRIES = 1 << 24
+
+
+@numba.njit(cache=True, nogil=True)
+def _may_follow(a, b, far, ptr, window, first, window_of):  # pragma: no cover
+    """``b[i]`` may follow ``a[i]``: in the suffix ``>= far``, or at or past
+    the first collect of its window in ``a``'s row (binary search there).
+    Compiled: the planners ask millions of small questions, where numpy's
+    per-call overhead was ~36 us (70 % of the local search's time)."""
+    out = np.empty(a.shape[0], dtype=np.bool_)
+    for i in range(a.shape[0]):
+        x = a[i]
+        y = b[i]
+        if y >= far[x]:
+            out[i] = True
+            continue
+        wb = window_of[y]
+        lo = ptr[x]
+        end = ptr[x + 1]
+        hi = end
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if window[mid] < wb:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[i] = lo < end and window[lo] == wb and y >= first[lo]
+    return out
 
 
 @dataclass(frozen=True)
@@ -230,63 +255,23 @@ class Transitions:
         >>> bool(inst.transitions.may_follow(0, 1))
         True
         """
-        a, b = np.broadcast_arrays(
-            np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
-        )
+        a = np.asarray(a, dtype=np.int64)
+        b = np.asarray(b, dtype=np.int64)
+        if a.shape != b.shape:
+            a, b = np.broadcast_arrays(a, b)
         shape = a.shape
-        a, b = a.reshape(-1), b.reshape(-1)
-        out = b >= self.far[a]
-        near = ~out
-        if near.any() and self.num_entries:
-            aa, bb = a[near], b[near]
-            wb = np.searchsorted(self.window_ptr, bb, side="right") - 1
-            pos, hit = self._find(aa, wb)
-            out[near] = hit & (bb >= self.first[pos])
+        out = _may_follow(
+            np.ascontiguousarray(a).reshape(-1),
+            np.ascontiguousarray(b).reshape(-1),
+            self.far, self.ptr, self.window, self.first, self._window_of,
+        )
         return out.reshape(shape)
 
     @cached_property
-    def _keys(self) -> NDArray[np.int64]:
-        # Rows are in order and windows increase within a row, so this key
-        # is globally sorted and one searchsorted answers many queries.
-        nw = int(self.window_ptr.shape[0]) - 1
-        row = np.repeat(np.arange(self.num_collects, dtype=np.int64),
-                        np.diff(self.ptr))
-        return row * (nw + 1) + self.window.astype(np.int64)
-
-    def _find(self, rows: NDArray[np.int64], windows: NDArray[np.int64]
-              ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-        """Entry of ``windows[i]`` in row ``rows[i]`` (position, found).
-
-        Up to :data:`KEYED_ENTRIES` entries, one searchsorted over a global
-        sorted key (fastest for the planners' many small queries). Beyond,
-        that key would cost gigabytes, so: one searchsorted in the row when
-        all queries share it, else a vectorised binary search in each row.
-        """
-        e = self.num_entries
-        if e <= KEYED_ENTRIES:
-            nw = int(self.window_ptr.shape[0]) - 1
-            key = rows * (nw + 1) + windows
-            pos = np.searchsorted(self._keys, key)
-            pc = np.minimum(pos, e - 1)
-            return pc, (pos < e) & (self._keys[pc] == key)
-        if rows.size and rows.min() == rows.max():
-            lo, hi = int(self.ptr[rows[0]]), int(self.ptr[rows[0] + 1])
-            pos = lo + np.searchsorted(self.window[lo:hi], windows)
-            end = np.full(pos.shape, hi)
-        else:
-            pos = self.ptr[rows].copy()
-            end = self.ptr[rows + 1]
-            top = end.copy()
-            act = np.flatnonzero(pos < top)
-            while act.size:
-                mid = (pos[act] + top[act]) // 2
-                go = self.window[mid] < windows[act]
-                pos[act] = np.where(go, mid + 1, pos[act])
-                top[act] = np.where(go, top[act], mid)
-                act = act[pos[act] < top[act]]
-        pc = np.minimum(pos, e - 1)
-        hit = (pos < end) & (self.window[pc] == windows)
-        return pc, hit
+    def _window_of(self) -> NDArray[np.int32]:
+        wptr = self.window_ptr
+        return np.repeat(np.arange(wptr.shape[0] - 1, dtype=np.int32),
+                         np.diff(wptr))
 
     def successors(self, a: int) -> NDArray[np.int64]:
         """All collects that may follow collect ``a``, sorted.

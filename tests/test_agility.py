@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -118,20 +116,17 @@ def test_slew_model_rejects_bad_values():
         SlewModel(1.0, float("nan"))
 
 
-@pytest.mark.parametrize("keyed", [True, False])
-def test_may_follow_by_key_and_by_row_search(monkeypatch, random8, keyed):
-    """Large days answer may_follow by a search inside each row instead of
-    a global key; both give the same relation (and the same per-row path
-    for queries that share one row)."""
-    from tasking_opt import agility
-
+def test_may_follow_matches_brute_force_for_any_query_shape(random8):
+    """The compiled may_follow gives the brute-force relation for a full
+    matrix, one row against all collects, and broadcast scalars."""
     inst, _ = random8
-    monkeypatch.setattr(agility, "KEYED_ENTRIES", 10**9 if keyed else 0)
-    tr = dataclasses.replace(inst.transitions)  # no cached key
+    tr = inst.transitions
     n = inst.num_collects
+    ref = brute_force_matrix(inst)
     a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    assert np.array_equal(tr.may_follow(a, b), brute_force_matrix(inst))
+    assert np.array_equal(tr.may_follow(a, b), ref)
     for i in range(0, n, 7):
-        assert np.array_equal(tr.may_follow(i, np.arange(n)),
-                              brute_force_matrix(inst)[i])
+        assert np.array_equal(tr.may_follow(i, np.arange(n)), ref[i])
+        assert np.array_equal(tr.may_follow(np.arange(n), i), ref[:, i])
+    assert tr.may_follow(0, 1).shape == ()
     assert np.array_equal(tr.num_successors(), brute_force_matrix(inst).sum(1))

@@ -23,10 +23,12 @@ from ..base import (
     collect_weights,
     make_result,
     register,
+    target_best,
     trivial_bound,
 )
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
+from .lagrangian import Multipliers, lagrangian_bound
 from .matrix import (
     PRESOLVE_MAX_NONZEROS,
     PRESOLVE_MAX_NONZEROS_PER_COLUMN,
@@ -35,6 +37,7 @@ from .matrix import (
     solve_highs,
     write_model,
 )
+from .paths import VALUE_TOL
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
@@ -56,6 +59,13 @@ FIX_MAX_COLLECTS = 30_000
 # was killed by the OOM killer at 24 GB after its first LNS round, so
 # auto keeps lns there until that is understood.
 FIX_AUTO_MAX = 200_000
+# One MILP first spends this share of its budget (at most LAGRANGIAN_MAX_S)
+# on the Lagrangian dual of the target rows (the flow LP's value, 0.01 s a
+# step on a 1200-target day): on the engine-made 1200-target day at 5000 m
+# it gives 1023.3 in 4.7 s where HiGHS's bound after 60 s is 1040.9; where
+# the dual sits at the trivial bound (1000 m) it stops after ~50 steps.
+LAGRANGIAN_SHARE = 0.05
+LAGRANGIAN_MAX_S = 30.0
 # auto (highs front end) solves one MILP up to this many collects: with the
 # clique model and presolve off on big models, HiGHS's feasibility jump and
 # root proved the engine-made 600-target day at 2500 m optimal in 94 s
@@ -128,6 +138,26 @@ def heuristic_plan(
     polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
                                  time_limit=polish_time)
     return polished if value(polished) > max(values) else best
+
+
+def _lagrangian(
+    instance: Instance, kind: str, init: Plan | None, time_limit: float
+) -> Multipliers:
+    """The Lagrangian dual of the target rows within ``time_limit`` s.
+
+    Subgradient from the trivial bound's multipliers (every target at its
+    best weight), Polyak steps aimed at the warm start; valid for every
+    objective (the scenario objective has the expected weights).
+    """
+    w = collect_weights(instance, kind)
+    tgt = instance.collects.target.astype(np.int64)
+    nt = instance.num_targets
+    lower = float(w[init.collects].sum()) if init is not None else 0.0
+    return lagrangian_bound(
+        instance, w, lower=lower, iterations=100_000,
+        time_limit=time_limit, lam0=target_best(tgt, w, nt), theta=1.0,
+        patience=10,
+    )
 
 
 @register
@@ -290,6 +320,18 @@ class MilpSolver:
         self, instance: Instance, params: SolveParams, o: dict[str, Any],
         frontend: str, init: Plan | None, timer: Timer,
     ) -> tuple[Plan | None, HighsOutcome]:
+        lag = _lagrangian(instance, o["objective"], init, min(
+            LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S))
+        inc = (float(collect_weights(instance, o["objective"])[
+            init.collects].sum()) if init is not None else 0.0)
+        if init is not None and lag.bound - inc <= VALUE_TOL * max(
+                1.0, abs(lag.bound)):
+            # the warm start meets the Lagrangian bound: proven, no MILP
+            out = HighsOutcome(
+                Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc,
+                inc, timer.elapsed, {"bound_source": "lagrangian",
+                      "lagrangian_iterations": lag.iterations})
+            return init, out
         b = build(instance, o["formulation"], o["objective"])
         warm = b.warm_start(init) if init is not None else None
         build_s = timer.elapsed
@@ -298,6 +340,8 @@ class MilpSolver:
             left = 0.01
         out = run_frontend(frontend, b.model, params, left, warm)
         out.details["build_s"] = round(build_s, 3)
+        out.details["lagrangian_bound"] = round(lag.bound, 6)
+        out.details["lagrangian_iterations"] = lag.iterations
         plan = b.plan(out.values) if out.values is not None else None
         if plan is None and init is not None and warm is not None:
             # the backend found nothing better in time: keep the warm start
@@ -315,6 +359,10 @@ class MilpSolver:
         else:
             out.bound = float(out.bound)
             out.details["bound_source"] = "highs"
+        if lag.bound < out.bound and out.termination != Termination.OPTIMAL:
+            # valid for every plan (weak duality), tighter than HiGHS's
+            out.bound = lag.bound
+            out.details["bound_source"] = "lagrangian"
         if out.termination == Termination.INFEASIBLE:
             raise SolverError("MILP reported infeasible (model bug)")
         return plan, out
