@@ -380,3 +380,36 @@ def test_auto_presolve_off_on_dense_models(rows_per_column, expected):
     assert out.status is SolutionStatus.OPTIMAL
     x = out.values > 0.5
     assert (m.matrix() @ x <= 1).all()
+
+
+def test_direct_proves_a_warm_start_that_meets_the_lagrangian_bound():
+    # every collect may follow every earlier one: the trivial bound (each
+    # target at its best collect) is attained by greedy, and the dual
+    # proves it before any MILP is built
+    inst = chain_instance(12)
+    res = solve(inst, solver="milp", method="direct", threads=1)
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.details["bound_source"] == "lagrangian"
+    assert "rows" not in res.details
+    assert res.objective == pytest.approx(res.bound)
+
+
+@pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
+def test_direct_lagrangian_bound_is_valid(tiny, objective):
+    inst, opt = tiny
+    res = solve(inst, solver="milp", method="direct", objective=objective,
+                threads=1)
+    kind = "nominal" if objective == "nominal" else "expected"
+    assert res.details["lagrangian_bound"] >= opt[kind] - 1e-6
+    assert res.bound >= opt[kind] - 1e-6
+    assert res.objective == pytest.approx(opt[kind], abs=1e-6)
+
+
+def test_time_limited_direct_bound_is_the_smaller_valid_one():
+    inst, _ = random_instance(300, horizon=6 * 3600.0, seed=0)
+    exact = solve(inst, solver="milp", objective="expected", threads=1)
+    res = solve(inst, solver="milp", method="direct", objective="expected",
+                time_limit=2.0, threads=1)
+    assert res.bound >= exact.objective - 1e-6
+    if "lagrangian_bound" in res.details:
+        assert res.bound <= res.details["lagrangian_bound"] + 1e-9

@@ -330,7 +330,8 @@ class MilpSolver:
             out = HighsOutcome(
                 Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc,
                 inc, timer.elapsed, {"bound_source": "lagrangian",
-                      "lagrangian_iterations": lag.iterations})
+                                     "lagrangian_bound": round(lag.bound, 6),
+                                     "lagrangian_iterations": lag.iterations})
             return init, out
         b = build(instance, o["formulation"], o["objective"])
         warm = b.warm_start(init) if init is not None else None
