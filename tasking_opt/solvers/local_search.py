@@ -31,6 +31,9 @@ __all__ = ["eject_and_insert", "iterated_ejection"]
 
 #: alternatives of a target that fits nowhere tried with their own ejection
 _DEEP_TRIES = 8
+#: after a kick, targets with a collect this close (s) to the kicked run
+#: are polished again
+KICK_MARGIN_S = 300.0
 
 
 def _splice(chain: NDArray[np.int64], i: int, j: int,
@@ -50,9 +53,16 @@ class _Chain:
         self.w = np.asarray(weights, dtype=np.float64)
         T = instance.num_targets
         self.wmax = target_best(self.target, self.w, T)
+        self.by_start = np.argsort(self.start, kind="stable")
+        self.start_sorted = self.start[self.by_start]
         self.by_target = np.argsort(self.target, kind="stable")
         self.ptr = np.concatenate(
             [[0], np.cumsum(np.bincount(self.target, minlength=T))])
+
+    def targets_between(self, t0: float, t1: float) -> NDArray[np.int64]:
+        """Targets with a collect starting in ``[t0, t1]``."""
+        lo, hi = np.searchsorted(self.start_sorted, [t0, t1], side="left")
+        return np.unique(self.target[self.by_start[lo:hi]])
 
     def of_target(self, t: int) -> NDArray[np.int64]:
         """The collects of target ``t``."""
@@ -216,9 +226,10 @@ def eject_and_insert(
 
 def _polish(
     ch: _Chain, chain: NDArray[np.int64], max_block: int, depth: int,
-    passes: int, time_limit: float,
+    passes: int, time_limit: float, only: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int64]:
-    """:func:`eject_and_insert` on the time-ordered ``chain``."""
+    """:func:`eject_and_insert` on the time-ordered ``chain`` (for the
+    targets flagged in ``only``, default all)."""
     t_end = time.monotonic() + time_limit
     w, tgt, wmax = ch.w, ch.target, ch.wmax
     start = chain
@@ -226,7 +237,8 @@ def _polish(
         moves = 0
         have = np.zeros(wmax.shape[0])
         have[tgt[chain]] = w[chain]
-        short = np.flatnonzero(have < wmax - 1e-9)
+        short = np.flatnonzero((have < wmax - 1e-9) if only is None
+                               else (have < wmax - 1e-9) & only)
         # largest shortfall first, ties by target (deterministic)
         short = short[np.argsort(have[short] - wmax[short], kind="stable")]
         for t in short:
@@ -310,14 +322,24 @@ def iterated_ejection(
     w = ch.w
     best = _polish(ch, ch.sorted(plan), 6, 0, 20, time_limit)
     value = float(w[best].sum())
+    margin = KICK_MARGIN_S
     rng = np.random.default_rng(seed)
     for _ in range(kicks):
         left = t_end - time.monotonic()
         if left <= 0:
             break
         i = int(rng.integers(0, max(best.size - kick_size, 1)))
-        kicked = np.concatenate([best[:i], best[i + kick_size:]])
-        cand = _polish(ch, kicked, 6, 0, 3, left)
+        j = min(i + kick_size, best.size)
+        kicked = np.concatenate([best[:i], best[j:]])
+        # refill around the kick only: the freed targets and those with a
+        # collect between the kicked run's plan neighbours (a whole-plan
+        # pass costs ~1 min on the 5,000-target day)
+        t0 = ch.start[best[i - 1]] if i > 0 else -math.inf
+        t1 = ch.start[best[j]] if j < best.size else math.inf
+        only = np.zeros(ch.wmax.shape[0], dtype=bool)
+        only[ch.targets_between(t0 - margin, t1 + margin)] = True
+        only[ch.target[best[i:j]]] = True
+        cand = _polish(ch, kicked, 6, 0, 3, left, only)
         v = float(w[cand].sum())
         if v > value + 1e-9:
             best, value = cand, v

@@ -207,7 +207,7 @@ class MilpSolver:
             "most a quarter of the time limit for one MILP, a tenth for "
             "decompositions), when no initial_plan"),
         "polish_kicks": Option(
-            int, 50, "warm start: kicks of the iterated ejection search "
+            int, 200, "warm start: kicks of the iterated ejection search "
             "after its first polish (0: polish only)",
             check=lambda v: v >= 0, check_msg="must be >= 0"),
         "block": Option(
