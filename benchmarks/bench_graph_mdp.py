@@ -62,6 +62,7 @@ def dag_figures(inst: Any) -> None:
     t_dag = time.perf_counter() - t0
     w = collect_weights(inst, "expected")
     arrays = DagArrays(inst.transitions, inst.collects.start)
+    longest_path(arrays, w)  # the first call loads the compiled DP
     t0 = time.perf_counter()
     v_np, _ = longest_path(arrays, w)
     t_np = time.perf_counter() - t0
