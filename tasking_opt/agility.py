@@ -258,7 +258,8 @@ class Transitions:
         a = np.asarray(a, dtype=np.int64)
         b = np.asarray(b, dtype=np.int64)
         if a.shape != b.shape:
-            a, b = np.broadcast_arrays(a, b)
+            # copies: the compiled kernel wants plain writeable arrays
+            a, b = (np.array(x) for x in np.broadcast_arrays(a, b))
         shape = a.shape
         out = _may_follow(
             np.ascontiguousarray(a).reshape(-1),

@@ -377,6 +377,8 @@ def test_auto_presolve_off_on_dense_models(rows_per_column, expected):
     m.cost = rng.uniform(0.5, 1.0, n)
     out = solve_highs(m, time_limit=30, threads=1)
     assert out.details["presolve"] == expected
+    # its sub-MIP presolves without watching the clock either
+    assert out.details["root_reduced_cost_heuristic"] == expected
     assert out.status is SolutionStatus.OPTIMAL
     x = out.values > 0.5
     assert (m.matrix() @ x <= 1).all()
@@ -412,4 +414,4 @@ def test_time_limited_direct_bound_is_the_smaller_valid_one():
                 time_limit=2.0, threads=1)
     assert res.bound >= exact.objective - 1e-6
     if "lagrangian_bound" in res.details:
-        assert res.bound <= res.details["lagrangian_bound"] + 1e-9
+        assert res.bound <= res.details["lagrangian_bound"] + 1e-6

@@ -226,8 +226,16 @@ def solve_highs(
         ):
             h.setOptionValue("presolve", "off")
             presolve_used = "off"
+            # the root reduced-cost heuristic solves a sub-MIP whose
+            # presolve calls no interrupt callback: on the engine-made
+            # 600-target day at 5000 m (3.5 M nonzeros) it spent 29.5 s
+            # there and a 60-s run ended at 84 s; without it 62 s, with
+            # the same plan and bound on all five engine days measured
+            h.setOptionValue("mip_heuristic_run_root_reduced_cost", False)
+            reduced_cost_used = "off"
         else:
             presolve_used = "on"
+            reduced_cost_used = "on"
         if math.isfinite(time_limit) and (
             time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
         ):
@@ -309,6 +317,7 @@ def solve_highs(
     }
     if not relax:
         details["presolve"] = presolve_used
+        details["root_reduced_cost_heuristic"] = reduced_cost_used
         details["nodes"] = int(info.mip_node_count)
         details["mip_gap"] = float(info.mip_gap)
     return HighsOutcome(
