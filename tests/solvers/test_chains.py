@@ -16,6 +16,7 @@ from tasking_opt.solvers.chains import (
     ChainStructure,
     chain_values,
     longest_chain,
+    longest_chain_no_return,
 )
 from tasking_opt.solvers.milp.paths import PathValues
 from tasking_opt.synthetic import chain_instance, random_instance
@@ -113,3 +114,61 @@ def test_empty_structure() -> None:
     pv = PathValues(inst, np.zeros(0, dtype=np.int64))
     f, g, best, path = pv.values(np.zeros(0))
     assert best == 0.0 and path.size == 0 and f.size == 0 and g.size == 0
+
+
+def best_plan_value(inst, w: np.ndarray) -> float:
+    """Best weight of a feasible plan (a chain, one collect per target), by
+    a DP over (last collect, set of targets taken): exact for few targets."""
+    n, nt = inst.num_collects, inst.num_targets
+    tgt = inst.collects.target
+    order = np.argsort(inst.collects.start, kind="stable")
+    F = inst.may_follow(np.arange(n)[:, None], np.arange(n)[None, :])
+    V = np.full((n, 1 << nt), -np.inf)  # plan ending at c with target set S
+    for c in order:
+        bit = 1 << int(tgt[c])
+        prev = V[F[:, c]].max(axis=0) if F[:, c].any() else np.full(
+            1 << nt, -np.inf)
+        prev[0] = 0.0  # c starts the plan
+        for S in range(1 << nt):
+            if not S & bit and prev[S] > -np.inf:
+                V[c, S | bit] = max(V[c, S | bit], prev[S] + w[c])
+    return max(0.0, float(V.max()))
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_no_return_chain_bounds_every_plan_and_is_tighter(seed: int) -> None:
+    """For any weights the no-return chain is worth at least every feasible
+    plan (a valid relaxation) and at most the plain chain; its path is a
+    chain worth exactly its value."""
+    inst = random_instance(6, horizon=1800.0, seed=seed,
+                           windows_per_target=2.0,
+                           window_duration=(40.0, 90.0))[0]
+    pv = PathValues(inst)
+    rng = np.random.default_rng(seed)
+    for _ in range(6):
+        w = rng.uniform(-1.0, 1.0, inst.num_collects)
+        best_plan = best_plan_value(inst, w)
+        value, path = longest_chain_no_return(pv.chains, w)
+        plain, _, _ = longest_chain(pv.chains, w)
+        assert value >= best_plan - 1e-9
+        assert value <= plain + 1e-9
+        assert float(w[path].sum()) == pytest.approx(value, abs=1e-9)
+        if path.size > 1:
+            assert inst.may_follow(path[:-1], path[1:]).all()
+
+
+def test_no_return_chain_forbids_a_return_into_the_window_just_left() -> None:
+    # the plain chain takes X, Y, X inside one window of X; the no-return
+    # chain may not, so it is strictly lower on some weights
+    inst = random_instance(4, horizon=1800.0, seed=3,
+                           window_duration=(150.0, 200.0),
+                           collect_step=5.0)[0]
+    cs = PathValues(inst).chains
+    rng = np.random.default_rng(0)
+    strict = 0
+    for _ in range(20):
+        w = rng.uniform(0.0, 1.0, inst.num_collects)
+        value, _ = longest_chain_no_return(cs, w)
+        plain, _, _ = longest_chain(cs, w)
+        strict += value < plain - 1e-9
+    assert strict > 0

@@ -59,7 +59,8 @@ def test_path_values_are_consistent():
         w = rng.uniform(-0.5, 1.0, inst.num_collects)
         f, g, best, path = pv.values(w)
         assert best == pytest.approx(max(0.0, g.max(), f.max()), abs=1e-9)
-        assert pv.best_path(w)[0] == best
+        # the no-return path is a tighter relaxation
+        assert pv.best_path(w)[0] <= best + 1e-9
         if path.size > 1:
             assert inst.may_follow(path[:-1], path[1:]).all()
         assert float(w[path].sum()) == pytest.approx(best, abs=1e-7)

@@ -22,7 +22,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...instance import Instance
-from ..chains import ChainStructure, chain_values, longest_chain
+from ..chains import (
+    ChainStructure,
+    chain_values,
+    longest_chain,
+    longest_chain_no_return,
+)
 from .subset import LocalStructure, local_structure
 
 __all__ = ["VALUE_TOL", "PathValues"]
@@ -63,9 +68,13 @@ class PathValues:
         )
 
     def best_path(self, w: NDArray[np.float64]) -> tuple[float, NDArray]:
-        """The longest path value (>= 0) and its local collects in order."""
-        value, path, _ = longest_chain(self.chains, w)
-        return value, path
+        """The longest path value (>= 0) and its local collects in order.
+
+        The path never returns into the window it has just left
+        (:func:`~tasking_opt.solvers.chains.longest_chain_no_return`): a
+        tighter relaxation than :meth:`values`, which the fixing test uses.
+        """
+        return longest_chain_no_return(self.chains, w)
 
     def values(
         self, w: NDArray[np.float64]
