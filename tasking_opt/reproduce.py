@@ -137,7 +137,7 @@ def _sigma(case: str) -> int:
 def _versions() -> dict[str, str]:
     out = {"tasking_opt": __version__, "python": platform.python_version()}
     for pkg in ("brahe", "numpy", "scipy", "networkx", "pyomo", "highspy",
-                "cvxpy"):
+                "cvxpy", "numba"):
         try:
             out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
