@@ -264,12 +264,13 @@ class Transitions:
         out = _may_follow(
             np.ascontiguousarray(a).reshape(-1),
             np.ascontiguousarray(b).reshape(-1),
-            self.far, self.ptr, self.window, self.first, self._window_of,
+            self.far, self.ptr, self.window, self.first, self.window_of,
         )
         return out.reshape(shape)
 
     @cached_property
-    def _window_of(self) -> NDArray[np.int32]:
+    def window_of(self) -> NDArray[np.int32]:
+        """``(n,)`` the window of each collect (from ``window_ptr``)."""
         wptr = self.window_ptr
         return np.repeat(np.arange(wptr.shape[0] - 1, dtype=np.int32),
                          np.diff(wptr))

@@ -14,6 +14,7 @@ MODULES = [
     "tasking_opt.io",
     "tasking_opt.plan",
     "tasking_opt.solvers",
+    "tasking_opt.solvers.chains",
 ]
 
 

@@ -36,12 +36,13 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..agility import Transitions
 
 __all__ = [
     "ChainStructure", "chain_values", "longest_chain", "longest_chain_no_return",
+    "repair",
 ]
 
 
@@ -110,9 +111,17 @@ class ChainStructure:
     ) -> ChainStructure:
         """Structure of a whole instance, on its own arrays (no copies)."""
         t = transitions
-        wptr = t.window_ptr
-        window = np.repeat(np.arange(wptr.shape[0] - 1), np.diff(wptr))
-        return cls.from_arrays(start, t.far, t.ptr, t.first, window)
+        return cls.from_arrays(start, t.far, t.ptr, t.first, t.window_of)
+
+    def window_ids(self) -> NDArray[np.int64]:
+        """``(m,)`` window number of each collect, counted from 0."""
+        r = self._reverse
+        if "wid" not in r:
+            wid = np.zeros(self.size, dtype=np.int64)
+            if self.size > 1:
+                wid[1:] = np.cumsum(~self.same_next[:-1])
+            r["wid"] = wid
+        return r["wid"]
 
     def reverse(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Entries grouped by the window they enter (for forward values).
@@ -125,23 +134,18 @@ class ChainStructure:
             collect they enter (``rto``) with their rows (``rfrom``).
         """
         r = self._reverse
-        if not r:
+        if "rto" not in r:
             m = self.size
-            wid = np.zeros(m, dtype=np.int64)
-            if m > 1:
-                wid[1:] = np.cumsum(~self.same_next[:-1])
             counts = np.diff(np.asarray(self.ptr, dtype=np.int64))
             rfrom = np.repeat(np.arange(m, dtype=np.int64), counts)
             srt = np.argsort(self.first, kind="stable")
             rto = np.asarray(self.first)[srt]
             rfrom = rfrom[srt]
-            nw = int(wid[-1]) + 1 if m else 0
             wstart = np.flatnonzero(np.r_[True, ~self.same_next[:-1]]) \
                 if m else np.zeros(0, dtype=np.int64)
             wpos = np.searchsorted(rto, np.r_[wstart, m], side="left")
-            r.update(wid=wid, wpos=wpos.astype(np.int64)[: nw + 1],
-                     rto=rto, rfrom=rfrom)
-        return r["wid"], r["wpos"], r["rto"], r["rfrom"]
+            r.update(wpos=wpos.astype(np.int64), rto=rto, rfrom=rfrom)
+        return self.window_ids(), r["wpos"], r["rto"], r["rfrom"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -228,9 +232,43 @@ def _forward(w, order, far, wid, wpos, rto, rfrom):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
+def _top2(x1v, x1w, x1a, x2v, x2w, x2a, v, vw, va):  # pragma: no cover
+    """Best two of (value, window, arg) from different windows, with ties
+    to the newcomer (the lower index, as collects come in decreasing
+    index order)."""
+    if vw == x1w:
+        if v >= x1v:
+            x1v, x1a = v, va
+    elif v >= x1v:
+        x2v, x2w, x2a = x1v, x1w, x1a
+        x1v, x1w, x1a = v, vw, va
+    elif v > x2v:
+        x2v, x2w, x2a = v, vw, va
+    return x1v, x1w, x1a, x2v, x2w, x2a
+
+
+@numba.njit(cache=True, nogil=True)
+def _take(c1v, c1w, c1a, c1f, c2v, c2a, c2f,  # pragma: no cover
+          cv, cw, ca, cf):
+    """Continuation candidate into the best two by window (strict: the
+    first candidate of equal value stays)."""
+    if cw == c1w:
+        if cv > c1v:
+            c1v, c1a, c1f = cv, ca, cf
+    elif cv > c1v:
+        c2v, c2a, c2f = c1v, c1a, c1f
+        c1v, c1w, c1a, c1f = cv, cw, ca, cf
+    elif cv > c2v:
+        c2v, c2a, c2f = cv, ca, cf
+    return c1v, c1w, c1a, c1f, c2v, c2a, c2f
+
+
+@numba.njit(cache=True, nogil=True)
 def _backward_no_return(  # pragma: no cover
         w, win, order, far, ptr, first, same_next):
     n = w.shape[0]
+    # per collect: best continuation (value, its window, arg, via suffix)
+    # and the best one into another window
     b1 = np.zeros(n)
     w1 = np.full(n, -1, np.int64)
     a1 = np.full(n, -1, np.int64)
@@ -238,7 +276,8 @@ def _backward_no_return(  # pragma: no cover
     b2 = np.full(n, -np.inf)
     a2 = np.full(n, -1, np.int64)
     f2 = np.zeros(n, np.bool_)
-    # window tails
+    # window tails: best two g by the window they continue into (T1, T2),
+    # and the best second-best value h (S)
     T1v = np.full(n, -np.inf)
     T1w = np.full(n, -2, np.int64)
     T1a = np.full(n, -1, np.int64)
@@ -246,7 +285,7 @@ def _backward_no_return(  # pragma: no cover
     T2a = np.full(n, -1, np.int64)
     Sv = np.full(n, -np.inf)
     Sa = np.full(n, -1, np.int64)
-    # suffix (lazy): top-2 distinct by window of the collect itself
+    # suffix (lazy): best two g by the window of the collect itself
     G1v = np.full(n + 1, -np.inf)
     G1w = np.full(n + 1, -2, np.int64)
     G1a = np.full(n + 1, -1, np.int64)
@@ -257,151 +296,56 @@ def _backward_no_return(  # pragma: no cover
     for k in range(n - 1, -1, -1):
         d = order[k]
         Wd = win[d]
-        c1v = 0.0
-        c1w = -1
-        c1a = -1
-        c1f = False
-        c2v = -np.inf
-        c2a = -1
-        c2f = False
+        # the empty continuation: value 0, window -1
+        c1v, c1w, c1a, c1f = 0.0, -1, -1, False
+        c2v, c2a, c2f = -np.inf, -1, False
         fd = far[d]
         if fd < n:
             while gptr > fd:
                 gptr -= 1
                 e = gptr
-                v = w[e] + b1[e]
-                we = win[e]
-                x1v = G1v[e + 1]
-                x1w = G1w[e + 1]
-                x1a = G1a[e + 1]
-                x2v = G2v[e + 1]
-                x2w = G2w[e + 1]
-                x2a = G2a[e + 1]
-                if we == x1w:
-                    if v >= x1v:
-                        x1v = v
-                        x1a = e
-                elif v >= x1v:
-                    x2v = x1v
-                    x2w = x1w
-                    x2a = x1a
-                    x1v = v
-                    x1w = we
-                    x1a = e
-                elif v > x2v:
-                    x2v = v
-                    x2w = we
-                    x2a = e
-                G1v[e] = x1v
-                G1w[e] = x1w
-                G1a[e] = x1a
-                G2v[e] = x2v
-                G2w[e] = x2w
-                G2a[e] = x2a
-            for (cv, cw, ca) in ((G1v[fd], G1w[fd], G1a[fd]),
-                                 (G2v[fd], G2w[fd], G2a[fd])):
-                if ca < 0:
-                    continue
-                if cw == c1w:
-                    if cv > c1v:
-                        c1v = cv
-                        c1a = ca
-                        c1f = True
-                elif cv > c1v:
-                    c2v = c1v
-                    c2a = c1a
-                    c2f = c1f
-                    c1v = cv
-                    c1w = cw
-                    c1a = ca
-                    c1f = True
-                elif cv > c2v:
-                    c2v = cv
-                    c2a = ca
-                    c2f = True
+                (G1v[e], G1w[e], G1a[e], G2v[e], G2w[e], G2a[e]) = _top2(
+                    G1v[e + 1], G1w[e + 1], G1a[e + 1], G2v[e + 1],
+                    G2w[e + 1], G2a[e + 1], w[e] + b1[e], win[e], e)
+            if G1a[fd] >= 0:
+                c1v, c1w, c1a, c1f, c2v, c2a, c2f = _take(
+                    c1v, c1w, c1a, c1f, c2v, c2a, c2f,
+                    G1v[fd], G1w[fd], G1a[fd], True)
+            if G2a[fd] >= 0:
+                c1v, c1w, c1a, c1f, c2v, c2a, c2f = _take(
+                    c1v, c1w, c1a, c1f, c2v, c2a, c2f,
+                    G2v[fd], G2w[fd], G2a[fd], True)
         for q in range(ptr[d], ptr[d + 1]):
             i = first[q]
             if T1a[i] < 0:
                 continue
             if T1w[i] != Wd:
-                cv = T1v[i]
-                ca = T1a[i]
+                cv, ca = T1v[i], T1a[i]
             elif T2v[i] >= Sv[i]:
-                cv = T2v[i]
-                ca = T2a[i]
+                cv, ca = T2v[i], T2a[i]
             else:
-                cv = Sv[i]
-                ca = Sa[i]
+                cv, ca = Sv[i], Sa[i]
             if ca < 0:
                 continue
-            cw = win[i]
-            if cw == c1w:
-                if cv > c1v:
-                    c1v = cv
-                    c1a = ca
-                    c1f = False
-            elif cv > c1v:
-                c2v = c1v
-                c2a = c1a
-                c2f = c1f
-                c1v = cv
-                c1w = cw
-                c1a = ca
-                c1f = False
-            elif cv > c2v:
-                c2v = cv
-                c2a = ca
-                c2f = False
-        b1[d] = c1v
-        w1[d] = c1w
-        a1[d] = c1a
-        f1[d] = c1f
-        b2[d] = c2v
-        a2[d] = c2a
-        f2[d] = c2f
-        # window tail at d
-        g = w[d] + c1v
-        h = w[d] + c2v
+            c1v, c1w, c1a, c1f, c2v, c2a, c2f = _take(
+                c1v, c1w, c1a, c1f, c2v, c2a, c2f, cv, win[i], ca, False)
+        b1[d], w1[d], a1[d], f1[d] = c1v, c1w, c1a, c1f
+        b2[d], a2[d], f2[d] = c2v, c2a, c2f
+        # the window tail from d on
         if same_next[d]:
             j = d + 1
-            x1v = T1v[j]
-            x1w = T1w[j]
-            x1a = T1a[j]
-            x2v = T2v[j]
-            x2a = T2a[j]
-            sv = Sv[j]
-            sa = Sa[j]
+            x1v, x1w, x1a, x2v, x2a = T1v[j], T1w[j], T1a[j], T2v[j], T2a[j]
+            sv, sa = Sv[j], Sa[j]
         else:
-            x1v = -np.inf
-            x1w = -2
-            x1a = -1
-            x2v = -np.inf
-            x2a = -1
-            sv = -np.inf
-            sa = -1
-        if c1w == x1w:
-            if g >= x1v:
-                x1v = g
-                x1a = d
-        elif g >= x1v:
-            x2v = x1v
-            x2a = x1a
-            x1v = g
-            x1w = c1w
-            x1a = d
-        elif g > x2v:
-            x2v = g
-            x2a = d
+            x1v, x1w, x1a, x2v, x2a = -np.inf, -2, -1, -np.inf, -1
+            sv, sa = -np.inf, -1
+        # (the second's window is not needed here)
+        T1v[d], T1w[d], T1a[d], T2v[d], _, T2a[d] = _top2(
+            x1v, x1w, x1a, x2v, -2, x2a, w[d] + c1v, c1w, d)
+        h = w[d] + c2v
         if h >= sv:
-            sv = h
-            sa = d
-        T1v[d] = x1v
-        T1w[d] = x1w
-        T1a[d] = x1a
-        T2v[d] = x2v
-        T2a[d] = x2a
-        Sv[d] = sv
-        Sa[d] = sa
+            sv, sa = h, d
+        Sv[d], Sa[d] = sv, sa
     return b1, w1, a1, f1, b2, a2, f2
 
 
@@ -497,7 +441,7 @@ def longest_chain_no_return(
     w = np.ascontiguousarray(weights, dtype=np.float64)
     if cs.size == 0:
         return 0.0, np.zeros(0, dtype=np.int64)
-    win, _, _, _ = cs.reverse()
+    win = cs.window_ids()
     b1, w1, a1, f1, _, a2, f2 = _backward_no_return(
         w, win, cs.order, cs.far, cs.ptr, cs.first, cs.same_next)
     g = w + b1
@@ -518,3 +462,39 @@ def longest_chain_no_return(
         prev_win = -3 if via_suffix else int(win[d])
         d = int(nxt)
     return total, np.asarray(path, dtype=np.int64)
+
+
+def repair(
+    path: ArrayLike, target: NDArray[np.int64], weights: NDArray[np.float64]
+) -> NDArray[np.int64]:
+    """Keep each target's best collect of ``path`` (first on ties).
+
+    Parameters
+    ----------
+    path
+        Feasible collect sequence, targets may repeat.
+    target
+        ``(n,)`` target of each collect.
+    weights
+        ``(n,)`` collect weights.
+
+    Returns
+    -------
+    numpy.ndarray
+        The kept collects, in path order.
+
+    Examples
+    --------
+    >>> repair([0, 1, 2], np.array([5, 5, 6]), np.array([1.0, 2.0, 1.0]))
+    array([1, 2])
+    """
+    p = np.asarray(path, dtype=np.int64)
+    if p.size == 0:
+        return p
+    t = target[p]
+    # sort by (target, -weight, position) and keep the first of each target
+    order = np.lexsort((np.arange(p.size), -weights[p], t))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = t[order][1:] != t[order][:-1]
+    keep = np.sort(order[first])
+    return p[keep]

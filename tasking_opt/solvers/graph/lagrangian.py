@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 from ..base import Timer
+from ..chains import repair
 from .longest import DagArrays, longest_path
 
 PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]
@@ -54,42 +55,6 @@ class LagrangianTrace:
     lower: list[float] = field(default_factory=list)
     upper: list[float] = field(default_factory=list)
     stopped: str = "iterations"
-
-
-def repair(
-    path: list[int], target: NDArray[np.int64], weights: NDArray[np.float64]
-) -> NDArray[np.int64]:
-    """Keep each target's best collect of ``path`` (first on ties).
-
-    Parameters
-    ----------
-    path
-        Feasible collect sequence, targets may repeat.
-    target
-        ``(n,)`` target of each collect.
-    weights
-        ``(n,)`` collect weights.
-
-    Returns
-    -------
-    numpy.ndarray
-        The kept collects, in path order.
-
-    Examples
-    --------
-    >>> repair([0, 1, 2], np.array([5, 5, 6]), np.array([1.0, 2.0, 1.0]))
-    array([1, 2])
-    """
-    p = np.asarray(path, dtype=np.int64)
-    if p.size == 0:
-        return p
-    t = target[p]
-    # sort by (target, -weight, position) and keep the first of each target
-    order = np.lexsort((np.arange(p.size), -weights[p], t))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = t[order][1:] != t[order][:-1]
-    keep = np.sort(order[first])
-    return p[keep]
 
 
 def fill_gaps(

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 from ..base import Timer, target_best
+from ..chains import repair
 from .paths import PathValues
 
 __all__ = ["Multipliers", "lagrangian_bound", "subgradient"]
@@ -47,17 +48,6 @@ class Multipliers:
     plan: NDArray[np.int64]
     plan_value: float
     iterations: int
-
-
-def _repair(path: NDArray[np.int64], tgt: NDArray, w: NDArray) -> NDArray:
-    """Keep each target's best collect on ``path`` (a feasible plan)."""
-    if path.size == 0:
-        return path
-    t = tgt[path]
-    order = np.lexsort((np.arange(path.size), -w[path], t))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = t[order][1:] != t[order][:-1]
-    return path[np.sort(order[first])]
 
 
 def subgradient(
@@ -122,7 +112,7 @@ def subgradient(
             stall += 1
             if stall >= patience:
                 theta, stall = theta * 0.5, 0
-        rep = _repair(path, tgt, w)
+        rep = repair(path, tgt, w)
         rv = float(w[rep].sum())
         if rv > plan_val:
             plan, plan_val = rep, rv

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ...exceptions import SolverError
 from ...instance import Instance
@@ -141,21 +142,21 @@ def heuristic_plan(
 
 
 def _lagrangian(
-    instance: Instance, kind: str, init: Plan | None, time_limit: float
+    instance: Instance, w: NDArray[np.float64], lower: float,
+    time_limit: float,
 ) -> Multipliers:
     """The Lagrangian dual of the target rows within ``time_limit`` s.
 
     Subgradient from the trivial bound's multipliers (every target at its
-    best weight), Polyak steps aimed at the warm start; valid for every
-    objective (the scenario objective has the expected weights).
+    best weight ``w``), Polyak steps aimed at ``lower`` (the warm start's
+    value); valid for every objective (the scenario objective has the
+    expected weights).
     """
-    w = collect_weights(instance, kind)
     tgt = instance.collects.target.astype(np.int64)
-    nt = instance.num_targets
-    lower = float(w[init.collects].sum()) if init is not None else 0.0
     return lagrangian_bound(
         instance, w, lower=lower, iterations=100_000,
-        time_limit=time_limit, lam0=target_best(tgt, w, nt), theta=1.0,
+        time_limit=time_limit,
+        lam0=target_best(tgt, w, instance.num_targets), theta=1.0,
         patience=10,
     )
 
@@ -320,10 +321,10 @@ class MilpSolver:
         self, instance: Instance, params: SolveParams, o: dict[str, Any],
         frontend: str, init: Plan | None, timer: Timer,
     ) -> tuple[Plan | None, HighsOutcome]:
-        lag = _lagrangian(instance, o["objective"], init, min(
+        w = collect_weights(instance, o["objective"])
+        inc = float(w[init.collects].sum()) if init is not None else 0.0
+        lag = _lagrangian(instance, w, inc, min(
             LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S))
-        inc = (float(collect_weights(instance, o["objective"])[
-            init.collects].sum()) if init is not None else 0.0)
         if init is not None and lag.bound - inc <= VALUE_TOL * max(
                 1.0, abs(lag.bound)):
             # the warm start meets the Lagrangian bound: proven, no MILP
