@@ -107,11 +107,32 @@ class ChainStructure:
 
     @classmethod
     def from_transitions(
-        cls, transitions: Transitions, start: NDArray[np.floating]
+        cls, transitions: Transitions, start: NDArray[np.floating],
+        target: NDArray[np.integer] | None = None,
     ) -> ChainStructure:
-        """Structure of a whole instance, on its own arrays (no copies)."""
+        """Structure of a whole instance.
+
+        Parameters
+        ----------
+        transitions, start
+            The instance's transitions and collect start times.
+        target
+            If given, each collect's target: entries into a window of the
+            collect's own target are dropped (no feasible plan uses them;
+            the relaxed paths become target-aware), and so are entries at
+            or past ``far`` (the far suffix covers them). This builds one
+            new entry array (the kept entries, in the instance's index
+            dtype) in two compiled passes; without ``target`` the
+            instance's own arrays are used, with no copies.
+        """
         t = transitions
-        return cls.from_arrays(start, t.far, t.ptr, t.first, t.window_of)
+        if target is None:
+            return cls.from_arrays(start, t.far, t.ptr, t.first, t.window_of)
+        ptr, first = _drop_own_windows(
+            np.asarray(t.ptr), np.asarray(t.first), np.asarray(t.far),
+            np.asarray(target),
+        )
+        return cls.from_arrays(start, t.far, ptr, first, t.window_of)
 
     def window_ids(self) -> NDArray[np.int64]:
         """``(m,)`` window number of each collect, counted from 0."""
@@ -146,6 +167,31 @@ class ChainStructure:
             wpos = np.searchsorted(rto, np.r_[wstart, m], side="left")
             r.update(wpos=wpos.astype(np.int64), rto=rto, rfrom=rfrom)
         return self.window_ids(), r["wpos"], r["rto"], r["rfrom"]
+
+
+@numba.njit(cache=True, nogil=True)
+def _drop_own_windows(ptr, first, far, target):  # pragma: no cover
+    # two passes (count, fill) so that the only large allocation is the
+    # kept entries: 403 M on the engine's 16,868-target day, where the
+    # numpy version's int64 temporaries needed more than 15 GB
+    n = far.shape[0]
+    out_ptr = np.zeros(n + 1, dtype=np.int64)
+    k = 0
+    for a in range(n):
+        for e in range(ptr[a], ptr[a + 1]):
+            b = first[e]
+            if b < far[a] and target[b] != target[a]:
+                k += 1
+        out_ptr[a + 1] = k
+    out = np.empty(k, dtype=first.dtype)
+    k = 0
+    for a in range(n):
+        for e in range(ptr[a], ptr[a + 1]):
+            b = first[e]
+            if b < far[a] and target[b] != target[a]:
+                out[k] = b
+                k += 1
+    return out_ptr, out
 
 
 @numba.njit(cache=True, nogil=True)

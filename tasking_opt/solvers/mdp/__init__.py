@@ -75,15 +75,19 @@ class MdpSolver:
         model = ActionModel(instance, o["horizon"])
         fs = ForwardSearch(model, o["depth"], o["discount"],
                            o["semi_markov"], o["breadth"])
-        plan, finished = fs.plan(timer)
+        plan, full = fs.plan(timer)
+        # the plan always covers the day; under a binding time limit some
+        # steps were taken at depth 1 to keep pace
         return make_result(
             self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),
             objective_kind="expected",
-            termination=(Termination.HEURISTIC if finished
+            termination=(Termination.HEURISTIC if full
                          else Termination.TIME_LIMIT),
             status=SolutionStatus.FEASIBLE, bound=None,
             runtime=timer.elapsed, params=params,
-            details={"tree_states": fs.nodes, "finished": finished},
+            details={"tree_states": fs.nodes,
+                     "fallback_steps": fs.fallback_steps,
+                     "capped_levels": fs.capped_levels},
         )
 
 

@@ -24,6 +24,8 @@ from ...instance import Instance
 __all__ = ["ActionModel"]
 
 _SCAN = 4096  # collects examined per block when skipping an idle gap
+#: Most collect indices the candidate cache holds (8 bytes each).
+CACHE_ELEMENTS = 20_000_000
 
 
 class ActionModel:
@@ -60,6 +62,7 @@ class ActionModel:
         self.by_start = np.argsort(c.start, kind="stable")
         self.start_sorted = c.start[self.by_start]
         self._cache: dict[int, NDArray[np.int64]] = {}
+        self._cached = 0  # elements held by _cache
 
     def _upto(self, lo: int, t_max: float) -> int:
         """End of the index range from ``lo`` whose windows open by t_max."""
@@ -98,7 +101,14 @@ class ActionModel:
             out = (np.concatenate(parts) if parts
                    else np.zeros(0, dtype=np.int64))
         out = self._sorted(out)
+        if self._cached + out.size > CACHE_ELEMENTS:
+            # pure cache: dropping it changes no decision, and bounds the
+            # memory on dense days (~6,600 candidates a collect on the
+            # engine's 16,868-target day)
+            self._cache.clear()
+            self._cached = 0
         self._cache[last] = out
+        self._cached += out.size
         return out
 
     def window_cut(self, lo: int, t_max: float) -> NDArray[np.int64]:
@@ -152,4 +162,4 @@ class ActionModel:
         """Drop cached lists of collects starting before ``t`` (the plan
         never returns to them), bounding memory on long horizons."""
         for k in [k for k in self._cache if k >= 0 and self.start[k] < t]:
-            del self._cache[k]
+            self._cached -= self._cache.pop(k).size

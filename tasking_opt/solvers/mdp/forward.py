@@ -76,7 +76,10 @@ class ForwardSearch:
         self.target = model.target
         self.nt1 = inst.num_targets + 1
         self.nodes = 0  # tree states evaluated, for the details
+        self.capped_levels = 0  # levels cut to LEVEL_ELEMENTS
+        self.fallback_steps = 0  # steps taken at depth 1 to keep the pace
         self._value_cache: dict[int, NDArray[np.int64]] = {}
+        self._cached = 0  # elements held by _value_cache
         # collects keyed by (target, start), for "does target e have a
         # collect starting in [t, t + span]" as one searchsorted
         c = inst.collects
@@ -92,7 +95,12 @@ class ForwardSearch:
         if hit is None:
             c = self.model.candidates(b)
             hit = c[np.lexsort((self.model.start[c], -self.pv[c]))]
+            if self._cached + hit.size > CACHE_ELEMENTS:
+                # pure cache: dropping it changes no decision
+                self._value_cache.clear()
+                self._cached = 0
             self._value_cache[b] = hit
+            self._cached += hit.size
         return hit
 
     def _gather(
@@ -194,8 +202,28 @@ class ForwardSearch:
                                     return_inverse=True)
         return coll[first], rows[first], kinv[:m], kinv[m:]
 
+    def _level_breadth(self, cb: NDArray[np.int64]) -> int:
+        """Actions kept per state of a level below the root (0: all).
+
+        ``breadth`` if set; else all, unless the level would hold more
+        than :data:`LEVEL_ELEMENTS` actions: then the best
+        ``LEVEL_ELEMENTS // states`` (at least 8) of each. On the engine's
+        16,868-target day a collect has up to ~6,600 candidates within
+        120 s, and a full depth-3 level would hold ~10^8.
+        """
+        if self.breadth:
+            return self.breadth
+        ub, cnt = np.unique(cb, return_counts=True)
+        lens = np.array([self.model.candidates(int(b)).size for b in ub],
+                        dtype=np.int64)
+        total = int(lens @ cnt)
+        if total <= LEVEL_ELEMENTS:
+            return 0
+        self.capped_levels += 1
+        return max(8, LEVEL_ELEMENTS // max(cb.size, 1))
+
     def _top(
-        self, st: NDArray[np.int64], act: NDArray[np.int64]
+        self, st: NDArray[np.int64], act: NDArray[np.int64], breadth: int
     ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """The ``breadth`` best actions (p x reward, then earliest) of each
         state; the result stays grouped by state."""
@@ -206,7 +234,7 @@ class ForwardSearch:
         first = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
         rank = np.arange(st.size) - np.repeat(first, np.diff(
             np.r_[first, st.size]))
-        keep = rank < self.breadth
+        keep = rank < breadth
         return st[keep], act[keep]
 
     def _gain(self, st_time: NDArray, act: NDArray) -> NDArray:
@@ -242,10 +270,10 @@ class ForwardSearch:
             self.nodes += n_states
             # expand the children: their candidates, masked by C and E;
             # a leaf needs only its best action
-            need = 1 if k + 1 == d - 1 else self.breadth
+            need = 1 if k + 1 == d - 1 else self._level_breadth(cb)
             st, act = self._expand(cb, ce, taken, need)
-            if self.breadth and need > 1:
-                st, act = self._top(st, act)
+            if need > 1:
+                st, act = self._top(st, act, need)
             e_rows = ce[st]
             st_time = self.model.end[cb][st]
         # back up from the deepest level
@@ -264,25 +292,45 @@ class ForwardSearch:
 
     # -- the whole plan -----------------------------------------------------
     def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
-        """Commit actions until none is left (or the time limit).
+        """Commit actions until none is left.
+
+        With a finite ``timer`` the search keeps pace with the day: a step
+        whose share of the time limit used runs ahead of its share of the
+        day planned (plus :data:`PACE_SLACK`) is taken at depth 1 (the
+        greedy rule), so that the plan always covers the whole day; those
+        steps are counted in ``fallback_steps``.
 
         Returns
         -------
-        plan, finished
-            Collect indices in time order; False if the timer expired.
+        plan, full
+            Collect indices in time order; False if any step fell back to
+            depth 1.
         """
         inst = self.model.instance
         taken = np.zeros(inst.num_targets, dtype=bool)
         out: list[int] = []
         last = -1
         steps = 0
+        paced = (timer is not None and np.isfinite(timer.limit)
+                 and self.depth > 1 and inst.num_collects > 0)
+        if paced:
+            t0 = float(self.model.start.min())
+            span = max(float(self.model.end.max()) - t0, 1e-9)
+            greedy = ForwardSearch(self.model, 1, self.discount,
+                                   self.semi_markov)
         while True:
-            if timer is not None and timer.expired():
-                return out, False
             root = self.model.root_actions(last, taken)
-            a, _ = self.best_action(last, root, taken)
+            search = self
+            if paced:
+                assert timer is not None
+                done = (float(self.model.end[last]) - t0) / span \
+                    if last >= 0 else 0.0
+                if timer.elapsed / timer.limit > done + PACE_SLACK:
+                    search = greedy
+                    self.fallback_steps += 1
+            a, _ = search.best_action(last, root, taken)
             if a < 0:
-                return out, True
+                return out, self.fallback_steps == 0
             out.append(a)
             taken[self.target[a]] = True
             last = a
@@ -295,10 +343,17 @@ class ForwardSearch:
                 self.model.forget_before(t)
                 for k in [k for k in self._value_cache
                           if k >= 0 and self.model.start[k] < t]:
-                    del self._value_cache[k]
+                    self._cached -= self._value_cache.pop(k).size
 
 
 _FORGET_EVERY = 16  # committed steps between cache clean-ups
+#: Most actions one level of the tree holds when ``breadth = 0``.
+LEVEL_ELEMENTS = 1_000_000
+#: Most collect indices the value-sorted cache holds (8 bytes each).
+CACHE_ELEMENTS = 20_000_000
+#: Share of the time limit a paced plan may run ahead of its share of the
+#: day before steps fall back to depth 1.
+PACE_SLACK = 0.05
 
 
 def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:

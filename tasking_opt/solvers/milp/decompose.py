@@ -60,10 +60,11 @@ log = logging.getLogger("tasking_opt")
 # Subproblems aim at this many collects: big enough to see a few orbits'
 # worth of trade-offs, small enough that the strong LP solves in seconds.
 SUB_COLLECTS = 4_000
-# Above this many transition entries the Lagrangian bound is not tried: its
-# numpy path DP keeps int64 copies of the entries (the engine's 16,868-target
-# day, 403 M entries, went past 19 GB); the bound is then the target one.
-LAGRANGIAN_MAX_ENTRIES = 64_000_000
+# Shortest block, s: a few collects' worth of slew, so the densest stretches
+# (polar passes, ~400 collects a second) still give models of ~SUB_COLLECTS.
+MIN_BLOCK_S = 10.0
+# Share of the time limit for the global bound (Lagrangian or flow LP).
+F_BOUND = 0.25
 
 
 @dataclass
@@ -159,15 +160,17 @@ def _block_length(day: _Day, block: float) -> float:
 
 
 def _local_length(day: _Day, t: float, L: float) -> float:
-    """Block length from ``t``: ``L``, shortened (to no less than 60 s) so
-    the block holds at most :data:`SUB_COLLECTS` collects. On the engine's
-    16,868-target day the average block of 368 s held up to 14,618
-    candidates over the poles, and each such MILP took ~30 s."""
+    """Block length from ``t``: ``L``, shortened (to no less than
+    :data:`MIN_BLOCK_S`) so the block holds at most :data:`SUB_COLLECTS`
+    collects. On the engine's 16,868-target day the average block of 368 s
+    held up to 14,618 candidates over the poles, and each such MILP took
+    ~30 s; with a 60-s floor one polar block still held 22,772 (92 M
+    nonzeros: 150 s to build, 14 GB)."""
     lo = int(np.searchsorted(day.s_sorted, t, side="left"))
     k = lo + SUB_COLLECTS
     if k >= day.s_sorted.shape[0]:
         return L
-    return max(min(L, float(day.s_sorted[k]) - t), 60.0)
+    return max(min(L, float(day.s_sorted[k]) - t), MIN_BLOCK_S)
 
 
 def rolling_horizon(
@@ -430,26 +433,43 @@ def solve_decomposed(
         init.collects if init is not None else np.zeros(0, dtype=np.int64)
     )
     limit = params.time_limit if math.isfinite(params.time_limit) else 600.0
-    want_bound = o["bound"] != "none"
-    # budget: rolling 40 %, LNS 35 %, bound 25 % (none: all to the plan)
-    f_roll = 0.4 if method == "lns" else (0.75 if want_bound else 1.0)
-    f_lns = 0.35 if want_bound else 0.6
-    plan = rolling_horizon(
-        day, base, o["block"], o["overlap"], timer, f_roll * limit
-    )
-    details: dict[str, Any] = {
-        "rolling_value": float(day.w[plan].sum()),
-        "block_s": round(_block_length(day, o["block"]), 1),
-    }
+    details: dict[str, Any] = {}
+    bound = None
+    if o["bound"] == "lagrangian":
+        # first, so that its best repaired path can seed the plan: on the
+        # engine's 16,868-target day those beat every heuristic (4412.7
+        # against 3768.5 from the rolling horizon over the warm start)
+        lag = lagrangian_bound(
+            instance, day.w, lower=float(day.w[base].sum()),
+            iterations=10_000, time_limit=F_BOUND * limit,
+        )
+        bound = lag.bound
+        details.update(bound_iterations=lag.iterations,
+                       bound_source="lagrangian",
+                       lagrangian_plan=round(lag.plan_value, 6))
+        if (lag.plan_value > float(day.w[base].sum())
+                and is_feasible(Plan(lag.plan), instance)):
+            base = lag.plan
+    # budget: the rolling horizon gets 40 % of the limit before the LNS,
+    # or (rolling alone) all that the bound leaves; the flow LP runs last
+    # on the last 25 %
     if method == "lns":
-        until = (f_roll + f_lns) * limit if want_bound else limit
+        roll = 0.4 * limit
+    elif o["bound"] == "lp":
+        roll = (1.0 - F_BOUND) * limit
+    else:
+        roll = max(limit - timer.elapsed, 0.0)
+    plan = rolling_horizon(day, base, o["block"], o["overlap"], timer, roll)
+    details.update(rolling_value=float(day.w[plan].sum()),
+                   block_s=round(_block_length(day, o["block"]), 1))
+    if method == "lns":
+        until = limit * (1.0 - F_BOUND) if o["bound"] == "lp" else limit
         plan, passes = lns(
             day, plan, o["block"] * 0.5, timer, until, params.seed
         )
         details["lns_passes"] = passes
     details["subproblems"] = day.subsolves
     value = float(day.w[plan].sum())
-    bound = None
     if o["bound"] == "lp":
         left = max(limit - timer.elapsed, 1.0)
         b = build(instance, "flow", kind)
@@ -462,21 +482,6 @@ def solve_decomposed(
         else:
             bound = trivial_bound(instance, kind)
             details["bound_source"] = "targets (LP unfinished)"
-    elif want_bound and (
-            instance.transitions.num_entries > LAGRANGIAN_MAX_ENTRIES):
-        bound = trivial_bound(instance, kind)
-        details["bound_source"] = "targets (too many entries for the path DP)"
-    elif want_bound:
-        left = max(limit - timer.elapsed, 1.0)
-        lag = lagrangian_bound(
-            instance, day.w, lower=value, iterations=10_000,
-            time_limit=left,
-        )
-        bound = lag.bound
-        details["bound_iterations"] = lag.iterations
-        details["bound_source"] = "lagrangian"
-        if lag.plan_value > value and is_feasible(Plan(lag.plan), instance):
-            plan, value = lag.plan, lag.plan_value
     term = Termination.TIME_LIMIT
     status = SolutionStatus.FEASIBLE
     if bound is not None and bound - value <= params.gap * max(bound, 1e-9):

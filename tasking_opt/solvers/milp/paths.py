@@ -56,16 +56,26 @@ class PathValues:
         idx: NDArray[np.int64] | None = None,
         ls: LocalStructure | None = None,
     ) -> None:
-        ls = local_structure(instance, idx) if ls is None else ls
-        self.ls = ls
-        self.m = ls.size
-        start = np.asarray(instance.collects.start, dtype=np.float64)[ls.idx]
-        ptr = np.zeros(self.m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(ls.entry_from, minlength=self.m), out=ptr[1:])
-        win = instance.collects.window[ls.idx]
-        self.chains = ChainStructure.from_arrays(
-            start, ls.far, ptr, ls.entry_to, win
-        )
+        c = instance.collects
+        start = np.asarray(c.start, dtype=np.float64)
+        if idx is None and ls is None:
+            # the whole day: one compiled filter over the instance's own
+            # entries (the local structure's int64 index arrays would need
+            # ~40 bytes an entry, >15 GB on the engine's 16,868-target day)
+            self.idx = np.arange(instance.num_collects, dtype=np.int64)
+            self.chains = ChainStructure.from_transitions(
+                instance.transitions, start, c.target
+            )
+        else:
+            ls = local_structure(instance, idx) if ls is None else ls
+            self.idx = ls.idx
+            ptr = np.zeros(ls.size + 1, dtype=np.int64)
+            np.cumsum(np.bincount(ls.entry_from, minlength=ls.size),
+                      out=ptr[1:])
+            self.chains = ChainStructure.from_arrays(
+                start[ls.idx], ls.far, ptr, ls.entry_to, c.window[ls.idx]
+            )
+        self.m = int(self.idx.shape[0])
 
     def best_path(self, w: NDArray[np.float64]) -> tuple[float, NDArray]:
         """The longest path value (>= 0) and its local collects in order.

@@ -27,6 +27,7 @@ from ..base import (
     target_best,
     trivial_bound,
 )
+from ..chains import repair
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
 from .lagrangian import Multipliers, lagrangian_bound
@@ -38,7 +39,7 @@ from .matrix import (
     solve_highs,
     write_model,
 )
-from .paths import VALUE_TOL
+from .paths import VALUE_TOL, PathValues
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
@@ -131,6 +132,13 @@ def heuristic_plan(
         plans.append(Plan(np.asarray(path, dtype=np.int64)))
     except (ImportError, SolverError):  # too big for its label matrices
         pass
+    # the longest no-return chain with repeated targets dropped: one pass
+    # of the compiled DP (1.8 s on the engine's 16,868-target day, where it
+    # gives 4198.8 against 3752.0 for the best greedy rule)
+    tgt = instance.collects.target.astype(np.int64)
+    _, path = PathValues(instance).best_path(w)
+    plans.append(Plan(repair(path, tgt, w)))
+
     def value(pl: Plan) -> float:
         return objective_of(score(pl, instance), kind)
 
