@@ -181,6 +181,50 @@ def test_breadth_prunes_below_the_root_only(small: Instance) -> None:
         == solve(small, "mdp", depth=1).plan.collects.tolist()
 
 
+def test_level_cap_keeps_the_best_actions(
+        small: Instance, monkeypatch: pytest.MonkeyPatch) -> None:
+    from tasking_opt.solvers.mdp import forward
+
+    full = solve(small, "mdp", depth=3, horizon=90.0)
+    assert full.details["capped_levels"] == 0
+    # a budget of 0 actions caps every level below the root to the
+    # floor of 8 actions a state: the breadth-8 search, step for step
+    monkeypatch.setattr(forward, "LEVEL_ELEMENTS", 0)
+    capped = solve(small, "mdp", depth=3, horizon=90.0)
+    assert capped.details["capped_levels"] > 0
+    assert capped.plan.collects.tolist() == solve(
+        small, "mdp", depth=3, horizon=90.0, breadth=8).plan.collects.tolist()
+    assert capped.plan.collects.tolist() != full.plan.collects.tolist()
+
+
+def test_bounded_caches_change_no_decision(
+        small: Instance, monkeypatch: pytest.MonkeyPatch) -> None:
+    from tasking_opt.solvers.mdp import actions, forward
+
+    ref = solve(small, "mdp", depth=3, horizon=90.0).plan.collects.tolist()
+    monkeypatch.setattr(actions, "CACHE_ELEMENTS", 50)
+    monkeypatch.setattr(forward, "CACHE_ELEMENTS", 50)
+    assert solve(small, "mdp", depth=3,
+                 horizon=90.0).plan.collects.tolist() == ref
+
+
+def test_time_limit_falls_back_to_depth_one_and_covers_the_day(
+        small: Instance) -> None:
+    # a limit already spent: every step is behind the pace, so every step
+    # is the depth-1 rule, and the plan still covers the whole day
+    res = solve(small, "mdp", depth=3, horizon=90.0, time_limit=1e-9)
+    greedy = solve(small, "mdp", depth=1, horizon=90.0)
+    assert res.plan.collects.tolist() == greedy.plan.collects.tolist()
+    assert res.termination.value == "time_limit"
+    assert res.details["fallback_steps"] == len(res.plan)
+    assert is_feasible(res.plan, small)
+    roomy = solve(small, "mdp", depth=3, horizon=90.0, time_limit=600.0)
+    assert roomy.details["fallback_steps"] == 0
+    assert roomy.termination.value == "heuristic"
+    assert roomy.plan.collects.tolist() == solve(
+        small, "mdp", depth=3, horizon=90.0).plan.collects.tolist()
+
+
 def test_chain_takes_everything() -> None:
     res = solve(chain_instance(6), "mdp", depth=3, horizon=15.0)
     assert res.plan.collects.tolist() == list(range(6))

@@ -162,6 +162,36 @@ def test_decomposition_feasible_with_valid_bound(method, bound):
     assert res.objective <= exact.objective + 1e-6
     assert res.bound >= exact.objective - 1e-6
     assert res.objective >= score(greedy_plan(inst), inst).expected - 1e-9
+    if bound == "lagrangian":
+        # the bound runs first and its best repaired path seeds the plan
+        assert res.details["bound_source"] == "lagrangian"
+        assert res.objective >= res.details["lagrangian_plan"] - 1e-6
+
+
+def test_decomposition_starts_from_the_repaired_path(monkeypatch):
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp import decompose
+
+    # no warm start: the rolling horizon is handed the Lagrangian's best
+    # repaired path as its start (here it returns it unchanged)
+    seen = []
+
+    def spy(day, init, *args):
+        seen.append(float(day.w[init].sum()))
+        return init
+
+    monkeypatch.setattr(decompose, "rolling_horizon", spy)
+    inst, _ = random_instance(120, horizon=4 * 3600.0, seed=6)
+    params = make_params("milp", threads=1, time_limit=2.0)
+    dec = decompose.solve_decomposed(inst, params, "rolling", None,
+                                     Timer(2.0))
+    assert seen == [pytest.approx(dec.details["lagrangian_plan"])]
+    value = score(dec.plan, inst).expected
+    assert is_feasible(dec.plan, inst)
+    assert dec.details["lagrangian_plan"] > 0
+    assert value >= dec.details["lagrangian_plan"] - 1e-6
+    assert dec.bound >= value - 1e-6
 
 
 def test_longest_path_and_lagrangian_bound():

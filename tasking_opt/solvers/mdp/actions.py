@@ -16,6 +16,7 @@ by the caller, vectorised.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -85,22 +86,14 @@ class ActionModel:
         if last < 0:
             t_max = float(self.start_sorted[0]) + self.horizon if self.n \
                 else 0.0
-            out = self.window_cut(0, t_max)
+            out = self._sorted(self.window_cut(0, t_max))
         else:
-            t_max = float(self.end[last]) + self.horizon
-            parts = []
             tr = self.instance.transitions
-            for lo, hi in tr.successor_ranges(last):
-                if lo >= int(tr.far[last]):
-                    parts.append(self.window_cut(lo, t_max))
-                else:
-                    # one window suffix, collects in time order
-                    k = int(np.searchsorted(self.start[lo:hi], t_max,
-                                            side="right"))
-                    parts.append(np.arange(lo, lo + k, dtype=np.int64))
-            out = (np.concatenate(parts) if parts
-                   else np.zeros(0, dtype=np.int64))
-        out = self._sorted(out)
+            out = _candidates(
+                last, float(self.end[last]) + self.horizon, tr.ptr,
+                tr.first, tr.window, tr.far, self.wptr, self.wstart,
+                self.start,
+            )
         if self._cached + out.size > CACHE_ELEMENTS:
             # pure cache: dropping it changes no decision, and bounds the
             # memory on dense days (~6,600 candidates a collect on the
@@ -163,3 +156,50 @@ class ActionModel:
         never returns to them), bounding memory on long horizons."""
         for k in [k for k in self._cache if k >= 0 and self.start[k] < t]:
             self._cached -= self._cache.pop(k).size
+
+
+@numba.njit(cache=True, nogil=True)
+def _cut(lo, t_max, wptr, wstart, start):  # pragma: no cover
+    """Collects ``>= lo`` in windows opening by ``t_max`` (an index range)
+    that start by ``t_max``: the far suffix, cut at the horizon."""
+    hi = max(lo, wptr[np.searchsorted(wstart, t_max, side="right")])
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def _candidates(last, t_max, ptr, first, window, far, wptr, wstart,
+                start):  # pragma: no cover
+    # compiled: one call was ~1 ms of Python over ~430 window tails on the
+    # engine's 16,868-target day (up to 6,600 candidates a collect)
+    n = start.shape[0]
+    f = far[last]
+    out = np.empty(64, dtype=np.int64)
+    k = 0
+    for e in range(ptr[last], ptr[last + 1] + 1):
+        if e < ptr[last + 1]:
+            lo = first[e]
+            hi = min(wptr[window[e] + 1], f)
+        elif f < n:
+            lo = f  # the far suffix
+            hi = n
+        else:
+            break
+        if lo >= f:
+            lo, hi = _cut(lo, t_max, wptr, wstart, start)
+            scan = True
+        else:
+            scan = False  # one window suffix, in time order
+        for c in range(lo, hi):
+            if start[c] > t_max:
+                if scan:
+                    continue
+                break
+            if k == out.shape[0]:
+                grown = np.empty(2 * k, dtype=np.int64)
+                grown[:k] = out
+                out = grown
+            out[k] = c
+            k += 1
+    out = np.sort(out[:k])
+    # time order, ties by index: "first maximum" means "earliest"
+    return out[np.argsort(start[out], kind="mergesort")]

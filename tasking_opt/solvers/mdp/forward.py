@@ -94,7 +94,8 @@ class ForwardSearch:
         hit = self._value_cache.get(b)
         if hit is None:
             c = self.model.candidates(b)
-            hit = c[np.lexsort((self.model.start[c], -self.pv[c]))]
+            # c is in time order: a stable sort by value keeps "earliest"
+            hit = c[np.argsort(-self.pv[c], kind="stable")]
             if self._cached + hit.size > CACHE_ELEMENTS:
                 # pure cache: dropping it changes no decision
                 self._value_cache.clear()
@@ -327,10 +328,11 @@ class ForwardSearch:
                     if last >= 0 else 0.0
                 if timer.elapsed / timer.limit > done + PACE_SLACK:
                     search = greedy
-                    self.fallback_steps += 1
             a, _ = search.best_action(last, root, taken)
             if a < 0:
                 return out, self.fallback_steps == 0
+            if search is not self:
+                self.fallback_steps += 1
             out.append(a)
             taken[self.target[a]] = True
             last = a

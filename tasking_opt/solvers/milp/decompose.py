@@ -60,9 +60,14 @@ log = logging.getLogger("tasking_opt")
 # Subproblems aim at this many collects: big enough to see a few orbits'
 # worth of trade-offs, small enough that the strong LP solves in seconds.
 SUB_COLLECTS = 4_000
-# Shortest block, s: a few collects' worth of slew, so the densest stretches
-# (polar passes, ~400 collects a second) still give models of ~SUB_COLLECTS.
-MIN_BLOCK_S = 10.0
+# Shortest block, s: over the poles the engine's 16,868-target day has
+# ~1,100 collects a second, so only a block of a few seconds holds
+# ~SUB_COLLECTS (with a 60-s floor one held 22,772 collects, 92 M nonzeros:
+# 150 s to build at 14 GB, for a 0.5-s solve).
+MIN_BLOCK_S = 1.0
+# A subproblem with more candidates than this is not built: the warm start
+# is kept there (building the clique model alone takes minutes).
+MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
 # Share of the time limit for the global bound (Lagrangian or flow LP).
 F_BOUND = 0.25
 
@@ -123,6 +128,10 @@ class _Day:
         """Best chain over ``idx`` found in ``time_limit`` (global idx)."""
         if idx.size == 0:
             return np.zeros(0, dtype=np.int64)
+        if idx.size > MAX_SUB_COLLECTS:
+            log.info("subproblem: %d candidates, above %d: warm start kept",
+                     idx.size, MAX_SUB_COLLECTS)
+            return warm
         b = build(self.inst, self.formulation, self.kind, idx)
         ws = b.warm_start(Plan(warm))
         limit = max(time_limit, 0.5)
@@ -164,8 +173,7 @@ def _local_length(day: _Day, t: float, L: float) -> float:
     :data:`MIN_BLOCK_S`) so the block holds at most :data:`SUB_COLLECTS`
     collects. On the engine's 16,868-target day the average block of 368 s
     held up to 14,618 candidates over the poles, and each such MILP took
-    ~30 s; with a 60-s floor one polar block still held 22,772 (92 M
-    nonzeros: 150 s to build, 14 GB)."""
+    ~30 s; with a 60-s floor one polar block still held 22,772."""
     lo = int(np.searchsorted(day.s_sorted, t, side="left"))
     k = lo + SUB_COLLECTS
     if k >= day.s_sorted.shape[0]:

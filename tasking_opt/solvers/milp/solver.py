@@ -108,9 +108,10 @@ def heuristic_plan(
 ) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
-    Greedy by earliest end, greedy by reward x p, and the paper's graph
+    Greedy by earliest end, greedy by reward x p, the paper's graph
     longest path (weights matching ``kind``, when its label matrices fit in
-    memory); the best of them is polished for at most ``polish_time``
+    memory) and the longest no-return chain with repeated targets dropped;
+    the best of them is polished for at most ``polish_time``
     seconds by the ejection local search with ``kicks`` kicks
     (:func:`~tasking_opt.solvers.local_search.iterated_ejection`): a few
     seconds on a 1200-target day, and on dense engine-made days within a
@@ -211,8 +212,9 @@ class MilpSolver:
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "warm_start": Option(
-            bool, True, "start from the best of greedy and the paper's "
-            "graph plan, polished by iterated ejection local search (at "
+            bool, True, "start from the best of greedy, the paper's "
+            "graph plan and the repaired longest chain, polished by "
+            "iterated ejection local search (at "
             "most a quarter of the time limit for one MILP, a tenth for "
             "decompositions), when no initial_plan"),
         "polish_kicks": Option(
