@@ -319,6 +319,7 @@ class ForwardSearch:
             span = max(float(self.model.end.max()) - t0, 1e-9)
             greedy = ForwardSearch(self.model, 1, self.discount,
                                    self.semi_markov)
+        step_s = 0.0  # longest full-depth step so far
         while True:
             root = self.model.root_actions(last, taken)
             search = self
@@ -326,9 +327,15 @@ class ForwardSearch:
                 assert timer is not None
                 done = (float(self.model.end[last]) - t0) / span \
                     if last >= 0 else 0.0
-                if timer.elapsed / timer.limit > done + PACE_SLACK:
+                if (timer.elapsed / timer.limit > done + PACE_SLACK
+                        or timer.remaining < step_s):
+                    # behind the pace, or a step might not fit in the
+                    # time left (a dense depth-3 step can take seconds)
                     search = greedy
+            t_step = timer.elapsed if paced and timer is not None else 0.0
             a, _ = search.best_action(last, root, taken)
+            if search is self and paced and timer is not None:
+                step_s = max(step_s, timer.elapsed - t_step)
             if a < 0:
                 return out, self.fallback_steps == 0
             if search is not self:
