@@ -68,6 +68,8 @@ MIN_BLOCK_S = 1.0
 # A subproblem with more candidates than this is not built: the warm start
 # is kept there (building the clique model alone takes minutes).
 MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
+# target LNS: windows of a target's best collects tried per target
+BEST_WINDOWS = 3
 # Share of the time limit for the global bound (Lagrangian or flow LP).
 F_BOUND = 0.25
 
@@ -371,39 +373,65 @@ def target_lns_pass(
             best = best[day.allowed[best]]
         if best.size == 0:
             continue
-        regs = sorted([
-            (float(day.start[a]) - r, float(day.start[a]) + r),
-            (float(day.start[best].min()) - r,
-             float(day.start[best].max()) + r),
-        ])
-        if regs[1][0] - regs[0][1] < gap:
-            regs = [(regs[0][0], max(regs[0][1], regs[1][1]))]
-        s = day.start[plan]
-        free = np.zeros(plan.size, dtype=bool)
-        for lo, hi in regs:
-            free |= (s >= lo) & (s < hi)
-        taken = np.zeros(inst.num_targets, dtype=bool)
-        taken[tgt[plan[~free]]] = True
-        parts = []
-        for lo, hi in regs:
-            before = np.flatnonzero(s < lo)
-            after = np.flatnonzero(s >= hi)
-            prev = int(plan[before[-1]]) if before.size else -1
-            nxt = int(plan[after[0]]) if after.size else -1
-            parts.append(day.candidates(lo, hi, taken, prev, nxt))
-        idx = np.unique(np.concatenate(parts))
-        warm = plan[free]
-        got = day.solve_sub(idx, warm, min(until - timer.elapsed, sub_time))
-        if w[got].sum() > w[warm].sum() + 1e-9:
-            cand = np.concatenate([plan[~free], got])
-            cand = cand[np.lexsort((cand, day.start[cand]))]
-            if is_feasible(Plan(cand), inst):  # the scorer's word
-                plan = cand.astype(np.int64)
-                improved += 1
-                fails = 0
-                continue
-        fails += 1
+        # one neighbourhood per window of best collects (earliest first):
+        # a target with best collects on several passes, hours apart,
+        # made one region spanning them all (up to 89,000 candidates on
+        # the synthetic 5,000-target day)
+        wins = c.window[best]
+        moved = False
+        for wv in wins[np.sort(np.unique(wins, return_index=True)[1])][
+                :BEST_WINDOWS]:
+            if until - timer.elapsed < 0.5 * sub_time:
+                break
+            new = _move_into(day, plan, a, best[wins == wv], r, gap,
+                             min(until - timer.elapsed, sub_time))
+            if new is not None:
+                plan, moved = new, True
+                break
+        if moved:
+            improved += 1
+            fails = 0
+        else:
+            fails += 1
     return plan, improved
+
+
+def _move_into(
+    day: _Day, plan: NDArray[np.int64], a: int, best: NDArray[np.int64],
+    r: float, gap: float, time_limit: float,
+) -> NDArray[np.int64] | None:
+    """Free the plan around ``a`` and around ``best`` (collects of one
+    window), re-solve both regions as one MILP; the better plan or None."""
+    inst = day.inst
+    tgt = inst.collects.target
+    regs = sorted([
+        (float(day.start[a]) - r, float(day.start[a]) + r),
+        (float(day.start[best].min()) - r, float(day.start[best].max()) + r),
+    ])
+    if regs[1][0] - regs[0][1] < gap:
+        regs = [(regs[0][0], max(regs[0][1], regs[1][1]))]
+    s = day.start[plan]
+    free = np.zeros(plan.size, dtype=bool)
+    for lo, hi in regs:
+        free |= (s >= lo) & (s < hi)
+    taken = np.zeros(inst.num_targets, dtype=bool)
+    taken[tgt[plan[~free]]] = True
+    parts = []
+    for lo, hi in regs:
+        before = np.flatnonzero(s < lo)
+        after = np.flatnonzero(s >= hi)
+        prev = int(plan[before[-1]]) if before.size else -1
+        nxt = int(plan[after[0]]) if after.size else -1
+        parts.append(day.candidates(lo, hi, taken, prev, nxt))
+    idx = np.unique(np.concatenate(parts))
+    warm = plan[free]
+    got = day.solve_sub(idx, warm, time_limit)
+    if day.w[got].sum() > day.w[warm].sum() + 1e-9:
+        cand = np.concatenate([plan[~free], got])
+        cand = cand[np.lexsort((cand, day.start[cand]))]
+        if is_feasible(Plan(cand), inst):  # the scorer's word
+            return cand.astype(np.int64)
+    return None
 
 
 def solve_decomposed(
