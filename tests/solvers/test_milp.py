@@ -445,3 +445,39 @@ def test_time_limited_direct_bound_is_the_smaller_valid_one():
     assert res.bound >= exact.objective - 1e-6
     if "lagrangian_bound" in res.details:
         assert res.bound <= res.details["lagrangian_bound"] + 1e-6
+
+
+def test_target_lns_regions_stay_local_on_multi_pass_targets(monkeypatch):
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+
+    # a day where targets have their best collects on several passes:
+    # each neighbourhood is the planned collect's region plus the region
+    # of ONE window of best collects, never a span over several passes
+    inst, _ = random_instance(150, horizon=86400.0, seed=3)
+    params = make_params("milp", threads=1)
+    day = _Day(inst, "expected", params)
+    seen = []
+    real = day.solve_sub
+
+    def spy(idx, warm, time_limit, want_duals=False):
+        seen.append(idx.copy())
+        return real(idx, warm, time_limit)
+
+    monkeypatch.setattr(day, "solve_sub", spy)
+    plan = greedy_plan(inst).collects
+    region = 300
+    new, _ = target_lns_pass(day, plan, Timer(60.0), 60.0, region, 2.0)
+    assert is_feasible(Plan(new), inst)
+    assert day.w[new].sum() >= day.w[plan].sum() - 1e-9
+    assert seen
+    span = float(inst.collects.start.max() - inst.collects.start.min())
+    r = 0.5 * region * span / inst.num_collects
+    longest = float((inst.windows.end - inst.windows.start).max())
+    for idx in seen:
+        s = np.sort(inst.collects.start[idx])
+        cut = int(np.argmax(np.diff(s))) + 1 if s.size > 1 else s.size
+        for part in (s[:cut], s[cut:]):
+            if part.size:
+                assert part[-1] - part[0] <= 4 * r + longest + 1e-6
