@@ -210,6 +210,9 @@ def solve_highs(
     """
     import highspy
 
+    # the limit counts from here: passing a 14 M-nonzero model to HiGHS
+    # takes seconds that HiGHS's own clock does not see
+    deadline = time.monotonic() + time_limit
     h = _highs(model, relax=relax)
     h.setOptionValue("output_flag", bool(verbose))
     if not relax:
@@ -243,10 +246,6 @@ def solve_highs(
             # the 14 M-nonzero engine-made 1200-target day): run it only
             # when it can finish inside the limit
             h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
-    if math.isfinite(time_limit):
-        h.setOptionValue("time_limit", max(float(time_limit), 0.01))
-        _guard_clock(h, time.monotonic() + max(float(time_limit), 0.01)
-                     + CLOCK_GUARD_S)
     h.setOptionValue("mip_rel_gap", float(gap))
     h.setOptionValue("random_seed", int(seed))
     if threads is not None:
@@ -260,6 +259,10 @@ def solve_highs(
         sol.col_value = np.asarray(warm_start, dtype=np.float64)
         sol.value_valid = True
         h.setSolution(sol)
+    if math.isfinite(time_limit):
+        left = max(deadline - time.monotonic(), 0.01)
+        h.setOptionValue("time_limit", left)
+        _guard_clock(h, time.monotonic() + left + CLOCK_GUARD_S)
     h.run()
     ms = h.getModelStatus()
     info = h.getInfo()
@@ -275,7 +278,7 @@ def solve_highs(
         # (measured: 60 targets, 59.2 reported, the start's 59.1 returned).
         # Solve again without the start so value and vector agree.
         return solve_highs(
-            model, time_limit=max(time_limit - h.getRunTime(), 0.5),
+            model, time_limit=max(deadline - time.monotonic(), 0.5),
             gap=gap, threads=threads, seed=seed, verbose=verbose,
             warm_start=None, relax=relax, lp_solver=lp_solver,
             presolve=presolve,
