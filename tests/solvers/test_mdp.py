@@ -199,11 +199,11 @@ def test_level_cap_keeps_the_best_actions(
 
 def test_bounded_caches_change_no_decision(
         small: Instance, monkeypatch: pytest.MonkeyPatch) -> None:
-    from tasking_opt.solvers.mdp import actions, forward
+    from tasking_opt.solvers.mdp import actions
 
     ref = solve(small, "mdp", depth=3, horizon=90.0).plan.collects.tolist()
+    # one bound for both caches (candidates and value order)
     monkeypatch.setattr(actions, "CACHE_ELEMENTS", 50)
-    monkeypatch.setattr(forward, "CACHE_ELEMENTS", 50)
     assert solve(small, "mdp", depth=3,
                  horizon=90.0).plan.collects.tolist() == ref
 

@@ -22,11 +22,45 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 
-__all__ = ["ActionModel"]
+__all__ = ["ActionModel", "IndexCache"]
 
 _SCAN = 4096  # collects examined per block when skipping an idle gap
 #: Most collect indices the candidate cache holds (8 bytes each).
 CACHE_ELEMENTS = 20_000_000
+
+
+class IndexCache:
+    """Index lists keyed by collect, at most :data:`CACHE_ELEMENTS` in all.
+
+    The lists are pure functions of their key, so clearing the cache when
+    it is full changes no decision; it bounds the memory on dense days
+    (~6,600 candidates a collect on the engine's 16,868-target day).
+
+    Parameters
+    ----------
+    start
+        ``(n,)`` start of each collect (for :meth:`forget_before`).
+    """
+
+    def __init__(self, start: NDArray[np.float64]) -> None:
+        self._lists: dict[int, NDArray[np.int64]] = {}
+        self._held = 0
+        self._start = start
+
+    def get(self, key: int) -> NDArray[np.int64] | None:
+        return self._lists.get(key)
+
+    def put(self, key: int, value: NDArray[np.int64]) -> None:
+        if self._held + value.size > CACHE_ELEMENTS:
+            self._lists.clear()
+            self._held = 0
+        self._lists[key] = value
+        self._held += value.size
+
+    def forget_before(self, t: float) -> None:
+        """Drop the lists of collects starting before ``t``."""
+        for k in [k for k in self._lists if k >= 0 and self._start[k] < t]:
+            self._held -= self._lists.pop(k).size
 
 
 class ActionModel:
@@ -62,8 +96,7 @@ class ActionModel:
         self.wptr = instance.transitions.window_ptr
         self.by_start = np.argsort(c.start, kind="stable")
         self.start_sorted = c.start[self.by_start]
-        self._cache: dict[int, NDArray[np.int64]] = {}
-        self._cached = 0  # elements held by _cache
+        self._cache = IndexCache(c.start)
 
     def _upto(self, lo: int, t_max: float) -> int:
         """End of the index range from ``lo`` whose windows open by t_max."""
@@ -94,14 +127,7 @@ class ActionModel:
                 tr.first, tr.window, tr.far, self.wptr, self.wstart,
                 self.start,
             )
-        if self._cached + out.size > CACHE_ELEMENTS:
-            # pure cache: dropping it changes no decision, and bounds the
-            # memory on dense days (~6,600 candidates a collect on the
-            # engine's 16,868-target day)
-            self._cache.clear()
-            self._cached = 0
-        self._cache[last] = out
-        self._cached += out.size
+        self._cache.put(last, out)
         return out
 
     def window_cut(self, lo: int, t_max: float) -> NDArray[np.int64]:
@@ -154,16 +180,7 @@ class ActionModel:
     def forget_before(self, t: float) -> None:
         """Drop cached lists of collects starting before ``t`` (the plan
         never returns to them), bounding memory on long horizons."""
-        for k in [k for k in self._cache if k >= 0 and self.start[k] < t]:
-            self._cached -= self._cache.pop(k).size
-
-
-@numba.njit(cache=True, nogil=True)
-def _cut(lo, t_max, wptr, wstart, start):  # pragma: no cover
-    """Collects ``>= lo`` in windows opening by ``t_max`` (an index range)
-    that start by ``t_max``: the far suffix, cut at the horizon."""
-    hi = max(lo, wptr[np.searchsorted(wstart, t_max, side="right")])
-    return lo, hi
+        self._cache.forget_before(t)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -185,7 +202,9 @@ def _candidates(last, t_max, ptr, first, window, far, wptr, wstart,
         else:
             break
         if lo >= f:
-            lo, hi = _cut(lo, t_max, wptr, wstart, start)
+            # the far suffix, cut at the first window opening after t_max
+            # (as _upto); its windows interleave, so every start is tested
+            hi = max(lo, wptr[np.searchsorted(wstart, t_max, side="right")])
             scan = True
         else:
             scan = False  # one window suffix, in time order

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from ...agility import ranges
 from ..base import Timer
-from .actions import ActionModel
+from .actions import ActionModel, IndexCache
 
 __all__ = ["ForwardSearch"]
 
@@ -78,8 +78,7 @@ class ForwardSearch:
         self.nodes = 0  # tree states evaluated, for the details
         self.capped_levels = 0  # levels cut to LEVEL_ELEMENTS
         self.fallback_steps = 0  # steps taken at depth 1 to keep the pace
-        self._value_cache: dict[int, NDArray[np.int64]] = {}
-        self._cached = 0  # elements held by _value_cache
+        self._value_cache = IndexCache(inst.collects.start)
         # collects keyed by (target, start), for "does target e have a
         # collect starting in [t, t + span]" as one searchsorted
         c = inst.collects
@@ -96,12 +95,7 @@ class ForwardSearch:
             c = self.model.candidates(b)
             # c is in time order: a stable sort by value keeps "earliest"
             hit = c[np.argsort(-self.pv[c], kind="stable")]
-            if self._cached + hit.size > CACHE_ELEMENTS:
-                # pure cache: dropping it changes no decision
-                self._value_cache.clear()
-                self._cached = 0
-            self._value_cache[b] = hit
-            self._cached += hit.size
+            self._value_cache.put(b, hit)
         return hit
 
     def _gather(
@@ -350,16 +344,12 @@ class ForwardSearch:
             if steps % _FORGET_EVERY == 0:
                 t = float(self.model.start[a])
                 self.model.forget_before(t)
-                for k in [k for k in self._value_cache
-                          if k >= 0 and self.model.start[k] < t]:
-                    self._cached -= self._value_cache.pop(k).size
+                self._value_cache.forget_before(t)
 
 
 _FORGET_EVERY = 16  # committed steps between cache clean-ups
 #: Most actions one level of the tree holds when ``breadth = 0``.
 LEVEL_ELEMENTS = 1_000_000
-#: Most collect indices the value-sorted cache holds (8 bytes each).
-CACHE_ELEMENTS = 20_000_000
 #: Share of the time limit a paced plan may run ahead of its share of the
 #: day before steps fall back to depth 1.
 PACE_SLACK = 0.05
