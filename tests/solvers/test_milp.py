@@ -378,7 +378,9 @@ def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
     ref = solve(inst, solver="milp", method="direct", threads=1,
                 gap=0.0, time_limit=60)
     assert ref.status is SolutionStatus.OPTIMAL
-    monkeypatch.setattr(matrix, "CLOCK_GUARD_S", -1e6)
+    guard = matrix._guard_clock
+    monkeypatch.setattr(matrix, "_guard_clock",
+                        lambda h, deadline: guard(h, 0.0))
     res = solve(inst, solver="milp", method="direct", threads=1,
                 gap=0.0, time_limit=60)
     assert res.termination is Termination.TIME_LIMIT
@@ -386,6 +388,30 @@ def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
     assert is_feasible(res.plan, inst)
     assert res.objective <= ref.objective + 1e-9
     assert res.bound >= ref.objective - 1e-9
+
+
+def test_no_time_for_the_root_means_kicks_not_highs(monkeypatch):
+    # when the time left after the build cannot cover HiGHS's root, the
+    # MILP is not run: the ejection search gets the time, the bound is the
+    # Lagrangian one, and the plan is at least the warm start
+    from tasking_opt.solvers.milp import solver as milp_solver
+
+    inst, _ = random_instance(300, horizon=8 * 3600.0, seed=3)
+    ref = solve(inst, solver="milp", method="direct", threads=1,
+                gap=0.0, time_limit=60)
+    assert ref.status is SolutionStatus.OPTIMAL
+    assert "highs_skipped" not in ref.details
+    warm = milp_solver.heuristic_plan(inst, "expected", kicks=0)
+    monkeypatch.setattr(milp_solver, "ROOT_S_PER_NONZERO", 1e6)
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                time_limit=3, initial_plan=warm)
+    assert res.details["highs_skipped"] is True
+    assert res.details["bound_source"] == "lagrangian"
+    assert is_feasible(res.plan, inst)
+    w = collect_weight(inst, "expected")
+    assert res.objective >= w[warm.collects].sum() - 1e-9
+    assert ref.objective - 1e-9 <= res.bound
+    assert res.objective <= ref.objective + 1e-9
 
 
 @pytest.mark.parametrize("rows_per_column, expected", [(3, "on"), (60, "off")])

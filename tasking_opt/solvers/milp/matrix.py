@@ -48,8 +48,12 @@ FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
 #: HiGHS checks its ``time_limit`` between phases only: one root cut round
 #: on the engine-made 600-target day (5000 m) ran 22 s past a 60-s limit.
 #: Its interrupt callbacks fire inside the simplex, IPM and MIP loops, so a
-#: wall-clock guard this many seconds after the limit stops it there.
-CLOCK_GUARD_S = 0.5
+#: wall-clock guard stops it there.
+#: Seconds HiGHS takes to return after an interrupt (freeing a 14 M-nonzero
+#: model): both its limit and the guard fire this much before the deadline
+#: (at most 5 % of the limit). Measured on the engine-made 1200-target day,
+#: 60 s: with the guard 0.5 s *after* the deadline the solve ended at 61.1 s.
+EXIT_S = 1.0
 
 
 @dataclass
@@ -260,9 +264,10 @@ def solve_highs(
         sol.value_valid = True
         h.setSolution(sol)
     if math.isfinite(time_limit):
-        left = max(deadline - time.monotonic(), 0.01)
+        stop = deadline - min(EXIT_S, 0.05 * time_limit)
+        left = max(stop - time.monotonic(), 0.01)
         h.setOptionValue("time_limit", left)
-        _guard_clock(h, time.monotonic() + left + CLOCK_GUARD_S)
+        _guard_clock(h, time.monotonic() + left)
     h.run()
     ms = h.getModelStatus()
     info = h.getInfo()

@@ -32,6 +32,7 @@ from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
 from .lagrangian import Multipliers, lagrangian_bound
 from .matrix import (
+    EXIT_S,
     PRESOLVE_MAX_NONZEROS,
     PRESOLVE_MAX_NONZEROS_PER_COLUMN,
     HighsOutcome,
@@ -74,6 +75,14 @@ LAGRANGIAN_MAX_S = 30.0
 # (lagrangian-fixing: 0.47 % gap at 120 s) and reached 0.23 % on the
 # 1200-target day (64,712 collects; fixing: 4.0 %)
 AUTO_DIRECT_MAX = 80_000
+# One thread of HiGHS needs about this long per nonzero to finish its root
+# (LP, then cut separation, which calls no interrupt callback): measured on
+# the engine-made 1200-target day at 5000 m (clique model, 14.4 M
+# nonzeros), root LP 20 s and cuts to 32 s; at 1000 m still at the root
+# (no node) after 37.7 s. With less time left after the build, HiGHS
+# cannot improve the warm start and overruns the limit (61-68 s for 60 s),
+# so the time goes to more kicks of the ejection search.
+ROOT_S_PER_NONZERO = 4e-6
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -168,6 +177,30 @@ def _lagrangian(
         lam0=target_best(tgt, w, instance.num_targets), theta=1.0,
         patience=10,
     )
+
+
+def _kicks_instead(
+    instance: Instance, w: NDArray[np.float64], init: Plan,
+    o: dict[str, Any], params: SolveParams, left: float, lag: Multipliers,
+) -> HighsOutcome:
+    """Spend ``left`` s on ejection kicks where HiGHS cannot end its root.
+
+    The kicks follow one seeded sequence; the clock decides only how many
+    run. The bound is the Lagrangian one. ``values`` holds the plan's
+    collects (not a column vector).
+    """
+    from ..local_search import iterated_ejection
+
+    plan = iterated_ejection(
+        instance, init, w, kicks=2**31, seed=params.seed + 1,
+        time_limit=max(left - EXIT_S, 0.0))
+    val = float(w[plan.collects].sum())
+    return HighsOutcome(
+        Termination.TIME_LIMIT, SolutionStatus.FEASIBLE,
+        np.asarray(plan.collects), val, lag.bound, left,
+        {"bound_source": "lagrangian", "highs_skipped": True,
+         "lagrangian_bound": round(lag.bound, 6),
+         "lagrangian_iterations": lag.iterations})
 
 
 @register
@@ -350,6 +383,11 @@ class MilpSolver:
         left = timer.remaining
         if left <= 0:
             left = 0.01
+        if init is not None and (
+                left < ROOT_S_PER_NONZERO * b.model.matrix().nnz):
+            out = _kicks_instead(instance, w, init, o, params, left, lag)
+            out.details["build_s"] = round(build_s, 3)
+            return Plan(out.values), out
         out = run_frontend(frontend, b.model, params, left, warm)
         out.details["build_s"] = round(build_s, 3)
         out.details["lagrangian_bound"] = round(lag.bound, 6)
