@@ -27,7 +27,7 @@ from ..instance import Instance
 from ..plan import Plan
 from .base import target_best
 
-__all__ = ["eject_and_insert", "iterated_ejection"]
+__all__ = ["eject_and_insert", "fill_gaps", "iterated_ejection"]
 
 #: alternatives of a target that fits nowhere tried with their own ejection
 _DEEP_TRIES = 8
@@ -344,3 +344,61 @@ def iterated_ejection(
         if v > value + 1e-9:
             best, value = cand, v
     return Plan(best)
+
+
+def fill_gaps(
+    instance: Instance, plan: NDArray[np.int64], weights: NDArray[np.float64]
+) -> NDArray[np.int64]:
+    """Insert collects of untaken targets between consecutive plan collects.
+
+    One left-to-right pass: in each gap (before the first collect, between
+    two, after the last) take the best-weighted collect that may follow the
+    previous one and precede the next, then look again after it.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    plan
+        Feasible plan (no repeated target), in time order.
+    weights
+        ``(n,)`` collect weights; only positive ones are inserted.
+
+    Returns
+    -------
+    numpy.ndarray
+        The plan with insertions, still feasible.
+    """
+    c = instance.collects
+    taken = np.zeros(instance.num_targets, dtype=bool)
+    taken[c.target[plan]] = True
+    order = np.argsort(c.start, kind="stable")
+    s_sorted = c.start[order]
+    out: list[int] = []
+    seq = [int(x) for x in plan] + [-1]  # -1: end of horizon
+    prev = -1
+    for nxt in seq:
+        while True:
+            lo_t = -np.inf if prev < 0 else c.end[prev]
+            hi_t = np.inf if nxt < 0 else c.start[nxt]
+            lo = int(np.searchsorted(s_sorted, lo_t, side="left"))
+            hi = int(np.searchsorted(s_sorted, hi_t, side="left"))
+            if hi <= lo:
+                break
+            cand = order[lo:hi]
+            cand = cand[(~taken[c.target[cand]]) & (weights[cand] > 0)
+                        & (c.end[cand] <= hi_t)]
+            if prev >= 0 and cand.size:
+                cand = cand[instance.may_follow(prev, cand)]
+            if nxt >= 0 and cand.size:
+                cand = cand[instance.may_follow(cand, nxt)]
+            if cand.size == 0:
+                break
+            best = int(cand[np.lexsort((c.start[cand], -weights[cand]))[0]])
+            out.append(best)
+            taken[c.target[best]] = True
+            prev = best
+        if nxt >= 0:
+            out.append(nxt)
+            prev = nxt
+    return np.asarray(out, dtype=np.int64)

@@ -99,6 +99,32 @@ def test_subgradient_bound_is_valid(tiny):
     assert len(set(tgt[m.plan].tolist())) == m.plan.size
 
 
+def test_subgradient_fills_the_gaps_of_its_repaired_paths():
+    # given the instance, the first repaired path is completed by
+    # fill_gaps: the same plan as filling by hand, worth more than the
+    # repair alone on a busy day, and feasible
+    from tasking_opt.evaluate import is_feasible
+    from tasking_opt.plan import Plan
+    from tasking_opt.solvers.chains import repair
+    from tasking_opt.solvers.local_search import fill_gaps
+
+    inst, _ = random_instance(200, horizon=4 * 3600.0, seed=1)
+    w = collect_weights(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    pv = PathValues(inst)
+    lam = np.zeros(inst.num_targets)
+    bare = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=1,
+                       lam0=lam)
+    filled = subgradient(pv, w, tgt, inst.num_targets, 0.0, iterations=1,
+                         lam0=lam, instance=inst)
+    _, path = pv.best_path(w)
+    rep = repair(path, tgt, w)
+    assert np.array_equal(bare.plan, rep)
+    assert np.array_equal(filled.plan, fill_gaps(inst, rep, w))
+    assert filled.plan_value > bare.plan_value + 1e-9
+    assert is_feasible(Plan(filled.plan), inst)
+
+
 @pytest.mark.parametrize("objective", ["nominal", "expected", "scenario"])
 @pytest.mark.parametrize("formulation", ["pairwise", "flow", "clique"])
 def test_fixing_reaches_the_brute_force_optimum(tiny, objective, formulation):

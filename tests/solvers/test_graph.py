@@ -149,12 +149,13 @@ def test_one_collect_per_target_is_solved_exactly(seed: int,
 
 @pytest.mark.parametrize("seed", range(5))
 @pytest.mark.parametrize("weights", ["nominal", "expected"])
+@pytest.mark.parametrize("relaxation", ["no-return", "plain"])
 def test_lagrangian_bound_and_plan_bracket_the_optimum(
-        seed: int, weights: str) -> None:
+        seed: int, weights: str, relaxation: str) -> None:
     inst = repeat_instance(seed)
     opt = brute_force(inst, collect_weights(inst, weights))
     res = solve(inst, "graph", method="lagrangian", weights=weights,
-                warm="none", iterations=40)
+                warm="none", iterations=40, relaxation=relaxation)
     assert is_feasible(res.plan, inst)
     assert res.bound >= opt - 1e-9
     assert res.objective <= opt + 1e-9
@@ -203,11 +204,33 @@ def test_networkx_backend_matches_the_dp() -> None:
     # equal longest paths may differ on ties, and so may the multipliers
     # after one step: compare the first bound
     inst, _ = random_instance(40, horizon=3600.0, seed=5)
-    a = solve(inst, "graph", iterations=1, warm="none", init="zero")
+    a = solve(inst, "graph", iterations=1, warm="none", init="zero",
+              relaxation="plain")
     b = solve(inst, "graph", iterations=1, warm="none", init="zero",
               backend="networkx")
+    assert b.details["relaxation"] == "plain"
     assert a.bound == pytest.approx(b.bound)
     assert is_feasible(b.plan, inst)
+
+
+def test_no_return_relaxation_bounds_below_the_plain_path() -> None:
+    # with lam = 0 the bound is the longest path itself: the no-return
+    # chain is a restriction of the plain one, strictly shorter on a busy
+    # day (it may not take X, Y, X in one window), and after the
+    # subgradient it still bounds the MILP optimum from above
+    inst, _ = random_instance(150, horizon=4 * 3600.0, seed=2)
+    kw = {"iterations": 1, "warm": "none", "init": "zero"}
+    plain = solve(inst, "graph", relaxation="plain", **kw)
+    tight = solve(inst, "graph", **kw)
+    assert tight.details["relaxation"] == "no-return"
+    assert tight.bound < plain.bound - 1e-6
+    opt = solve(inst, "milp", gap=0.0, threads=1)
+    assert opt.status is SolutionStatus.OPTIMAL
+    # from lam = 0 (from the trivial bound both stay there on this day)
+    full = solve(inst, "graph", init="zero")
+    assert opt.objective - 1e-9 <= full.bound < solve(
+        inst, "graph", relaxation="plain", init="zero").bound
+    assert is_feasible(full.plan, inst)
 
 
 def test_plain_longest_path_repeats_targets_on_repeat_instances() -> None:
@@ -229,6 +252,9 @@ def test_plain_longest_path_repeats_targets_on_repeat_instances() -> None:
         ({"iterations": 0}, "iterations"),
         ({"step": 3.0}, "step"),
         ({"backend": "igraph"}, "backend"),
+        ({"relaxation": "ng-route"}, "relaxation"),
+        ({"backend": "networkx", "relaxation": "no-return"},
+         "relaxation 'no-return' needs backend 'dp'"),
     ],
 )
 def test_bad_options_are_refused(opts: dict, msg: str) -> None:

@@ -25,6 +25,7 @@ from typing import ClassVar
 import networkx as nx
 import numpy as np
 
+from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
 from ..base import (
@@ -40,7 +41,7 @@ from ..base import (
     target_best,
 )
 from .dag import ReducedDag, reduced_dag, to_networkx
-from .lagrangian import fill_gaps, lagrangian, repair
+from .lagrangian import RELAXATIONS, fill_gaps, lagrangian, repair
 from .longest import (
     DagArrays,
     available_memory,
@@ -69,12 +70,10 @@ def _positive(v: float) -> bool:
     return v > 0
 
 
-def _check_memory(instance: Instance) -> None:
+def _check_memory(instance: Instance, relaxation: str) -> None:
     """Refuse, with a clear message, a day whose DP work arrays would not
     fit in memory, instead of being killed by the system part way."""
-    from ...exceptions import SolverError
-
-    need = DagArrays.memory_estimate(instance.transitions)
+    need = DagArrays.memory_estimate(instance.transitions, relaxation)
     avail = available_memory()
     if avail is not None and need > avail:
         raise SolverError(
@@ -99,7 +98,7 @@ class GraphSolver:
                           choices=("nominal", "expected")),
         "method": Option(str, "lagrangian", "paper | lagrangian",
                          choices=("paper", "lagrangian")),
-        "iterations": Option(int, 30, "Lagrangian: max subgradient "
+        "iterations": Option(int, 200, "Lagrangian: max subgradient "
                              "iterations", check=lambda v: v >= 1,
                              check_msg="must be >= 1"),
         "step": Option(float, 1.0, "Lagrangian: initial Polyak factor "
@@ -117,6 +116,11 @@ class GraphSolver:
                            check=lambda v: v >= 1, check_msg="must be >= 1"),
         "backend": Option(str, "dp", "longest path: dp (own compiled DP) "
                           "| networkx", choices=("dp", "networkx")),
+        "relaxation": Option(
+            str, "auto", "Lagrangian path: no-return (target-aware, no "
+            "return into the window just left; dp only) | plain (any "
+            "chain, the paper's DAG) | auto (no-return with dp, plain with "
+            "networkx)", choices=("auto", *RELAXATIONS)),
         "max_memory": Option(float, 2.0e9, "paper: bytes allowed for the "
                              "visited-target sets", check=_positive,
                              check_msg="must be > 0"),
@@ -138,7 +142,16 @@ class GraphSolver:
             _, path = paper_longest_path(instance, w, o["max_memory"])
             plan = np.asarray(path, dtype=np.int64)
         else:
-            _check_memory(instance)
+            relaxation = o["relaxation"]
+            if relaxation == "auto":
+                relaxation = ("plain" if o["backend"] == "networkx"
+                              else "no-return")
+            if relaxation == "no-return" and o["backend"] == "networkx":
+                raise SolverError(
+                    "graph: relaxation 'no-return' needs backend 'dp' "
+                    "(networkx runs the plain longest path)")
+            details["relaxation"] = relaxation
+            _check_memory(instance, relaxation)
             init = _warm_plan(instance, w, o, params, details)
             lam0 = None
             if o["init"] == "max":
@@ -156,6 +169,7 @@ class GraphSolver:
                 instance, w, iterations=o["iterations"], step=o["step"],
                 patience=o["patience"], gap=params.gap, timer=timer,
                 path_solver=path_solver, initial=init, multipliers=lam0,
+                relaxation=relaxation,
             )
             bound = ub
             termination = {

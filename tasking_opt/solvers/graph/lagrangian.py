@@ -7,10 +7,20 @@ multipliers ``lambda_t >= 0`` gives
     L(lambda) = max over paths of sum_c (w_c - lambda_{t(c)}) x_c
                 + sum_t lambda_t  >=  optimum,
 
-one plain longest path per evaluation. A collect whose modified weight is
-negative is never worth taking: skipping a collect keeps a path feasible
-(the relation is transitive), so the weights are clipped at 0 without
-changing ``L`` and the longest path stays valid for networkx too.
+one longest path per evaluation. Two relaxations of the path:
+
+* ``"plain"`` -- any chain of collects (the paper's DAG). A collect whose
+  modified weight is negative is never worth taking: skipping a collect
+  keeps a chain feasible (the relation is transitive), so the weights are
+  clipped at 0 without changing ``L``, and the path stays a networkx
+  longest path;
+* ``"no-return"`` (default) -- the target-aware chain of
+  :func:`~tasking_opt.solvers.chains.longest_chain_no_return`: no entry
+  into a window of the collect's own target, and no return into the
+  window just left (X, Y, X in one pass). No feasible plan does either,
+  so ``L`` is still an upper bound, and a much lower one (synthetic
+  5,000-target day: 3786.6 against 4975.6 for the plain path). Weights
+  are not clipped there (dropping a negative collect can make a return).
 
 The multipliers follow the subgradient ``g_t = 1 - (times t is on the
 path)`` with Polyak's step ``theta (L - LB) / ||g||^2`` (``theta`` halved
@@ -39,12 +49,39 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 from ..base import Timer
-from ..chains import repair
+from ..chains import ChainStructure, longest_chain_no_return, repair
+from ..local_search import fill_gaps
 from .longest import DagArrays, longest_path
 
 PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]
 
-__all__ = ["LagrangianTrace", "fill_gaps", "lagrangian", "repair"]
+__all__ = [
+    "RELAXATIONS", "LagrangianTrace", "fill_gaps", "lagrangian",
+    "no_return_paths", "repair",
+]
+
+RELAXATIONS = ("no-return", "plain")
+# stop once this many times ``patience`` iterations in a row gave no
+# better bound (theta has then been halved that often: converged)
+STALL_STOP = 5
+
+
+def no_return_paths(instance: Instance) -> PathSolver:
+    """Longest target-aware no-return chains for any collect weights.
+
+    The structure (entries into a window of the collect's own target
+    dropped) is built once, by one compiled filter: 2.0 s and 1.6 GB on the
+    engine's 16,868-target day (403 M entries).
+    """
+    c = instance.collects
+    cs = ChainStructure.from_transitions(instance.transitions, c.start,
+                                         c.target)
+
+    def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
+        val, path = longest_chain_no_return(cs, x)
+        return val, path.tolist()
+
+    return path_solver
 
 
 @dataclass
@@ -55,64 +92,6 @@ class LagrangianTrace:
     lower: list[float] = field(default_factory=list)
     upper: list[float] = field(default_factory=list)
     stopped: str = "iterations"
-
-
-def fill_gaps(
-    instance: Instance, plan: NDArray[np.int64], weights: NDArray[np.float64]
-) -> NDArray[np.int64]:
-    """Insert collects of untaken targets between consecutive plan collects.
-
-    One left-to-right pass: in each gap (before the first collect, between
-    two, after the last) take the best-weighted collect that may follow the
-    previous one and precede the next, then look again after it.
-
-    Parameters
-    ----------
-    instance
-        The instance.
-    plan
-        Feasible plan (no repeated target), in time order.
-    weights
-        ``(n,)`` collect weights; only positive ones are inserted.
-
-    Returns
-    -------
-    numpy.ndarray
-        The plan with insertions, still feasible.
-    """
-    c = instance.collects
-    taken = np.zeros(instance.num_targets, dtype=bool)
-    taken[c.target[plan]] = True
-    order = np.argsort(c.start, kind="stable")
-    s_sorted = c.start[order]
-    out: list[int] = []
-    seq = [int(x) for x in plan] + [-1]  # -1: end of horizon
-    prev = -1
-    for nxt in seq:
-        while True:
-            lo_t = -np.inf if prev < 0 else c.end[prev]
-            hi_t = np.inf if nxt < 0 else c.start[nxt]
-            lo = int(np.searchsorted(s_sorted, lo_t, side="left"))
-            hi = int(np.searchsorted(s_sorted, hi_t, side="left"))
-            if hi <= lo:
-                break
-            cand = order[lo:hi]
-            cand = cand[(~taken[c.target[cand]]) & (weights[cand] > 0)
-                        & (c.end[cand] <= hi_t)]
-            if prev >= 0 and cand.size:
-                cand = cand[instance.may_follow(prev, cand)]
-            if nxt >= 0 and cand.size:
-                cand = cand[instance.may_follow(cand, nxt)]
-            if cand.size == 0:
-                break
-            best = int(cand[np.lexsort((c.start[cand], -weights[cand]))[0]])
-            out.append(best)
-            taken[c.target[best]] = True
-            prev = best
-        if nxt >= 0:
-            out.append(nxt)
-            prev = nxt
-    return np.asarray(out, dtype=np.int64)
 
 
 def lagrangian(
@@ -127,6 +106,7 @@ def lagrangian(
     path_solver: PathSolver | None = None,
     initial: NDArray[np.int64] | None = None,
     multipliers: NDArray[np.float64] | None = None,
+    relaxation: str = "no-return",
 ) -> tuple[NDArray[np.int64], float, float, LagrangianTrace]:
     """Subgradient optimisation of the Lagrangian dual with plan repair.
 
@@ -148,12 +128,18 @@ def lagrangian(
     timer
         Stop when it expires.
     path_solver
-        Longest path ``weights -> (value, path)``; default the own DP
-        (:func:`~.longest.longest_path`).
+        Longest plain path ``weights -> (value, path)`` (weights clipped at
+        0); default the own DP (:func:`~.longest.longest_path`). Given, it
+        is the relaxation.
     initial
         A feasible plan to start the lower bound from.
     multipliers
         ``(num_targets,)`` starting multipliers (default 0).
+    relaxation
+        ``"no-return"`` or ``"plain"`` (see the module text), when no
+        ``path_solver`` is given. The loop also ends after
+        :data:`STALL_STOP` x ``patience`` iterations without a better
+        bound.
 
     Returns
     -------
@@ -164,11 +150,17 @@ def lagrangian(
     tgt = c.target.astype(np.int64)
     nt = instance.num_targets
     w0 = np.asarray(weights, dtype=float)
-    if path_solver is None:
+    if relaxation not in RELAXATIONS:
+        raise ValueError(f"relaxation must be one of {RELAXATIONS}, "
+                         f"got {relaxation!r}")
+    clip = path_solver is not None or relaxation == "plain"
+    if path_solver is None and relaxation == "plain":
         arrays = DagArrays(instance.transitions, c.start)
 
         def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
             return longest_path(arrays, x)
+    elif path_solver is None:
+        path_solver = no_return_paths(instance)
     timer = timer or Timer()
     lam = (np.zeros(nt) if multipliers is None
            else np.array(multipliers, dtype=float))
@@ -179,20 +171,23 @@ def lagrangian(
     lb = float(w0[best_plan].sum()) if best_plan.size else 0.0
     ub = math.inf
     theta = step
-    stall = 0
+    stall = since_gain = 0
     trace = LagrangianTrace()
     for it in range(iterations):
         if timer.expired():
             trace.stopped = "time_limit"
             break
-        wl = np.maximum(w0 - lam[tgt], 0.0)
+        wl = w0 - lam[tgt]
+        if clip:
+            wl = np.maximum(wl, 0.0)
         val, path = path_solver(wl)
         bound = val + float(lam.sum())
         trace.iterations = it + 1
         if bound < ub - 1e-12:
-            ub, stall = bound, 0
+            ub, stall, since_gain = bound, 0, 0
         else:
             stall += 1
+            since_gain += 1
             if stall >= patience:
                 theta, stall = theta / 2, 0
         plan = repair(path, tgt, w0)
@@ -208,6 +203,9 @@ def lagrangian(
         trace.upper.append(ub)
         if ub <= 0 or (ub - lb) <= gap * abs(ub):
             trace.stopped = "gap"
+            break
+        if since_gain >= STALL_STOP * patience:
+            trace.stopped = "converged"
             break
         counts = np.bincount(tgt[path], minlength=nt) if path else (
             np.zeros(nt, dtype=np.int64))

@@ -52,10 +52,19 @@ class DagArrays:
     """
 
     @staticmethod
-    def memory_estimate(transitions: Transitions) -> int:
-        """Bytes one DP pass needs beyond the instance: the start order and
-        six work arrays per collect (nothing per entry)."""
-        return 64 * transitions.num_collects
+    def memory_estimate(transitions: Transitions,
+                        relaxation: str = "plain") -> int:
+        """Bytes one DP pass needs beyond the instance.
+
+        The plain path: the start order and six work arrays per collect
+        (nothing per entry). The no-return path: its own copy of the kept
+        entries (instance index dtype) and ~25 work arrays per collect.
+        """
+        n = transitions.num_collects
+        if relaxation == "plain":
+            return 64 * n
+        return 224 * n + int(np.asarray(transitions.first).itemsize
+                             * transitions.num_entries)
 
     def __init__(self, transitions: Transitions, start: NDArray) -> None:
         self.n = transitions.num_collects

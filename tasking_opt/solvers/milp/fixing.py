@@ -307,7 +307,7 @@ def solve_lagrangian_fixing(
         # more than by the last digits of L, and the exact MILP needs the
         # time (synthetic 1200 targets: pairwise ~45-55 s under load)
         time_limit=0.1 * limit, lam0=lam0,
-        theta=1.0 if lam0 is None else 0.05,
+        theta=1.0 if lam0 is None else 0.05, instance=instance,
     )
     its = mult.iterations
     if mult.plan_value > inc + 1e-9:
@@ -453,6 +453,7 @@ def solve_lagrangian_fixing(
         more = subgradient(
             pv, w, tgt, nt, inc, iterations=max(20, its // 4),
             time_limit=0.1 * timer.remaining, lam0=lam, theta=0.1,
+            instance=instance,
         )
         its += more.iterations
         if more.plan_value > inc + 1e-9:

@@ -34,9 +34,14 @@ from numpy.typing import NDArray
 from ...instance import Instance
 from ..base import Timer, target_best
 from ..chains import repair
+from ..local_search import fill_gaps
 from .paths import PathValues
 
-__all__ = ["Multipliers", "lagrangian_bound", "subgradient"]
+__all__ = ["FILL_WITHIN", "Multipliers", "lagrangian_bound", "subgradient"]
+
+# Repaired paths within this share of the best plan get their gaps filled
+# (as in the graph solver's loop): filling is a few path passes' work.
+FILL_WITHIN = 0.05
 
 
 @dataclass
@@ -62,6 +67,7 @@ def subgradient(
     lam0: NDArray[np.float64] | None = None,
     theta: float = 1.0,
     patience: int = 10,
+    instance: Instance | None = None,
 ) -> Multipliers:
     """Projected subgradient on ``L(lam)`` with Polyak steps.
 
@@ -85,6 +91,13 @@ def subgradient(
     theta, patience
         Polyak factor, halved after ``patience`` steps without a better
         bound.
+    instance
+        The instance, when ``pv`` covers all its collects: a repaired path
+        within :data:`FILL_WITHIN` of the best plan is then completed by
+        :func:`~tasking_opt.solvers.local_search.fill_gaps` (0.07 s on the
+        synthetic 5,000-target day). On the engine's 16,868-target day
+        the graph solver's filled paths reach 4596.0, where the repaired
+        ones seeded the milp at ~4200.
 
     Returns
     -------
@@ -114,6 +127,10 @@ def subgradient(
                 theta, stall = theta * 0.5, 0
         rep = repair(path, tgt, w)
         rv = float(w[rep].sum())
+        if instance is not None and rv > plan_val - FILL_WITHIN * abs(
+                plan_val):
+            rep = fill_gaps(instance, rep, w)
+            rv = float(w[rep].sum())
         if rv > plan_val:
             plan, plan_val = rep, rv
         lower = max(lower, rv)
@@ -173,6 +190,7 @@ def lagrangian_bound(
     mult = subgradient(
         pv, weight, tgt, nt, lower, iterations=iterations,
         time_limit=timer.remaining, lam0=lam, theta=theta, patience=patience,
+        instance=instance,
     )
     wmax = target_best(tgt, weight, nt)
     if float(wmax.sum()) < mult.bound:

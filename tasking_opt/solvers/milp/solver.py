@@ -368,6 +368,9 @@ class MilpSolver:
         inc = float(w[init.collects].sum()) if init is not None else 0.0
         lag = _lagrangian(instance, w, inc, min(
             LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S))
+        if lag.plan_value > inc + 1e-9:
+            # a filled Lagrangian path beats the heuristics: start there
+            init, inc = Plan(lag.plan), lag.plan_value
         if init is not None and lag.bound - inc <= VALUE_TOL * max(
                 1.0, abs(lag.bound)):
             # the warm start meets the Lagrangian bound: proven, no MILP
