@@ -414,6 +414,21 @@ def test_no_time_for_the_root_means_kicks_not_highs(monkeypatch):
     assert res.objective <= ref.objective + 1e-9
 
 
+def test_direct_starts_from_the_lagrangian_plan_without_a_warm_start(
+        monkeypatch):
+    # no heuristic warm start: the subgradient's best filled path is the
+    # start, so even where HiGHS is skipped the plan is not empty
+    from tasking_opt.solvers.milp import solver as milp_solver
+
+    inst, _ = random_instance(300, horizon=8 * 3600.0, seed=3)
+    monkeypatch.setattr(milp_solver, "ROOT_S_PER_NONZERO", 1e6)
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                time_limit=3, warm_start=False)
+    assert res.details["highs_skipped"] is True
+    assert is_feasible(res.plan, inst)
+    assert res.objective > 0.5 * res.bound
+
+
 @pytest.mark.parametrize("rows_per_column, expected", [(3, "on"), (60, "off")])
 def test_auto_presolve_off_on_dense_models(rows_per_column, expected):
     # HiGHS's presolve ignored a 2.6-s limit for 30 s on a dense engine
