@@ -267,3 +267,24 @@ def test_mcts_plans_are_feasible(small: Instance, rollout: str) -> None:
 def test_bad_options_are_refused(solver: str, opts: dict, msg: str) -> None:
     with pytest.raises(SolverError, match=msg):
         solve(chain_instance(3), solver, **opts)
+
+
+def test_compiled_relevance_filter_equals_the_numpy_rule():
+    # a target of a state's set is kept when one of its collects starts
+    # within [t0, t0 + span] (keys target * tspan + start); rows come back
+    # sorted decreasingly, padding (-1) last
+    from tasking_opt.solvers.mdp.forward import _relevant_sorted
+
+    rng = np.random.default_rng(4)
+    tkeys = np.sort(rng.uniform(0, 1000, 300))
+    rows = rng.integers(-1, 30, size=(200, 4))
+    t0 = np.maximum(rows, 0) * 30.0 + rng.uniform(0, 40, (200, 1))
+    tkeys = np.sort(np.concatenate([tkeys, t0.ravel()[:50] + 3.0]))
+    span = 5.0
+    pos = np.searchsorted(tkeys, t0, side="left")
+    hit = tkeys[np.minimum(pos, tkeys.size - 1)]
+    keep = (rows >= 0) & (pos < tkeys.size) & (hit <= t0 + span)
+    want = -np.sort(-np.where(keep, rows, -1), axis=1)
+    got = _relevant_sorted(rows, t0, tkeys, span)
+    assert keep.any() and (~keep & (rows >= 0)).any()
+    assert np.array_equal(got, want)

@@ -27,6 +27,7 @@ the levels small.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -185,11 +186,10 @@ class ForwardSearch:
         span = remaining * (self.model.horizon + self.max_duration)
         e = np.maximum(rows, 0)
         t0 = e * self.tspan + self.model.end[coll][:, None]
-        pos = np.searchsorted(self.tkeys, t0, side="left")
-        hit = self.tkeys[np.minimum(pos, self.tkeys.size - 1)]
-        relevant = (rows >= 0) & (pos < self.tkeys.size) & (hit <= t0 + span)
-        rows = np.where(relevant, rows, -1)
-        rows = -np.sort(-rows, axis=1)  # set order, padding last
+        # compiled: one binary search per entry and a small sort per row
+        # (the numpy searchsorted and sort took ~40 % of a depth-3 search
+        # on the engine-made 1200-target day)
+        rows = _relevant_sorted(rows, t0, self.tkeys, span)
         key = coll.copy()
         for j in range(rows.shape[1]):
             key = key * self.nt1 + (rows[:, j] + 1)
@@ -366,3 +366,35 @@ def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:
         starts = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
         u[st[starts]] = np.maximum.reduceat(q, starts)
     return u
+
+
+@numba.njit(cache=True, nogil=True)
+def _relevant_sorted(rows, t0, tkeys, span):  # pragma: no cover
+    """``rows`` with the targets no collect of which starts within
+    ``[t0, t0 + span]`` (keys ``target * tspan + start`` in ``tkeys``)
+    set to -1, each row sorted decreasingly (set order, padding last)."""
+    n, k = rows.shape
+    out = np.empty_like(rows)
+    size = tkeys.shape[0]
+    for i in range(n):
+        for j in range(k):
+            r = rows[i, j]
+            v = -1
+            if r >= 0:
+                x = t0[i, j]
+                lo, hi = 0, size
+                while lo < hi:  # first key >= x
+                    mid = (lo + hi) >> 1
+                    if tkeys[mid] < x:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                if lo < size and tkeys[lo] <= x + span:
+                    v = r
+            # insertion into the row, decreasing
+            q = j
+            while q > 0 and out[i, q - 1] < v:
+                out[i, q] = out[i, q - 1]
+                q -= 1
+            out[i, q] = v
+    return out
