@@ -7,9 +7,11 @@ Registered as ``graph``. Two ways to keep each target at most once:
   path does not hold the collect's target (:mod:`.paper`). A heuristic, no
   bound.
 * ``method="lagrangian"`` -- a multiplier per target on "at most once",
-  subgradient steps, each iteration one longest path over the reduced DAG
-  (:mod:`.dag`, :mod:`.longest`), repaired into a plan (:mod:`.lagrangian`).
-  Returns the best plan and a proven upper bound.
+  subgradient steps, each iteration one longest path, repaired and
+  gap-filled into a plan (:mod:`.lagrangian`). Returns the best plan and a
+  proven upper bound. The path is the target-aware no-return chain
+  (``relaxation="no-return"``, the default with the own DP) or any chain
+  of the reduced DAG (``"plain"``, :mod:`.dag`, :mod:`.longest`).
 
 Edge weights are the reward (``weights="nominal"``) or reward x p
 (``"expected"``); the objective reported is the matching one.
