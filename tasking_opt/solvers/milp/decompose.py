@@ -70,8 +70,14 @@ MIN_BLOCK_S = 1.0
 MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
 # target LNS: windows of a target's best collects tried per target
 BEST_WINDOWS = 3
-# Share of the time limit for the global bound (Lagrangian or flow LP).
+# Share of the time limit for the flow LP bound (bound="lp", run last).
 F_BOUND = 0.25
+# Most the Lagrangian stage (run first) may take; it stops by itself once
+# the dual has converged (the synthetic 5,000-target day: 19 s). On the
+# engine's 16,868-target day its filled paths *are* the plan (the rolling
+# horizon and LNS added nothing in either run, 600 s): 4594.5 / 4749.7
+# (3.27 %) with half the limit, 4571.6 / 4754.5 (3.85 %) with a quarter.
+F_LAGRANGIAN = 0.5
 
 
 @dataclass
@@ -477,7 +483,7 @@ def solve_decomposed(
         # against 3768.5 from the rolling horizon over the warm start)
         lag = lagrangian_bound(
             instance, day.w, lower=float(day.w[base].sum()),
-            iterations=10_000, time_limit=F_BOUND * limit,
+            iterations=10_000, time_limit=F_LAGRANGIAN * limit,
         )
         bound = lag.bound
         details.update(bound_iterations=lag.iterations,
