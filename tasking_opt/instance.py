@@ -503,6 +503,14 @@ class Instance:
         return out
 
     @cached_property
+    def by_start(self) -> NDArray[np.intp]:
+        """Collect indices by increasing start, ties by index (made once:
+        the plan repairs ask for it on every subgradient step)."""
+        out = np.argsort(self.collects.start, kind="stable")
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def collect_reward(self) -> NDArray[np.float64]:
         """Reward of each collect's target."""
         out = self.targets.reward[self.collects.target]

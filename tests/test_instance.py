@@ -82,3 +82,15 @@ def test_entry_checks_do_not_depend_on_the_batch(monkeypatch, random8, chunk):
     with pytest.raises(InvalidInstanceError,
                        match=r"windows must increase within a row"):
         inst.replace(transitions=dataclasses.replace(tr, window=win))
+
+
+def test_by_start_is_the_stable_start_order_and_read_only():
+    from tasking_opt.synthetic import random_instance
+
+    inst, _ = random_instance(30, horizon=3600.0, seed=1)
+    order = inst.by_start
+    assert np.array_equal(order,
+                          np.argsort(inst.collects.start, kind="stable"))
+    assert inst.by_start is order  # made once
+    with pytest.raises(ValueError):
+        order[0] = 0

@@ -53,7 +53,7 @@ class _Chain:
         self.w = np.asarray(weights, dtype=np.float64)
         T = instance.num_targets
         self.wmax = target_best(self.target, self.w, T)
-        self.by_start = np.argsort(self.start, kind="stable")
+        self.by_start = instance.by_start
         self.start_sorted = self.start[self.by_start]
         self.by_target = np.argsort(self.target, kind="stable")
         self.ptr = np.concatenate(
@@ -372,7 +372,7 @@ def fill_gaps(
     c = instance.collects
     taken = np.zeros(instance.num_targets, dtype=bool)
     taken[c.target[plan]] = True
-    order = np.argsort(c.start, kind="stable")
+    order = instance.by_start
     s_sorted = c.start[order]
     out: list[int] = []
     seq = [int(x) for x in plan] + [-1]  # -1: end of horizon

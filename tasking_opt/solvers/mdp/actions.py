@@ -94,7 +94,7 @@ class ActionModel:
         self.n = instance.num_collects
         self.wstart = instance.windows.start
         self.wptr = instance.transitions.window_ptr
-        self.by_start = np.argsort(c.start, kind="stable")
+        self.by_start = instance.by_start
         self.start_sorted = c.start[self.by_start]
         self._cache = IndexCache(c.start)
 

@@ -108,7 +108,7 @@ class _Day:
         self.wmax = target_best(instance.collects.target, self.w,
                                 instance.num_targets)
         self.start = instance.collects.start
-        self.order = np.argsort(self.start, kind="stable")
+        self.order = instance.by_start
         self.s_sorted = self.start[self.order]
         self.subsolves = 0
         self.lp_duals: dict[int, float] = {}
