@@ -203,3 +203,16 @@ def test_harvest_on_the_whole_day_when_too_many_survive():
     assert "harvest_s" in res.details
     assert res.status is SolutionStatus.OPTIMAL
     assert res.objective == pytest.approx(full.objective, abs=1e-6)
+
+
+def test_subgradient_refuses_gap_filling_on_a_subset():
+    # fill_gaps works on whole-day collect indices: a subset's local
+    # indices would be filled as if they were global
+    inst, _ = random_instance(40, horizon=3600.0, seed=0)
+    w = collect_weights(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    idx = np.arange(0, inst.num_collects, 2, dtype=np.int64)
+    pv = PathValues(inst, idx)
+    with pytest.raises(ValueError, match="whole-day"):
+        subgradient(pv, w[idx], tgt[idx], inst.num_targets, 0.0,
+                    iterations=1, instance=inst)

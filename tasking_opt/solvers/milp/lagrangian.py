@@ -104,6 +104,10 @@ def subgradient(
     Multipliers
         The multipliers with the smallest ``L`` seen.
     """
+    if instance is not None and pv.m != instance.num_collects:
+        raise ValueError(
+            f"subgradient: gap filling needs whole-day path values "
+            f"({instance.num_collects} collects), got {pv.m}")
     timer = Timer(time_limit)
     wmax = target_best(tgt, w, num_targets)
     lam = wmax.copy() if lam0 is None else np.asarray(lam0, float).copy()

@@ -181,13 +181,13 @@ def _lagrangian(
 
 def _kicks_instead(
     instance: Instance, w: NDArray[np.float64], init: Plan,
-    o: dict[str, Any], params: SolveParams, left: float, lag: Multipliers,
-) -> HighsOutcome:
+    params: SolveParams, left: float, lag: Multipliers,
+) -> tuple[Plan, HighsOutcome]:
     """Spend ``left`` s on ejection kicks where HiGHS cannot end its root.
 
     The kicks follow one seeded sequence; the clock decides only how many
-    run. The bound is the Lagrangian one. ``values`` holds the plan's
-    collects (not a column vector).
+    run. The bound is the Lagrangian one; the outcome holds no column
+    vector (no model was solved).
     """
     from ..local_search import iterated_ejection
 
@@ -195,9 +195,9 @@ def _kicks_instead(
         instance, init, w, kicks=2**31, seed=params.seed + 1,
         time_limit=max(left - EXIT_S, 0.0))
     val = float(w[plan.collects].sum())
-    return HighsOutcome(
-        Termination.TIME_LIMIT, SolutionStatus.FEASIBLE,
-        np.asarray(plan.collects), val, lag.bound, left,
+    return plan, HighsOutcome(
+        Termination.TIME_LIMIT, SolutionStatus.FEASIBLE, None, val,
+        lag.bound, left,
         {"bound_source": "lagrangian", "highs_skipped": True,
          "lagrangian_bound": round(lag.bound, 6),
          "lagrangian_iterations": lag.iterations})
@@ -381,16 +381,17 @@ class MilpSolver:
                                      "lagrangian_iterations": lag.iterations})
             return init, out
         b = build(instance, o["formulation"], o["objective"])
-        warm = b.warm_start(init) if init is not None else None
         build_s = timer.elapsed
         left = timer.remaining
         if left <= 0:
             left = 0.01
         if init is not None and (
                 left < ROOT_S_PER_NONZERO * b.model.matrix().nnz):
-            out = _kicks_instead(instance, w, init, o, params, left, lag)
+            plan, out = _kicks_instead(instance, w, init, params, left, lag)
             out.details["build_s"] = round(build_s, 3)
-            return Plan(out.values), out
+            return plan, out
+        warm = b.warm_start(init) if init is not None else None
+        left = max(timer.remaining, 0.01)  # the warm start took time too
         out = run_frontend(frontend, b.model, params, left, warm)
         out.details["build_s"] = round(build_s, 3)
         out.details["lagrangian_bound"] = round(lag.bound, 6)
