@@ -159,6 +159,7 @@ def lagrangian_bound(
     lam0: NDArray[np.float64] | None = None,
     theta: float = 0.25,
     patience: int = 5,
+    fill: bool = True,
 ) -> Multipliers:
     """Subgradient minimisation of ``L(lam)`` over a whole day.
 
@@ -179,6 +180,10 @@ def lagrangian_bound(
     theta, patience
         Initial Polyak factor, halved after ``patience`` steps without a
         better bound.
+    fill
+        Complete near-best repaired paths with ``fill_gaps`` (see
+        :func:`subgradient`); off where the budget is a few seconds and
+        the steps are the bound.
 
     Returns
     -------
@@ -194,7 +199,7 @@ def lagrangian_bound(
     mult = subgradient(
         pv, weight, tgt, nt, lower, iterations=iterations,
         time_limit=timer.remaining, lam0=lam, theta=theta, patience=patience,
-        instance=instance,
+        instance=instance if fill else None,
     )
     wmax = target_best(tgt, weight, nt)
     if float(wmax.sum()) < mult.bound:

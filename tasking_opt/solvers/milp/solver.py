@@ -176,6 +176,10 @@ def _lagrangian(
         time_limit=time_limit,
         lam0=target_best(tgt, w, instance.num_targets), theta=1.0,
         patience=10,
+        # no gap filling: in the few seconds direct gives the dual, the
+        # fills cost steps (engine 1200-target day at 5000 m, 60 s: bound
+        # 1033.1 with them, 1021.0 without)
+        fill=False,
     )
 
 
