@@ -33,6 +33,7 @@ from .build import FORMULATIONS, build
 from .lagrangian import Multipliers, lagrangian_bound
 from .matrix import (
     EXIT_S,
+    FEASIBILITY_JUMP_S_PER_NONZERO,
     PRESOLVE_MAX_NONZEROS,
     PRESOLVE_MAX_NONZEROS_PER_COLUMN,
     HighsOutcome,
@@ -248,6 +249,10 @@ class MilpSolver:
             f"{DIRECT_MAX_COLLECTS}, else lns)", choices=METHODS),
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
+        "components": Option(
+            bool, True, "direct, highs front end: one MILP per component "
+            "of the conflict graph between targets (exact: no collect of "
+            "one conflicts with a collect of another)"),
         "warm_start": Option(
             bool, True, "start from the best of greedy, the paper's "
             "graph plan and the repaired longest chain, polished by "
@@ -384,6 +389,11 @@ class MilpSolver:
                                      "lagrangian_bound": round(lag.bound, 6),
                                      "lagrangian_iterations": lag.iterations})
             return init, out
+        if frontend == "highs" and o["components"]:
+            split = self._by_components(instance, params, o, init, timer, w,
+                                        lag)
+            if split is not None:
+                return split
         b = build(instance, o["formulation"], o["objective"])
         build_s = timer.elapsed
         left = timer.remaining
@@ -424,6 +434,39 @@ class MilpSolver:
         if out.termination == Termination.INFEASIBLE:
             raise SolverError("MILP reported infeasible (model bug)")
         return plan, out
+
+    def _by_components(
+        self, instance: Instance, params: SolveParams, o: dict[str, Any],
+        init: Plan | None, timer: Timer, w: NDArray[np.float64],
+        lag: Multipliers,
+    ) -> tuple[Plan, HighsOutcome] | None:
+        """One MILP per conflict component (:mod:`.components`), or None
+        when the day is one component."""
+        from .components import solve_components, target_components
+
+        n, label, pairs = target_components(instance)
+        if n <= 1:
+            return None
+        co = solve_components(
+            instance, label, n, pairs, w, o["formulation"], o["objective"],
+            init, params, timer,
+            ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO)
+        plan, bound, details = co.plan, co.bound, co.details
+        if (co.termination == Termination.TIME_LIMIT and init is not None
+                and timer.remaining > 2 * EXIT_S):
+            # components too big for their root and feasibility jump in
+            # the time left kept their warm-start parts: the rest of the
+            # time goes to kicks (whole day)
+            plan, _ = _kicks_instead(instance, w, plan, params,
+                                     timer.remaining, lag)
+        if lag.bound < bound and co.termination != Termination.OPTIMAL:
+            bound = lag.bound
+            details["bound_source"] = "lagrangian"
+        details["lagrangian_bound"] = round(lag.bound, 6)
+        details["lagrangian_iterations"] = lag.iterations
+        value = float(w[plan.collects].sum())
+        return plan, HighsOutcome(co.termination, co.status, None, value,
+                                  bound, timer.elapsed, details)
 
 
 @register

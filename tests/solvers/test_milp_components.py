@@ -1,0 +1,84 @@
+"""The exact split of a day into conflict components (milp ``direct``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tasking_opt.evaluate import is_feasible
+from tasking_opt.solvers import solve
+from tasking_opt.solvers.base import SolutionStatus, Termination
+from tasking_opt.solvers.milp.components import target_components
+from tasking_opt.solvers.milp.conflicts import conflict_pairs
+from tasking_opt.solvers.milp.decompose import collect_weight
+from tasking_opt.synthetic import random_instance
+
+
+@pytest.fixture(scope="module")
+def split_day():
+    # 300 targets over a day: 23 components, one left to a MILP (the
+    # Lagrangian bound alone does not prove the warm start)
+    return random_instance(300, horizon=86400.0, seed=0)[0]
+
+
+def test_components_hold_every_conflict(split_day):
+    inst = split_day
+    n, label, pairs = target_components(inst)
+    assert n > 1
+    p = conflict_pairs(inst)
+    t = inst.collects.target
+    assert (label[t[p[:, 0]]] == label[t[p[:, 1]]]).all()
+    assert int(pairs.sum()) == p.shape[0]
+    # and the labels are not all alike: two targets that never conflict
+    # with each other's component stay apart
+    assert np.unique(label).shape[0] == n
+
+
+def test_split_solve_equals_one_milp(split_day):
+    inst = split_day
+    one = solve(inst, solver="milp", method="direct", components=False,
+                gap=0.0, threads=1)
+    split = solve(inst, solver="milp", method="direct", gap=0.0, threads=1)
+    assert one.status is SolutionStatus.OPTIMAL
+    assert split.status is SolutionStatus.OPTIMAL
+    assert split.termination is Termination.OPTIMAL
+    assert split.objective == pytest.approx(one.objective, abs=1e-6)
+    assert split.bound == pytest.approx(one.objective, abs=1e-6)
+    assert is_feasible(split.plan, inst)
+    d = split.details
+    assert d["bound_source"] == "components"
+    assert d["components"] > 1
+    assert d["components_by_milp"] >= 1
+    assert d["lone_targets"] + d["components_from_warm_start"] >= 1
+
+
+@pytest.mark.parametrize("objective", ["nominal", "scenario"])
+def test_split_solve_other_objectives(split_day, objective):
+    inst = split_day
+    one = solve(inst, solver="milp", method="direct", components=False,
+                objective=objective, gap=0.0, threads=1)
+    split = solve(inst, solver="milp", method="direct", objective=objective,
+                  gap=0.0, threads=1)
+    assert split.objective == pytest.approx(one.objective, abs=1e-6)
+    assert is_feasible(split.plan, inst)
+
+
+def test_no_time_for_any_component_means_kicks(monkeypatch, split_day):
+    # every component too big for the time left: none is built, the warm
+    # start is kept and the rest of the time goes to ejection kicks; the
+    # plan never falls below the warm start and the bound stays valid
+    from tasking_opt.solvers.milp import solver as milp_solver
+
+    inst = split_day
+    exact = solve(inst, solver="milp", method="direct", gap=0.0, threads=1)
+    warm = milp_solver.heuristic_plan(inst, "expected", kicks=0)
+    w = collect_weight(inst, "expected")
+    monkeypatch.setattr(milp_solver, "ROOT_S_PER_NONZERO", 1e6)
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                time_limit=3, initial_plan=warm)
+    runs = res.details["component_runs"]
+    assert runs and all(r["termination"] == "skipped" for r in runs)
+    assert is_feasible(res.plan, inst)
+    assert res.objective >= w[warm.collects].sum() - 1e-9
+    assert exact.objective - 1e-9 <= res.bound
+    assert res.objective <= exact.objective + 1e-9
