@@ -35,6 +35,8 @@ from tasking_opt.synthetic import random_instance
 CONFIGS: dict[str, dict[str, Any]] = {
     # what `tasking-opt solve --solver milp` does by default
     "auto": {},
+    # one MILP over the whole day, not one per conflict component
+    "auto-one": {"components": False},
     "pairwise": {"formulation": "pairwise", "method": "direct"},
     # strong = clique (window-pair clique rows); flow: unit-flow network
     "strong": {"formulation": "strong", "method": "direct"},
@@ -83,6 +85,8 @@ def run(inst: Any, config: str, args: argparse.Namespace) -> dict:
         "build_s": d.get("build_s", float("nan")),
         # lagrangian-fixing: collects in the last reduced MILP / level
         "kept": _kept(d),
+        # direct: independent conflict components (1: one MILP)
+        "components": d.get("components", 1),
         "wall_s": wall,
         "paper": PAPER.get(inst.num_targets, "-"),
     }
@@ -125,8 +129,8 @@ def main() -> None:
         insts.append(inst)
     insts += [read_instance(f) for f in args.instance]
     cols = ["instance", "collects", "config", "method", "termination",
-            "objective", "bound", "gap_pct", "build_s", "kept", "wall_s",
-            "paper"]
+            "objective", "bound", "gap_pct", "build_s", "kept", "components",
+            "wall_s", "paper"]
     print(" | ".join(cols), flush=True)
     for inst in insts:
         for c in args.configs:
