@@ -284,6 +284,8 @@ def iterated_ejection(
     kick_size: int = 15,
     seed: int = 0,
     time_limit: float = math.inf,
+    stop_at: float = math.inf,
+    focus: NDArray[np.bool_] | None = None,
 ) -> Plan:
     """Iterated local search: kick the plan, polish again, keep the best.
 
@@ -311,6 +313,15 @@ def iterated_ejection(
         Seed of the kick positions.
     time_limit
         Wall-clock cap, s, on the whole search.
+    stop_at
+        Stop once the plan weighs this much (a known upper bound: no
+        kick can do better).
+    focus
+        ``(num_targets,)`` targets the kicks remove and the polish tries
+        to improve (default all). Other targets' collects move only when
+        they block one of these, which never happens across the conflict
+        components the milp solver uses this for (its proven components
+        keep their part).
 
     Returns
     -------
@@ -320,25 +331,33 @@ def iterated_ejection(
     t_end = time.monotonic() + time_limit
     ch = _Chain(instance, weights)
     w = ch.w
-    best = _polish(ch, ch.sorted(plan), 6, 0, 20, time_limit)
+    best = _polish(ch, ch.sorted(plan), 6, 0, 20, time_limit, focus)
     value = float(w[best].sum())
     margin = KICK_MARGIN_S
     rng = np.random.default_rng(seed)
     for _ in range(kicks):
         left = t_end - time.monotonic()
-        if left <= 0:
+        if left <= 0 or value >= stop_at - 1e-9 * max(1.0, abs(stop_at)):
             break
-        i = int(rng.integers(0, max(best.size - kick_size, 1)))
-        j = min(i + kick_size, best.size)
-        kicked = np.concatenate([best[:i], best[j:]])
+        # kick_size consecutive plan collects (of focus targets)
+        pos = (np.arange(best.size) if focus is None
+               else np.flatnonzero(focus[ch.target[best]]))
+        if pos.size == 0:
+            break
+        k = int(rng.integers(0, max(pos.size - kick_size, 1)))
+        sel = pos[k:k + kick_size]
+        kicked = np.delete(best, sel)
         # refill around the kick only: the freed targets and those with a
         # collect between the kicked run's plan neighbours (a whole-plan
         # pass costs ~1 min on the 5,000-target day)
+        i, j = int(sel[0]), int(sel[-1]) + 1
         t0 = ch.start[best[i - 1]] if i > 0 else -math.inf
         t1 = ch.start[best[j]] if j < best.size else math.inf
         only = np.zeros(ch.wmax.shape[0], dtype=bool)
         only[ch.targets_between(t0 - margin, t1 + margin)] = True
-        only[ch.target[best[i:j]]] = True
+        only[ch.target[best[sel]]] = True
+        if focus is not None:
+            only &= focus
         cand = _polish(ch, kicked, 6, 0, 3, left, only)
         v = float(w[cand].sum())
         if v > value + 1e-9:

@@ -119,3 +119,38 @@ def test_bad_polish_kicks_is_refused():
     inst = TINY["rand4s0"]()
     with pytest.raises(SolverError, match="polish_kicks"):
         solve(inst, solver="milp", polish_kicks=-1)
+
+
+def test_focused_kicks_keep_the_other_targets_part():
+    from tasking_opt.solvers.local_search import iterated_ejection
+    from tasking_opt.solvers.milp.components import target_components
+
+    # focus on some conflict components: nothing there conflicts with the
+    # rest, so the rest of the plan stays as it was
+    inst, _ = random_instance(300, horizon=86400.0, seed=0)
+    w = collect_weights(inst, "expected")
+    start = greedy_plan(inst)
+    tgt = inst.collects.target
+    _, label, _ = target_components(inst)
+    focus = label % 2 == 0
+    assert focus.any() and not focus.all()
+    got = iterated_ejection(inst, start, w, kicks=30, seed=0, focus=focus)
+    assert is_feasible(got, inst)
+
+    def keep(p):
+        return sorted(int(c) for c in p.collects if not focus[tgt[c]])
+
+    assert keep(got) == keep(start)
+    assert w[got.collects].sum() >= w[start.collects].sum() - 1e-9
+
+
+def test_kicks_stop_at_a_known_bound():
+    from tasking_opt.solvers.local_search import iterated_ejection
+
+    inst, _ = random_instance(400, horizon=8 * 3600.0, seed=2)
+    w = collect_weights(inst, "expected")
+    start = greedy_plan(inst)
+    once = iterated_ejection(inst, start, w, kicks=0)
+    # a bound already met: no kick runs, whatever the kick count
+    got = iterated_ejection(inst, start, w, kicks=10**6, stop_at=0.0)
+    assert got.collects.tolist() == once.collects.tolist()

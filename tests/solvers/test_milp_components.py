@@ -82,3 +82,37 @@ def test_no_time_for_any_component_means_kicks(monkeypatch, split_day):
     assert res.objective >= w[warm.collects].sum() - 1e-9
     assert exact.objective - 1e-9 <= res.bound
     assert res.objective <= exact.objective + 1e-9
+
+
+def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch):
+    # a day whose optimum is its trivial bound, every component too big
+    # for the time left and a Lagrangian that proves nothing: the kicks
+    # bring the plan up to the sum of the components' (trivial) bounds,
+    # which proves it optimal
+    from tasking_opt.solvers.base import target_best, trivial_bound
+    from tasking_opt.solvers.greedy import greedy_plan
+    from tasking_opt.solvers.milp import solver as milp_solver
+    from tasking_opt.solvers.milp.lagrangian import Multipliers
+
+    inst = random_instance(80, horizon=86400.0, seed=1)[0]
+    tb = trivial_bound(inst, "expected")
+    tgt = inst.collects.target.astype(np.int64)
+    w = collect_weight(inst, "expected")
+
+    def no_proof(instance, w, lower, time_limit):
+        return Multipliers(target_best(tgt, w, instance.num_targets), tb,
+                           np.zeros(0, dtype=np.int64), 0.0, 0)
+
+    monkeypatch.setattr(milp_solver, "_lagrangian", no_proof)
+    monkeypatch.setattr(milp_solver, "ROOT_S_PER_NONZERO", 1e6)
+    poor = greedy_plan(inst)
+    poor = type(poor)(poor.collects[5:])  # five targets short
+    assert w[poor.collects].sum() < tb - 1.0
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                time_limit=20, initial_plan=poor)
+    assert res.details["kicks"] is True
+    assert is_feasible(res.plan, inst)
+    assert res.objective == pytest.approx(tb)
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.termination is Termination.OPTIMAL
+    assert res.runtime < 15  # the kicks stopped at the bound

@@ -89,6 +89,8 @@ class ComponentOutcome:
     status: SolutionStatus
     bound: float
     details: dict[str, Any] = field(default_factory=dict)
+    #: ``(num_targets,)`` targets of the components not proven optimal
+    open_targets: NDArray[np.bool_] | None = None
 
 
 def _component_order(
@@ -327,4 +329,8 @@ def solve_components(
         "bound_source": "components",
         "component_runs": runs,
     }
-    return ComponentOutcome(plan, term, status, bound, details)
+    open_t = np.zeros(instance.num_targets, dtype=bool)
+    for p in parts:
+        if not p.optimal:
+            open_t[tgt[p.idx]] = True
+    return ComponentOutcome(plan, term, status, bound, details, open_t)

@@ -84,8 +84,25 @@ AUTO_DIRECT_MAX = 80_000
 # cannot improve the warm start and overruns the limit (61-68 s for 60 s),
 # so the time goes to more kicks of the ejection search.
 ROOT_S_PER_NONZERO = 4e-6
+# Polish share of the warm start where the day splits into two or more
+# conflict components of several targets: each component's first MILP
+# starts cold, so the polished plan is only the floor (engine-made
+# 1200-target day at 1000 m, 60 s: the 559-target component then gets
+# the ~50 s its proof takes)
+SPLIT_POLISH_SHARE = 0.05
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
+
+
+def _splits(
+    instance: Instance, split: tuple[int, NDArray[np.int64], NDArray[np.int64]]
+) -> bool:
+    """Whether at least two components hold more than one target."""
+    n, label, _ = split
+    if n <= 1:
+        return False
+    have = np.unique(instance.collects.target)
+    return int((np.bincount(label[have], minlength=n) > 1).sum()) >= 2
 
 
 def run_frontend(
@@ -114,7 +131,7 @@ def run_frontend(
 
 def heuristic_plan(
     instance: Instance, kind: str, polish_time: float = math.inf,
-    kicks: int = 0, seed: int = 0,
+    kicks: int = 0, seed: int = 0, paper_graph: bool = True,
 ) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
@@ -128,7 +145,8 @@ def heuristic_plan(
     few percent of the optimum, where HiGHS alone can spend its whole
     budget in presolve or the root LP. Measured on the engine-made
     1200-target day: 1031.1 (paper graph) before the polish, 1054.7 after
-    (1.3 s).
+    (1.3 s). ``paper_graph=False`` leaves the paper's graph out (5.6 s on
+    that day).
     """
     from ...evaluate import score
     from ..base import objective_of
@@ -136,13 +154,14 @@ def heuristic_plan(
 
     w = collect_weights(instance, kind)
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
-    try:
-        from ..graph.paper import paper_longest_path
+    if paper_graph:
+        try:
+            from ..graph.paper import paper_longest_path
 
-        _, path = paper_longest_path(instance, w)
-        plans.append(Plan(np.asarray(path, dtype=np.int64)))
-    except (ImportError, SolverError):  # too big for its label matrices
-        pass
+            _, path = paper_longest_path(instance, w)
+            plans.append(Plan(np.asarray(path, dtype=np.int64)))
+        except (ImportError, SolverError):  # too big for its label matrices
+            pass
     # the longest no-return chain with repeated targets dropped: one pass
     # of the compiled DP (1.8 s on the engine's 16,868-target day, where it
     # gives 4198.8 against 3752.0 for the best greedy rule)
@@ -187,18 +206,22 @@ def _lagrangian(
 def _kicks_instead(
     instance: Instance, w: NDArray[np.float64], init: Plan,
     params: SolveParams, left: float, lag: Multipliers,
+    bound: float = math.inf, focus: NDArray[np.bool_] | None = None,
 ) -> tuple[Plan, HighsOutcome]:
     """Spend ``left`` s on ejection kicks where HiGHS cannot end its root.
 
     The kicks follow one seeded sequence; the clock decides only how many
-    run. The bound is the Lagrangian one; the outcome holds no column
-    vector (no model was solved).
+    run, and they stop once the plan meets ``bound`` (or the Lagrangian
+    bound). Only the ``focus`` targets' part of the plan is kicked
+    (default all). The bound reported is the Lagrangian one; the outcome
+    holds no column vector (no model was solved).
     """
     from ..local_search import iterated_ejection
 
     plan = iterated_ejection(
         instance, init, w, kicks=2**31, seed=params.seed + 1,
-        time_limit=max(left - EXIT_S, 0.0))
+        time_limit=max(left - EXIT_S, 0.0), stop_at=min(bound, lag.bound),
+        focus=focus)
     val = float(w[plan.collects].sum())
     return plan, HighsOutcome(
         Termination.TIME_LIMIT, SolutionStatus.FEASIBLE, None, val,
@@ -318,18 +341,31 @@ class MilpSolver:
             raise SolverError(
                 f"method {method!r} needs frontend 'highs', got {frontend!r}"
             )
+        split = None
+        if method == "direct" and frontend == "highs" and o["components"]:
+            from .components import target_components
+
+            split = target_components(instance)
         init = params.initial_plan
         if init is None and o["warm_start"]:
             # the polish gets at most a quarter of the budget for one
             # MILP (on the engine-made 1200-target day HiGHS's root and
-            # 40 s of branching did not improve the start) and a tenth
+            # 40 s of branching did not improve the start), a tenth
             # for the decompositions (on the 5,000-target day one pass
-            # takes minutes, and the bound needs the time)
+            # takes minutes, and the bound needs the time), and
+            # SPLIT_POLISH_SHARE where the day splits (HiGHS starts each
+            # component cold; the polished plan is only the floor)
             share = 0.25 if method == "direct" else 0.1
+            cold = split is not None and _splits(instance, split)
+            if cold:
+                share = SPLIT_POLISH_SHARE
             init = heuristic_plan(
                 instance, o["objective"],
                 polish_time=share * params.time_limit,
-                kicks=o["polish_kicks"], seed=params.seed)
+                kicks=o["polish_kicks"], seed=params.seed,
+                # the paper's graph (5.6 s on the engine 1200-target day)
+                # is left out where HiGHS starts the components cold
+                paper_graph=not cold)
         details: dict[str, Any] = {
             "formulation": o["formulation"], "objective": o["objective"],
             "frontend": frontend, "method": method,
@@ -340,7 +376,7 @@ class MilpSolver:
             details["export"] = str(path)
         if method == "direct":
             plan, out = self._direct(instance, params, o, frontend, init,
-                                     timer)
+                                     timer, split)
             term, status, bound = out.termination, out.status, out.bound
             details.update(out.details)
         elif method == "lagrangian-fixing":
@@ -372,6 +408,7 @@ class MilpSolver:
     def _direct(
         self, instance: Instance, params: SolveParams, o: dict[str, Any],
         frontend: str, init: Plan | None, timer: Timer,
+        split: tuple[int, NDArray[np.int64], NDArray[np.int64]] | None,
     ) -> tuple[Plan | None, HighsOutcome]:
         w = collect_weights(instance, o["objective"])
         inc = float(w[init.collects].sum()) if init is not None else 0.0
@@ -389,11 +426,9 @@ class MilpSolver:
                                      "lagrangian_bound": round(lag.bound, 6),
                                      "lagrangian_iterations": lag.iterations})
             return init, out
-        if frontend == "highs" and o["components"]:
-            split = self._by_components(instance, params, o, init, timer, w,
-                                        lag)
-            if split is not None:
-                return split
+        if split is not None and split[0] > 1:
+            return self._by_components(instance, params, o, init, timer, w,
+                                       lag, split)
         b = build(instance, o["formulation"], o["objective"])
         build_s = timer.elapsed
         left = timer.remaining
@@ -439,14 +474,12 @@ class MilpSolver:
         self, instance: Instance, params: SolveParams, o: dict[str, Any],
         init: Plan | None, timer: Timer, w: NDArray[np.float64],
         lag: Multipliers,
-    ) -> tuple[Plan, HighsOutcome] | None:
-        """One MILP per conflict component (:mod:`.components`), or None
-        when the day is one component."""
-        from .components import solve_components, target_components
+        split: tuple[int, NDArray[np.int64], NDArray[np.int64]],
+    ) -> tuple[Plan, HighsOutcome]:
+        """One MILP per conflict component (:mod:`.components`)."""
+        from .components import solve_components
 
-        n, label, pairs = target_components(instance)
-        if n <= 1:
-            return None
+        n, label, pairs = split
         co = solve_components(
             instance, label, n, pairs, w, o["formulation"], o["objective"],
             init, params, timer,
@@ -457,16 +490,26 @@ class MilpSolver:
             # components too big for their root and feasibility jump in
             # the time left kept their warm-start parts: the rest of the
             # time goes to kicks (whole day)
+            # ... on the components not proven only
             plan, _ = _kicks_instead(instance, w, plan, params,
-                                     timer.remaining, lag)
-        if lag.bound < bound and co.termination != Termination.OPTIMAL:
+                                     timer.remaining, lag, bound,
+                                     co.open_targets)
+            details["kicks"] = True
+        term, status = co.termination, co.status
+        if lag.bound < bound and term != Termination.OPTIMAL:
             bound = lag.bound
             details["bound_source"] = "lagrangian"
         details["lagrangian_bound"] = round(lag.bound, 6)
         details["lagrangian_iterations"] = lag.iterations
         value = float(w[plan.collects].sum())
-        return plan, HighsOutcome(co.termination, co.status, None, value,
-                                  bound, timer.elapsed, details)
+        if term != Termination.OPTIMAL and bound - value <= VALUE_TOL * max(
+                1.0, abs(bound)):
+            # the kicks met the bound (engine-made 1200-target day at
+            # 1000 m, 60 s: the 476-target component skipped, its kicked
+            # part at its trivial bound 476, the other one proven)
+            term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
+        return plan, HighsOutcome(term, status, None, value, bound,
+                                  timer.elapsed, details)
 
 
 @register
