@@ -116,3 +116,31 @@ def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch):
     assert res.status is SolutionStatus.OPTIMAL
     assert res.termination is Termination.OPTIMAL
     assert res.runtime < 15  # the kicks stopped at the bound
+
+
+def test_a_real_split_has_no_giant_component(split_day):
+    # split_day: 23 components, but one holds 265 of the 300 targets: it
+    # is solved like one MILP (warm start, the usual polish); a sparser
+    # day of 150 targets splits for real (largest 68 of 150)
+    from tasking_opt.solvers.milp.solver import _splits
+
+    assert not _splits(split_day, target_components(split_day))
+    sparse = random_instance(150, horizon=86400.0, seed=0)[0]
+    assert _splits(sparse, target_components(sparse))
+
+
+def test_cold_first_runs_keep_the_warm_start_as_floor():
+    # a real split: HiGHS starts each component without the warm start,
+    # and still the plan is optimal and never below the given start
+    sparse = random_instance(150, horizon=86400.0, seed=0)[0]
+    w = collect_weight(sparse, "expected")
+    from tasking_opt.solvers.greedy import greedy_plan
+
+    start = greedy_plan(sparse)
+    res = solve(sparse, solver="milp", method="direct", gap=0.0, threads=1,
+                initial_plan=start)
+    one = solve(sparse, solver="milp", method="direct", gap=0.0, threads=1,
+                components=False)
+    assert res.objective >= w[start.collects].sum() - 1e-9
+    assert res.objective == pytest.approx(one.objective, abs=1e-6)
+    assert is_feasible(res.plan, sparse)

@@ -127,7 +127,7 @@ class _Part:
 def _solve_part(
     part: _Part, instance: Instance, formulation: str, objective: str,
     w: NDArray[np.float64], params: SolveParams, budget: float,
-    root_s_per_nonzero: float, warm: bool,
+    root_s_per_nonzero: float, warm: bool, cold_first: bool = True,
 ) -> None:
     """One HiGHS run on ``part`` within ``budget`` s (updates it)."""
     t0 = time.monotonic()
@@ -153,9 +153,10 @@ def _solve_part(
     # engine-made 1200-target day HiGHS's own feasibility jump and sub-MIP
     # reach the optimum in 52 s from nothing, and not in 100 s from the
     # ejection search's 546.6; our part stays the floor
+    ran_before = any("seconds" in r for r in part.runs[:-1])
     start = (b.warm_start(Plan.from_indices(part.plan,
                                             instance.collects.start))
-             if part.plan.size and len(part.runs) > 1 else None)
+             if part.plan.size and (ran_before or not cold_first) else None)
     out = solve_highs(
         b.model, time_limit=max(budget, 0.01), gap=params.gap,
         threads=params.threads, seed=params.seed, verbose=params.verbose,
@@ -190,6 +191,7 @@ def solve_components(
     params: SolveParams,
     timer: Timer,
     root_s_per_nonzero: float,
+    cold_first: bool = True,
 ) -> ComponentOutcome:
     """One MILP per component with more than one target.
 
@@ -226,6 +228,9 @@ def solve_components(
     root_s_per_nonzero
         Seconds a nonzero needs for HiGHS's root and first heuristics (see
         the solver); a component whose share is shorter is not built.
+    cold_first
+        Start each component's first run without its warm-start part
+        (the part stays the floor); False hands it to HiGHS.
 
     Returns
     -------
@@ -301,7 +306,8 @@ def solve_components(
                 p.final = True
                 continue
             _solve_part(p, instance, formulation, objective, w, params,
-                        budget, root_s_per_nonzero, warm=warm)
+                        budget, root_s_per_nonzero, warm=warm,
+                        cold_first=cold_first)
             ran |= p.runs[-1]["termination"] != "skipped"
         if not ran:
             break  # every component left is too big for the time left

@@ -90,6 +90,9 @@ ROOT_S_PER_NONZERO = 4e-6
 # 1200-target day at 1000 m, 60 s: the 559-target component then gets
 # the ~50 s its proof takes)
 SPLIT_POLISH_SHARE = 0.05
+# ... when no component holds more than this share of the targets (the
+# engine-made 600- and 1200-target days: 51 % and 52 %)
+SPLIT_MAX_SHARE = 0.8
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -97,12 +100,16 @@ METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 def _splits(
     instance: Instance, split: tuple[int, NDArray[np.int64], NDArray[np.int64]]
 ) -> bool:
-    """Whether at least two components hold more than one target."""
+    """Whether the day splits for real: two or more components of several
+    targets, none with more than :data:`SPLIT_MAX_SHARE` of the targets
+    (one giant component is solved like one MILP, from the warm start)."""
     n, label, _ = split
     if n <= 1:
         return False
     have = np.unique(instance.collects.target)
-    return int((np.bincount(label[have], minlength=n) > 1).sum()) >= 2
+    size = np.bincount(label[have], minlength=n)
+    return bool(int((size > 1).sum()) >= 2
+                and size.max() <= SPLIT_MAX_SHARE * have.shape[0])
 
 
 def run_frontend(
@@ -346,6 +353,7 @@ class MilpSolver:
             from .components import target_components
 
             split = target_components(instance)
+        cold = split is not None and _splits(instance, split)
         init = params.initial_plan
         if init is None and o["warm_start"]:
             # the polish gets at most a quarter of the budget for one
@@ -356,7 +364,6 @@ class MilpSolver:
             # SPLIT_POLISH_SHARE where the day splits (HiGHS starts each
             # component cold; the polished plan is only the floor)
             share = 0.25 if method == "direct" else 0.1
-            cold = split is not None and _splits(instance, split)
             if cold:
                 share = SPLIT_POLISH_SHARE
             init = heuristic_plan(
@@ -376,7 +383,7 @@ class MilpSolver:
             details["export"] = str(path)
         if method == "direct":
             plan, out = self._direct(instance, params, o, frontend, init,
-                                     timer, split)
+                                     timer, split, cold)
             term, status, bound = out.termination, out.status, out.bound
             details.update(out.details)
         elif method == "lagrangian-fixing":
@@ -409,6 +416,7 @@ class MilpSolver:
         self, instance: Instance, params: SolveParams, o: dict[str, Any],
         frontend: str, init: Plan | None, timer: Timer,
         split: tuple[int, NDArray[np.int64], NDArray[np.int64]] | None,
+        cold: bool = False,
     ) -> tuple[Plan | None, HighsOutcome]:
         w = collect_weights(instance, o["objective"])
         inc = float(w[init.collects].sum()) if init is not None else 0.0
@@ -428,7 +436,7 @@ class MilpSolver:
             return init, out
         if split is not None and split[0] > 1:
             return self._by_components(instance, params, o, init, timer, w,
-                                       lag, split)
+                                       lag, split, cold)
         b = build(instance, o["formulation"], o["objective"])
         build_s = timer.elapsed
         left = timer.remaining
@@ -475,15 +483,18 @@ class MilpSolver:
         init: Plan | None, timer: Timer, w: NDArray[np.float64],
         lag: Multipliers,
         split: tuple[int, NDArray[np.int64], NDArray[np.int64]],
+        cold: bool,
     ) -> tuple[Plan, HighsOutcome]:
-        """One MILP per conflict component (:mod:`.components`)."""
+        """One MILP per conflict component (:mod:`.components`); ``cold``:
+        their first runs start without the warm start."""
         from .components import solve_components
 
         n, label, pairs = split
         co = solve_components(
             instance, label, n, pairs, w, o["formulation"], o["objective"],
             init, params, timer,
-            ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO)
+            ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
+            cold_first=cold)
         plan, bound, details = co.plan, co.bound, co.details
         if (co.termination == Termination.TIME_LIMIT and init is not None
                 and timer.remaining > 2 * EXIT_S):
