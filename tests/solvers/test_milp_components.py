@@ -144,3 +144,22 @@ def test_cold_first_runs_keep_the_warm_start_as_floor():
     assert res.objective >= w[start.collects].sum() - 1e-9
     assert res.objective == pytest.approx(one.objective, abs=1e-6)
     assert is_feasible(res.plan, sparse)
+
+
+def test_unfit_targets_are_those_of_components_too_big_for_the_budget():
+    from tasking_opt.solvers.milp.components import unfit_targets
+
+    sparse = random_instance(150, horizon=86400.0, seed=0)[0]
+    n, label, pairs = target_components(sparse)
+    assert unfit_targets(sparse, label, n, pairs, 1e-5, 1e9) is None
+    every = unfit_targets(sparse, label, n, pairs, 1e-5, 0.0)
+    have = np.bincount(sparse.collects.target,
+                       minlength=sparse.num_targets) > 0
+    assert (every == have).all()
+    # a budget between the sizes: the biggest component only
+    collects = np.bincount(label[sparse.collects.target], minlength=n)
+    big = int(np.argmax(1.6 * pairs + collects))
+    need = 1e-5 * (1.6 * pairs + collects)
+    some = unfit_targets(sparse, label, n, pairs, 1e-5,
+                         float(np.sort(need)[-2]))
+    assert (some == (label == big)).all()

@@ -36,7 +36,10 @@ from .build import Built, build
 from .conflicts import conflict_pairs
 from .matrix import EXIT_S, solve_highs
 
-__all__ = ["ComponentOutcome", "solve_components", "target_components"]
+__all__ = [
+    "ComponentOutcome", "solve_components", "target_components",
+    "unfit_targets",
+]
 
 # Clique-model nonzeros per conflict pair, to size a model before building
 # it: 1.50 and 1.57 on the two big components of the engine-made
@@ -78,6 +81,25 @@ def target_components(
     n, label = connected_components(graph, directed=False)
     label = label.astype(np.int64)
     return int(n), label, np.bincount(label[ta], minlength=n)
+
+
+def unfit_targets(
+    instance: Instance, label: NDArray[np.int64], n: int,
+    pairs: NDArray[np.int64], s_per_nonzero: float, budget: float,
+) -> NDArray[np.bool_] | None:
+    """Targets of the components whose MILP cannot fit in ``budget`` s.
+
+    A component needs ``s_per_nonzero`` x its estimated nonzeros
+    (:data:`NONZEROS_PER_PAIR` a conflict pair, one a collect). None when
+    every component fits. The warm start's polish works on these only:
+    the others go to HiGHS, which starts them cold.
+    """
+    collects = np.bincount(label[instance.collects.target], minlength=n)
+    need = s_per_nonzero * (NONZEROS_PER_PAIR * pairs + collects)
+    big = need > budget
+    if not big.any():
+        return None
+    return big[label]
 
 
 @dataclass

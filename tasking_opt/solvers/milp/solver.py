@@ -139,6 +139,7 @@ def run_frontend(
 def heuristic_plan(
     instance: Instance, kind: str, polish_time: float = math.inf,
     kicks: int = 0, seed: int = 0, paper_graph: bool = True,
+    focus: NDArray[np.bool_] | None = None,
 ) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
@@ -153,7 +154,7 @@ def heuristic_plan(
     budget in presolve or the root LP. Measured on the engine-made
     1200-target day: 1031.1 (paper graph) before the polish, 1054.7 after
     (1.3 s). ``paper_graph=False`` leaves the paper's graph out (5.6 s on
-    that day).
+    that day); ``focus`` (per target) limits the polish to those targets.
     """
     from ...evaluate import score
     from ..base import objective_of
@@ -182,7 +183,7 @@ def heuristic_plan(
     values = [value(pl) for pl in plans]
     best = plans[int(np.argmax(values))]
     polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
-                                 time_limit=polish_time)
+                                 time_limit=polish_time, focus=focus)
     return polished if value(polished) > max(values) else best
 
 
@@ -364,15 +365,25 @@ class MilpSolver:
             # SPLIT_POLISH_SHARE where the day splits (HiGHS starts each
             # component cold; the polished plan is only the floor)
             share = 0.25 if method == "direct" else 0.1
+            focus = None
             if cold:
+                from .components import unfit_targets
+
                 share = SPLIT_POLISH_SHARE
+                # the polish goes to the components too big for a MILP in
+                # the limit (engine 1200-target day, 60 s: the
+                # 476-target one, whose plan is then the polish's)
+                focus = unfit_targets(
+                    instance, split[1], split[0], split[2],
+                    ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
+                    params.time_limit)
             init = heuristic_plan(
                 instance, o["objective"],
                 polish_time=share * params.time_limit,
                 kicks=o["polish_kicks"], seed=params.seed,
                 # the paper's graph (5.6 s on the engine 1200-target day)
                 # is left out where HiGHS starts the components cold
-                paper_graph=not cold)
+                paper_graph=not cold, focus=focus)
         details: dict[str, Any] = {
             "formulation": o["formulation"], "objective": o["objective"],
             "frontend": frontend, "method": method,
