@@ -246,7 +246,8 @@ class MilpSolver:
     name: ClassVar[str] = "milp"
     description: ClassVar[str] = (
         "MILP (HiGHS): pairwise, clique (strong) or flow formulation; "
-        "nominal/expected/scenario objective; rolling/LNS for big days"
+        "nominal/expected/scenario objective; one MILP per conflict "
+        "component; rolling/LNS/Lagrangian fixing for big days"
     )
     default_frontend: ClassVar[str] = "highs"
     options: ClassVar[dict[str, Option]] = {
