@@ -163,3 +163,15 @@ def test_unfit_targets_are_those_of_components_too_big_for_the_budget():
     some = unfit_targets(sparse, label, n, pairs, 1e-5,
                          float(np.sort(need)[-2]))
     assert (some == (label == big)).all()
+
+
+def test_components_side_by_side_with_two_threads():
+    # 400 targets over a day: two components left to MILPs, which two
+    # threads run side by side
+    sparse = random_instance(400, horizon=86400.0, seed=0)[0]
+    one = solve(sparse, solver="milp", method="direct", gap=0.0, threads=1)
+    two = solve(sparse, solver="milp", method="direct", gap=0.0, threads=2)
+    assert two.status is SolutionStatus.OPTIMAL
+    assert two.objective == pytest.approx(one.objective, abs=1e-6)
+    assert is_feasible(two.plan, sparse)
+    assert two.details["components_by_milp"] >= 2

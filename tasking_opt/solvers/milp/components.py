@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -150,6 +151,7 @@ def _solve_part(
     part: _Part, instance: Instance, formulation: str, objective: str,
     w: NDArray[np.float64], params: SolveParams, budget: float,
     root_s_per_nonzero: float, warm: bool, cold_first: bool = True,
+    threads: int | None = None,
 ) -> None:
     """One HiGHS run on ``part`` within ``budget`` s (updates it)."""
     t0 = time.monotonic()
@@ -181,7 +183,7 @@ def _solve_part(
              if part.plan.size and (ran_before or not cold_first) else None)
     out = solve_highs(
         b.model, time_limit=max(budget, 0.01), gap=params.gap,
-        threads=params.threads, seed=params.seed, verbose=params.verbose,
+        threads=threads, seed=params.seed, verbose=params.verbose,
         warm_start=start, presolve=params.options.get("presolve", "auto"))
     if out.values is not None:
         got = b.plan(out.values).collects
@@ -229,7 +231,9 @@ def solve_components(
     heuristics did better than the ejection search's plan there); what
     is left after a pass goes to the components not yet proven, from
     their best plans, when that is at least :data:`RERUN_FACTOR` times
-    their last run.
+    their last run. With ``params.threads`` >= 2 the components that fit
+    run side by side (one HiGHS thread each), each with all the time left
+    when it starts.
 
     Parameters
     ----------
@@ -294,14 +298,34 @@ def solve_components(
                       for p in parts], dtype=float)
     need = root_s_per_nonzero * sizes
     warm = init is not None
+    # components run side by side when threads allow (highspy releases
+    # the GIL; each HiGHS then gets one thread)
+    workers = max(1, int(params.threads or 1))
+
+    def run(j: int, budget: float, threads: int | None) -> bool:
+        """One HiGHS run of part ``j``; whether it ran (not skipped)."""
+        p = parts[j]
+        last = [r["seconds"] for r in p.runs if "seconds" in r]
+        if last and budget < RERUN_FACTOR * last[-1]:
+            # HiGHS starts again from its root: with less than twice the
+            # time of the last run it would end where that did
+            p.final = True
+            return False
+        _solve_part(p, instance, formulation, objective, w, params, budget,
+                    root_s_per_nonzero, warm=warm, cold_first=cold_first,
+                    threads=threads)
+        return p.runs[-1]["termination"] != "skipped"
+
     while timer.remaining > 2 * EXIT_S:
-        # the components whose root fits, smallest first; the others wait
-        # (with a warm start) for time the smaller ones leave over
+        # the components whose root fits, smallest first (one after the
+        # other: their needs add up; side by side: each on its own); the
+        # others wait (with a warm start) for time left over
         todo, cum = [], 0.0
         for j, p in enumerate(parts):
             if p.final:
                 continue
-            if warm and cum + need[j] > timer.remaining:
+            if warm and (need[j] if workers > 1 else cum + need[j]) > (
+                    timer.remaining):
                 p.runs.append({"targets": p.targets,
                                "nonzeros": int(sizes[j]),
                                "start": round(p.value, 6),
@@ -310,6 +334,14 @@ def solve_components(
             todo.append(j)
             cum += need[j]
         ran = False
+        if workers > 1 and len(todo) > 1:
+            with ThreadPoolExecutor(min(workers, len(todo))) as pool:
+                # each starts with all the time left when a worker frees
+                ran = any(pool.map(
+                    lambda j: run(j, timer.remaining, 1), todo))
+            if not ran:
+                break
+            continue
         for pos, j in enumerate(todo):
             left = timer.remaining
             if left <= 2 * EXIT_S:
@@ -320,17 +352,7 @@ def solve_components(
             budget = left if not rest else min(
                 max(need[j], left / (len(rest) + 1)),
                 left - float(need[rest].sum()))
-            p = parts[j]
-            last = [r["seconds"] for r in p.runs if "seconds" in r]
-            if last and budget < RERUN_FACTOR * last[-1]:
-                # HiGHS starts again from its root: with less than twice
-                # the time of the last run it would end where that did
-                p.final = True
-                continue
-            _solve_part(p, instance, formulation, objective, w, params,
-                        budget, root_s_per_nonzero, warm=warm,
-                        cold_first=cold_first)
-            ran |= p.runs[-1]["termination"] != "skipped"
+            ran |= run(j, budget, params.threads)
         if not ran:
             break  # every component left is too big for the time left
     chosen = [np.asarray(lone, dtype=np.int64)] + [p.plan for p in parts]
