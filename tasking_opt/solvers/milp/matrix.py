@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,6 +79,7 @@ def highs_version() -> str:
 
 
 _BANNER_SHOWN = False
+_BANNER_LOCK = threading.Lock()
 
 
 def new_highs() -> Any:
@@ -85,23 +87,27 @@ def new_highs() -> Any:
 
     HiGHS prints it from C on the first construction in a process, before
     ``output_flag`` can be set, so stdout is pointed at /dev/null at the
-    file-descriptor level for that one call.
+    file-descriptor level for that one call. A lock holds other threads
+    (components solved side by side) until it is done.
     """
     import highspy
 
     global _BANNER_SHOWN
     if _BANNER_SHOWN:
         return highspy.Highs()
-    _BANNER_SHOWN = True
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            h = highspy.Highs()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+    with _BANNER_LOCK:
+        if _BANNER_SHOWN:
+            return highspy.Highs()
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _BANNER_SHOWN = True
     return h
 
 
