@@ -146,6 +146,16 @@ class _Part:
     built: Built | None = None
     runs: list[dict[str, Any]] = field(default_factory=list)
 
+    def seconds(self) -> list[float]:
+        """Durations of its HiGHS runs so far (skips left out)."""
+        return [r["seconds"] for r in self.runs if "seconds" in r]
+
+    def skip(self, nonzeros: float) -> None:
+        """Log a turn without HiGHS: no time for its root."""
+        self.runs.append({"targets": self.targets, "nonzeros": int(nonzeros),
+                          "start": round(self.value, 6),
+                          "termination": "skipped"})
+
 
 def _solve_part(
     part: _Part, instance: Instance, formulation: str, objective: str,
@@ -157,30 +167,28 @@ def _solve_part(
     t0 = time.monotonic()
     est = NONZEROS_PER_PAIR * part.pairs + part.idx.shape[0]
     if part.built is None and warm and budget < root_s_per_nonzero * est:
-        part.runs.append({"targets": part.targets, "nonzeros": int(est),
-                          "start": round(part.value, 6),
-                          "termination": "skipped"})
+        part.skip(est)
         return
     if part.built is None:
         part.built = build(instance, formulation, objective, part.idx)
     b = part.built
     nnz = int(b.model.matrix().nnz)
     budget -= time.monotonic() - t0
-    run: dict[str, Any] = {"targets": part.targets, "nonzeros": nnz,
-                           "start": round(part.value, 6)}
-    part.runs.append(run)
     if warm and budget < root_s_per_nonzero * nnz:
         # no time for its root: it keeps its warm-start part
-        run["termination"] = "skipped"
+        part.skip(nnz)
         return
     # the first run starts cold: on the 559-target component of the
     # engine-made 1200-target day HiGHS's own feasibility jump and sub-MIP
     # reach the optimum in 52 s from nothing, and not in 100 s from the
     # ejection search's 546.6; our part stays the floor
-    ran_before = any("seconds" in r for r in part.runs[:-1])
     start = (b.warm_start(Plan.from_indices(part.plan,
                                             instance.collects.start))
-             if part.plan.size and (ran_before or not cold_first) else None)
+             if part.plan.size and (part.seconds() or not cold_first)
+             else None)
+    run: dict[str, Any] = {"targets": part.targets, "nonzeros": nnz,
+                           "start": round(part.value, 6)}
+    part.runs.append(run)
     out = solve_highs(
         b.model, time_limit=max(budget, 0.01), gap=params.gap,
         threads=threads, seed=params.seed, verbose=params.verbose,
@@ -305,7 +313,7 @@ def solve_components(
     def run(j: int, budget: float, threads: int | None) -> bool:
         """One HiGHS run of part ``j``; whether it ran (not skipped)."""
         p = parts[j]
-        last = [r["seconds"] for r in p.runs if "seconds" in r]
+        last = p.seconds()
         if last and budget < RERUN_FACTOR * last[-1]:
             # HiGHS starts again from its root: with less than twice the
             # time of the last run it would end where that did
@@ -326,10 +334,7 @@ def solve_components(
                 continue
             if warm and (need[j] if workers > 1 else cum + need[j]) > (
                     timer.remaining):
-                p.runs.append({"targets": p.targets,
-                               "nonzeros": int(sizes[j]),
-                               "start": round(p.value, 6),
-                               "termination": "skipped"})
+                p.skip(sizes[j])
                 continue
             todo.append(j)
             cum += need[j]

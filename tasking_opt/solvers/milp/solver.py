@@ -512,8 +512,7 @@ class MilpSolver:
                 and timer.remaining > 2 * EXIT_S):
             # components too big for their root and feasibility jump in
             # the time left kept their warm-start parts: the rest of the
-            # time goes to kicks (whole day)
-            # ... on the components not proven only
+            # time goes to kicks on the components not proven
             plan, _ = _kicks_instead(instance, w, plan, params,
                                      timer.remaining, lag, bound,
                                      co.open_targets)
