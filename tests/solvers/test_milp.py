@@ -522,3 +522,83 @@ def test_target_lns_regions_stay_local_on_multi_pass_targets(monkeypatch):
         for part in (s[:cut], s[cut:]):
             if part.size:
                 assert part[-1] - part[0] <= 4 * r + longest + 1e-6
+
+
+def _optimum_without_one(inst):
+    """The exact plan, and that plan with one target left out whose slot
+    stays free (so putting it back is always feasible)."""
+    res = solve(inst, solver="milp", time_limit=60, threads=1)
+    assert res.termination == Termination.OPTIMAL
+    plan = np.asarray(res.plan.collects, dtype=np.int64)
+    w = collect_weight(inst, "expected")
+    drop = int(np.argmax(w[plan]))
+    return res, plan, np.delete(plan, drop), int(inst.collects.target[
+        plan[drop]])
+
+
+def test_target_lns_puts_a_left_out_target_back():
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+
+    inst, _ = random_instance(60, horizon=3 * 3600.0, seed=5)
+    res, full, plan, t = _optimum_without_one(inst)
+    day = _Day(inst, "expected", make_params("milp", threads=1))
+    assert t not in inst.collects.target[plan]
+    new, moved = target_lns_pass(day, plan, Timer(60.0), 60.0, 150, 2.0)
+    assert is_feasible(Plan(new), inst)
+    assert moved >= 1 and t in inst.collects.target[new]
+    assert day.w[new].sum() == pytest.approx(res.objective, abs=1e-6)
+    # focus elsewhere: the left-out target stays out
+    focus = np.ones(inst.num_targets, dtype=bool)
+    focus[t] = False
+    kept, _ = target_lns_pass(day, plan, Timer(60.0), 60.0, 150, 2.0,
+                              focus=focus)
+    assert t not in inst.collects.target[kept]
+
+
+def test_target_lns_blocked_move_frees_the_neighbours_other_passes(
+        monkeypatch):
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp import decompose
+    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+
+    # a crowded day: left-out targets whose slot is taken; a failed
+    # neighbourhood is retried with regions around the other windows of
+    # the targets planned next to it
+    inst, _ = random_instance(150, horizon=6 * 3600.0, seed=2)
+    day = _Day(inst, "expected", make_params("milp", threads=1))
+    plan = greedy_plan(inst).collects
+    calls = []
+    real = decompose._move_into
+
+    def spy(day_, plan_, regs, gap, time_limit):
+        calls.append(len(decompose._merged(regs, gap)))
+        return real(day_, plan_, regs, gap, time_limit)
+
+    monkeypatch.setattr(decompose, "_move_into", spy)
+    new, _ = target_lns_pass(day, plan, Timer(60.0), 60.0, 150, 1.0)
+    assert is_feasible(Plan(new), inst)
+    assert day.w[new].sum() >= day.w[plan].sum() - 1e-9
+    assert max(calls) > 2  # some retry spanned more than two regions
+    calls.clear()
+    target_lns_pass(day, plan, Timer(60.0), 60.0, 150, 1.0, chain=False)
+    assert max(calls) <= 2
+
+
+def test_target_lns_stops_at_a_known_bound():
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import _Day, target_lns
+
+    inst, _ = random_instance(60, horizon=3 * 3600.0, seed=5)
+    res, _, plan, _ = _optimum_without_one(inst)
+    day = _Day(inst, "expected", make_params("milp", threads=1))
+    solved = []
+    real = day.solve_sub
+    day.solve_sub = lambda *a, **k: solved.append(1) or real(*a, **k)
+    new, _ = target_lns(day, plan, Timer(60.0), 60.0, sizes=(150, 300),
+                        sub_time=2.0, stop_at=res.objective)
+    assert day.w[new].sum() == pytest.approx(res.objective, abs=1e-6)
+    assert len(solved) == 1  # the first move met the bound: no more

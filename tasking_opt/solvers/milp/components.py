@@ -224,6 +224,7 @@ def solve_components(
     timer: Timer,
     root_s_per_nonzero: float,
     cold_first: bool = True,
+    reserve: float = 0.0,
 ) -> ComponentOutcome:
     """One MILP per component with more than one target.
 
@@ -265,6 +266,9 @@ def solve_components(
     cold_first
         Start each component's first run without its warm-start part
         (the part stays the floor); False hands it to HiGHS.
+    reserve
+        Seconds of the clock kept back from the MILPs (for the caller's
+        moves after them).
 
     Returns
     -------
@@ -324,7 +328,10 @@ def solve_components(
                     threads=threads)
         return p.runs[-1]["termination"] != "skipped"
 
-    while timer.remaining > 2 * EXIT_S:
+    def remaining() -> float:
+        return timer.remaining - reserve
+
+    while remaining() > 2 * EXIT_S:
         # the components whose root fits, smallest first (one after the
         # other: their needs add up; side by side: each on its own); the
         # others wait (with a warm start) for time left over
@@ -333,7 +340,7 @@ def solve_components(
             if p.final:
                 continue
             if warm and (need[j] if workers > 1 else cum + need[j]) > (
-                    timer.remaining):
+                    remaining()):
                 p.skip(sizes[j])
                 continue
             todo.append(j)
@@ -343,12 +350,12 @@ def solve_components(
             with ThreadPoolExecutor(min(workers, len(todo))) as pool:
                 # each starts with all the time left when a worker frees
                 ran = any(pool.map(
-                    lambda j: run(j, timer.remaining, 1), todo))
+                    lambda j: run(j, remaining(), 1), todo))
             if not ran:
                 break
             continue
         for pos, j in enumerate(todo):
-            left = timer.remaining
+            left = remaining()
             if left <= 2 * EXIT_S:
                 break
             rest = todo[pos + 1:]

@@ -52,6 +52,7 @@ from ..base import collect_weights as collect_weight
 from .build import build
 from .lagrangian import lagrangian_bound
 from .matrix import solve_highs
+from .paths import VALUE_TOL
 
 __all__ = ["Decomposed", "collect_weight", "solve_decomposed", "target_lns"]
 
@@ -70,6 +71,10 @@ MIN_BLOCK_S = 1.0
 MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
 # target LNS: windows of a target's best collects tried per target
 BEST_WINDOWS = 3
+# target LNS, blocked move: planned targets next to the window that may go
+# to another pass, and how many of their other windows are freed
+MAX_BLOCKERS = 6
+BLOCKER_WINDOWS = 2
 # Share of the time limit for the flow LP bound (bound="lp", run last).
 F_BOUND = 0.25
 # Most the Lagrangian stage (run first) may take; it stops by itself once
@@ -298,39 +303,76 @@ def lns(
 def target_lns(
     day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
     sizes: tuple[int, ...] = (600, 1500, 3000, 6000),
-    sub_time: float = 5.0,
+    sub_time: float = 5.0, focus: NDArray[np.bool_] | None = None,
+    chain: bool = True, stop_at: float = math.inf,
 ) -> tuple[NDArray[np.int64], int]:
     """Passes of :func:`target_lns_pass` with growing regions.
 
     Measured on the engine-made 600-target day (1000 m): LNS left three
     targets below their best (533.4 of 534); regions of 600 collects moved
     one, 1,500 the rest -- 534.0, the trivial bound, so proven optimal.
+    Stops once no ``focus`` target is below its best, or the plan's weight
+    reaches ``stop_at`` (a known bound).
     """
     improved = 0
     for size in sizes:
         if timer.elapsed >= until:
             break
-        plan, k = target_lns_pass(day, plan, timer, until, size, sub_time)
+        plan, k = target_lns_pass(day, plan, timer, until, size, sub_time,
+                                  focus, chain, stop_at)
         improved += k
-        if not (day.w[plan] < day.wmax[day.inst.collects.target[plan]]
-                - 1e-9).any():
+        if (_short_targets(day, plan, focus).size == 0
+                or _reached(day, plan, stop_at)):
             break
     return plan, improved
+
+
+def _reached(day: _Day, plan: NDArray[np.int64], stop_at: float) -> bool:
+    """The plan's weight is within the value tolerance of ``stop_at``."""
+    return float(day.w[plan].sum()) >= stop_at - VALUE_TOL * max(
+        1.0, abs(stop_at))
+
+
+def _short_targets(
+    day: _Day, plan: NDArray[np.int64], focus: NDArray[np.bool_] | None,
+) -> NDArray[np.int64]:
+    """Targets (of ``focus``) planned below their best weight or not at all
+    though they have a collect of positive weight, worst shortfall first."""
+    tgt = day.inst.collects.target
+    nt = day.inst.num_targets
+    got = np.zeros(nt)
+    got[tgt[plan]] = day.w[plan]
+    short = day.wmax - got
+    bad = short > 1e-9
+    if day.allowed is not None:
+        # a target none of whose collects survived cannot move
+        reach = np.zeros(nt, dtype=bool)
+        reach[tgt[day.allowed]] = True
+        bad &= reach
+    if focus is not None:
+        bad &= focus
+    t = np.flatnonzero(bad)
+    # worst shortfall first; ties by target (deterministic)
+    return t[np.lexsort((t, -short[t]))]
 
 
 def target_lns_pass(
     day: _Day, plan: NDArray[np.int64], timer: Timer, until: float,
     region_collects: int = 600, sub_time: float = 5.0,
+    focus: NDArray[np.bool_] | None = None, chain: bool = True,
+    stop_at: float = math.inf,
 ) -> tuple[NDArray[np.int64], int]:
-    """Move targets imaged below their best weight to a better pass.
+    """Move targets imaged below their best weight to a better pass, and
+    put targets left out of the plan into it.
 
     Time-window LNS cannot move a target from one pass to another hours
     later: the target is taken outside the window. Here each neighbourhood
-    is *two* regions, around the target's planned collect and around its
-    best collects; both are freed together and re-solved as one MILP (the
-    candidates of each region fit between that region's fixed neighbours,
-    so splicing keeps the plan feasible by transitivity). Regions closer
-    than twice the slew horizon are merged into one.
+    of a planned target is *two* regions, around the target's planned
+    collect and around its best collects; both are freed together and
+    re-solved as one MILP (the candidates of each region fit between that
+    region's fixed neighbours, so splicing keeps the plan feasible by
+    transitivity). Regions closer than twice the slew horizon are merged
+    into one. A target left out gets one region, around its best collects.
 
     Parameters
     ----------
@@ -344,6 +386,16 @@ def target_lns_pass(
         About this many collects per region.
     sub_time
         Time limit of each neighbourhood's MILP, s.
+    focus
+        ``(num_targets,)`` bool: only these targets are moved or put in
+        (default all).
+    chain
+        When a neighbourhood fails, try it once more with the other
+        windows of the targets planned next to it freed too
+        (:func:`_blockers_elsewhere`): room made by moving a neighbour to
+        another pass.
+    stop_at
+        Stop once the plan's weight reaches it (a known bound).
 
     Returns
     -------
@@ -359,63 +411,120 @@ def target_lns_pass(
     gap = 2.0 * inst.slew.horizon
     wmax = day.wmax
     improved = 0
-    low = plan[w[plan] < wmax[tgt[plan]] - 1e-9]
-    # worst shortfall first; ties by start (deterministic)
-    low = low[np.lexsort((day.start[low], w[low] - wmax[tgt[low]]))]
     fails = 0
-    for a in low:
+    for t in _short_targets(day, plan, focus):
         # dense days (engine-made 1200 targets) give no move at all: stop
         # a pass after 20 fruitless neighbourhoods in a row
         # and no neighbourhood that cannot finish: HiGHS's presolve of a
         # big pairwise model does not stop at its time limit
         if until - timer.elapsed < 0.5 * sub_time or fails >= 20:
             break
-        a = int(a)
-        if not np.isin(a, plan):
-            continue  # moved by an earlier neighbourhood
-        t = tgt[a]
-        best = np.flatnonzero((tgt == t) & (w >= wmax[t] - 1e-9))
+        mine = plan[tgt[plan] == t]
+        if mine.size and w[mine[0]] >= wmax[t] - 1e-9:
+            continue  # brought to its best by an earlier neighbourhood
+        a = int(mine[0]) if mine.size else -1
+        have = w[a] if a >= 0 else 0.0
+        better = np.flatnonzero((tgt == t) & (w > have + 1e-9))
         if day.allowed is not None:
-            best = best[day.allowed[best]]
-        if best.size == 0:
+            better = better[day.allowed[better]]
+        if better.size == 0:
             continue
-        # one neighbourhood per window of best collects (earliest first):
-        # a target with best collects on several passes, hours apart,
-        # made one region spanning them all (up to 89,000 candidates on
-        # the synthetic 5,000-target day)
-        wins = c.window[best]
+        # one neighbourhood per window of better collects, the window with
+        # the best collect first (then the earliest): a target with best
+        # collects on several passes, hours apart, made one region spanning
+        # them all (up to 89,000 candidates on the synthetic 5,000-target
+        # day); a target left out of the plan may also go in below its
+        # best (the engine-made 1200-target day's optimum takes one such)
+        wins = c.window[better]
+        uw, inv = np.unique(wins, return_inverse=True)
+        top = np.full(uw.size, -np.inf)
+        np.maximum.at(top, inv, w[better])
         moved = False
-        for wv in wins[np.sort(np.unique(wins, return_index=True)[1])][
-                :BEST_WINDOWS]:
+        for j in np.lexsort((uw, -top))[:BEST_WINDOWS]:
             if until - timer.elapsed < 0.5 * sub_time:
                 break
-            new = _move_into(day, plan, a, best[wins == wv], r, gap,
+            b = better[inv == j]
+            regs = [(float(day.start[b].min()) - r,
+                     float(day.start[b].max()) + r)]
+            if a >= 0:
+                regs.append((float(day.start[a]) - r,
+                             float(day.start[a]) + r))
+            new = _move_into(day, plan, regs, gap,
                              min(until - timer.elapsed, sub_time))
+            if new is None and chain:
+                regs += _blockers_elsewhere(day, plan, b, r)
+                new = _move_into(day, plan, regs, gap,
+                                 min(until - timer.elapsed, sub_time))
             if new is not None:
                 plan, moved = new, True
                 break
         if moved:
             improved += 1
             fails = 0
+            if _reached(day, plan, stop_at):
+                break
         else:
             fails += 1
     return plan, improved
 
 
+def _blockers_elsewhere(
+    day: _Day, plan: NDArray[np.int64], b: NDArray[np.int64], r: float,
+) -> list[tuple[float, float]]:
+    """Regions around the other windows of the targets planned next to
+    collects ``b`` (within a slew horizon), so that one MILP can move such
+    a target to another pass and make room at ``b``.
+
+    Each such target gets its ``BLOCKER_WINDOWS`` windows of highest weight
+    besides the planned one, each a region of half the radius ``r``.
+    """
+    inst = day.inst
+    c = inst.collects
+    h = inst.slew.horizon
+    s = day.start[plan]
+    near = plan[(s >= float(day.start[b].min()) - h)
+                & (s <= float(c.end[b].max()) + h)]
+    regs: list[tuple[float, float]] = []
+    for p in near[:MAX_BLOCKERS]:
+        u = c.target[p]
+        alt = np.flatnonzero((c.target == u) & (c.window != c.window[p])
+                             & (day.w > 0))
+        if day.allowed is not None:
+            alt = alt[day.allowed[alt]]
+        if alt.size == 0:
+            continue
+        uw, inv = np.unique(c.window[alt], return_inverse=True)
+        top = np.full(uw.size, -np.inf)
+        np.maximum.at(top, inv, day.w[alt])
+        for j in np.lexsort((uw, -top))[:BLOCKER_WINDOWS]:
+            st = day.start[alt[inv == j]]
+            regs.append((float(st.min()) - 0.5 * r, float(st.max()) + 0.5 * r))
+    return regs
+
+
+def _merged(regs: list[tuple[float, float]],
+            gap: float) -> list[tuple[float, float]]:
+    """Sorted regions, those closer than ``gap`` merged into one: the
+    candidates of each region fit between that region's fixed neighbours,
+    and regions ``gap`` apart cannot conflict with each other."""
+    out: list[tuple[float, float]] = []
+    for lo, hi in sorted(regs):
+        if out and lo - out[-1][1] < gap:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
+
+
 def _move_into(
-    day: _Day, plan: NDArray[np.int64], a: int, best: NDArray[np.int64],
-    r: float, gap: float, time_limit: float,
+    day: _Day, plan: NDArray[np.int64], regs: list[tuple[float, float]],
+    gap: float, time_limit: float,
 ) -> NDArray[np.int64] | None:
-    """Free the plan around ``a`` and around ``best`` (collects of one
-    window), re-solve both regions as one MILP; the better plan or None."""
+    """Free the plan in the time regions ``regs`` (start in ``[lo, hi)``),
+    re-solve them as one MILP; the better plan or None."""
     inst = day.inst
     tgt = inst.collects.target
-    regs = sorted([
-        (float(day.start[a]) - r, float(day.start[a]) + r),
-        (float(day.start[best].min()) - r, float(day.start[best].max()) + r),
-    ])
-    if regs[1][0] - regs[0][1] < gap:
-        regs = [(regs[0][0], max(regs[0][1], regs[1][1]))]
+    regs = _merged(regs, gap)
     s = day.start[plan]
     free = np.zeros(plan.size, dtype=bool)
     for lo, hi in regs:

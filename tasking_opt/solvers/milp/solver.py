@@ -93,6 +93,16 @@ SPLIT_POLISH_SHARE = 0.05
 # ... when no component holds more than this share of the targets (the
 # engine-made 600- and 1200-target days: 51 % and 52 %)
 SPLIT_MAX_SHARE = 0.8
+# Target LNS after the component MILPs: region sizes (collects) of its
+# passes and each neighbourhood's time limit, s (engine-made 1200-target
+# day: a neighbourhood of 600 collects solves in 0.1-1.5 s)
+TARGET_MOVE_REGIONS = (150, 300, 600, 1500)
+# ... and the share of the time limit kept for it: HiGHS's first run on
+# the engine-made 1200-target day's 559-target component found 557.4 of
+# 558.4 by its feasibility jump in ~12 s, then the rest only after ~52 s;
+# from there the target moves need a few seconds
+TARGET_MOVE_SHARE = 0.15
+TARGET_MOVE_SUB_S = 2.0
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
@@ -209,6 +219,28 @@ def _lagrangian(
         # 1033.1 with them, 1021.0 without)
         fill=False,
     )
+
+
+def _target_moves(
+    instance: Instance, params: SolveParams, o: dict[str, Any], plan: Plan,
+    timer: Timer, bound: float, focus: NDArray[np.bool_] | None,
+) -> tuple[Plan, int]:
+    """Target LNS (:func:`.decompose.target_lns`) on the ``focus`` targets
+    until the plan meets ``bound`` or the passes end.
+
+    Engine-made 1200-target day at 1000 m, from a 60-s run's plan 1072.3
+    (one target left out, one below its best): regions of 150, 300 and 600
+    collects, the last with the left-out target's neighbours free to move
+    to another pass, reach the optimum 1073.4 in 7.4 s.
+    """
+    from .decompose import _Day, target_lns
+
+    day = _Day(instance, o["objective"], params)
+    got, moved = target_lns(
+        day, np.asarray(plan.collects, dtype=np.int64), timer,
+        timer.limit - EXIT_S, sizes=TARGET_MOVE_REGIONS,
+        sub_time=TARGET_MOVE_SUB_S, focus=focus, stop_at=bound)
+    return Plan(got), moved
 
 
 def _kicks_instead(
@@ -506,17 +538,28 @@ class MilpSolver:
             instance, label, n, pairs, w, o["formulation"], o["objective"],
             init, params, timer,
             ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
-            cold_first=cold)
+            cold_first=cold,
+            reserve=(TARGET_MOVE_SHARE * params.time_limit
+                     if init is not None else 0.0))
         plan, bound, details = co.plan, co.bound, co.details
         if (co.termination == Termination.TIME_LIMIT and init is not None
                 and timer.remaining > 2 * EXIT_S):
             # components too big for their root and feasibility jump in
-            # the time left kept their warm-start parts: the rest of the
-            # time goes to kicks on the components not proven
-            plan, _ = _kicks_instead(instance, w, plan, params,
-                                     timer.remaining, lag, bound,
-                                     co.open_targets)
-            details["kicks"] = True
+            # the time left kept their warm-start parts, and the others
+            # may have stopped short: the rest of the time goes to target
+            # LNS on the components not proven, then kicks
+            t0 = timer.elapsed
+            plan, moved = _target_moves(instance, params, o, plan, timer,
+                                        bound, co.open_targets)
+            details["target_moves"] = moved
+            details["target_moves_s"] = round(timer.elapsed - t0, 3)
+            if timer.remaining > 2 * EXIT_S and float(
+                    w[plan.collects].sum()) < bound - VALUE_TOL * max(
+                        1.0, abs(bound)):
+                plan, _ = _kicks_instead(instance, w, plan, params,
+                                         timer.remaining, lag, bound,
+                                         co.open_targets)
+                details["kicks"] = True
         term, status = co.termination, co.status
         if lag.bound < bound and term != Termination.OPTIMAL:
             bound = lag.bound
