@@ -542,7 +542,7 @@ def test_target_lns_puts_a_left_out_target_back():
     from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
 
     inst, _ = random_instance(60, horizon=3 * 3600.0, seed=5)
-    res, full, plan, t = _optimum_without_one(inst)
+    res, _, plan, t = _optimum_without_one(inst)
     day = _Day(inst, "expected", make_params("milp", threads=1))
     assert t not in inst.collects.target[plan]
     new, moved = target_lns_pass(day, plan, Timer(60.0), 60.0, 150, 2.0)
