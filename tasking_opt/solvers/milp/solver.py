@@ -96,12 +96,12 @@ SPLIT_MAX_SHARE = 0.8
 # Target LNS after the component MILPs: region sizes (collects) of its
 # passes and each neighbourhood's time limit, s (engine-made 1200-target
 # day: a neighbourhood of 600 collects solves in 0.1-1.5 s)
-TARGET_MOVE_REGIONS = (150, 300, 600, 1500)
+TARGET_MOVE_REGIONS = (150, 600, 1500)
 # ... and the share of the time limit kept for it: HiGHS's first run on
 # the engine-made 1200-target day's 559-target component found 557.4 of
 # 558.4 by its feasibility jump in ~12 s, then the rest only after ~52 s;
 # from there the target moves need a few seconds
-TARGET_MOVE_SHARE = 0.15
+TARGET_MOVE_SHARE = 0.2
 TARGET_MOVE_SUB_S = 2.0
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
@@ -226,19 +226,24 @@ def _target_moves(
     timer: Timer, bound: float, focus: NDArray[np.bool_] | None,
 ) -> tuple[Plan, int]:
     """Target LNS (:func:`.decompose.target_lns`) on the ``focus`` targets
-    until the plan meets ``bound`` or the passes end.
+    until the plan meets ``bound``, the passes end or half the time left
+    is spent.
 
     Engine-made 1200-target day at 1000 m, from a 60-s run's plan 1072.3
     (one target left out, one below its best): regions of 150, 300 and 600
     collects, the last with the left-out target's neighbours free to move
-    to another pass, reach the optimum 1073.4 in 7.4 s.
+    to another pass, reach the optimum 1073.4 in 7.4 s (150 and 600
+    only: 4.5 s).
     """
     from .decompose import _Day, target_lns
 
     day = _Day(instance, o["objective"], params)
+    # half the time left at most: the rest goes to kicks (on the
+    # 5000-m days, far from the bound, the moves keep finding some)
     got, moved = target_lns(
         day, np.asarray(plan.collects, dtype=np.int64), timer,
-        timer.limit - EXIT_S, sizes=TARGET_MOVE_REGIONS,
+        timer.elapsed + 0.5 * (timer.remaining - EXIT_S),
+        sizes=TARGET_MOVE_REGIONS,
         sub_time=TARGET_MOVE_SUB_S, focus=focus, stop_at=bound)
     return Plan(got), moved
 
