@@ -84,11 +84,12 @@ def test_no_time_for_any_component_means_kicks(monkeypatch, split_day):
     assert res.objective <= exact.objective + 1e-9
 
 
-def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch):
+@pytest.mark.parametrize("by", ["kicks", "target_moves"])
+def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch, by):
     # a day whose optimum is its trivial bound, every component too big
-    # for the time left and a Lagrangian that proves nothing: the kicks
-    # bring the plan up to the sum of the components' (trivial) bounds,
-    # which proves it optimal
+    # for the time left and a Lagrangian that proves nothing: the target
+    # moves (or, without them, the kicks) bring the plan up to the sum of
+    # the components' (trivial) bounds, which proves it optimal
     from tasking_opt.solvers.base import target_best, trivial_bound
     from tasking_opt.solvers.greedy import greedy_plan
     from tasking_opt.solvers.milp import solver as milp_solver
@@ -105,12 +106,15 @@ def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch):
 
     monkeypatch.setattr(milp_solver, "_lagrangian", no_proof)
     monkeypatch.setattr(milp_solver, "ROOT_S_PER_NONZERO", 1e6)
+    if by == "kicks":
+        monkeypatch.setattr(milp_solver, "TARGET_MOVE_REGIONS", ())
     poor = greedy_plan(inst)
     poor = type(poor)(poor.collects[5:])  # five targets short
     assert w[poor.collects].sum() < tb - 1.0
     res = solve(inst, solver="milp", method="direct", threads=1,
                 time_limit=20, initial_plan=poor)
-    assert res.details["kicks"] is True
+    assert res.details.get("kicks", False) is (by == "kicks")
+    assert (res.details["target_moves"] > 0) is (by == "target_moves")
     assert is_feasible(res.plan, inst)
     assert res.objective == pytest.approx(tb)
     assert res.status is SolutionStatus.OPTIMAL
@@ -175,3 +179,13 @@ def test_components_side_by_side_with_two_threads():
     assert two.objective == pytest.approx(one.objective, abs=1e-6)
     assert is_feasible(two.plan, sparse)
     assert two.details["components_by_milp"] >= 2
+
+
+def test_no_time_limit_solves_every_component_to_the_end(split_day):
+    # the share kept back for target moves is a share of a finite limit:
+    # without one, every component's MILP runs to its proof
+    res = solve(split_day, solver="milp", threads=1)
+    assert res.termination == Termination.OPTIMAL
+    assert "target_moves" not in res.details
+    assert all(r["termination"] == "optimal"
+               for r in res.details["component_runs"])

@@ -544,8 +544,10 @@ class MilpSolver:
             init, params, timer,
             ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
             cold_first=cold,
+            # with no limit every component is solved to the end
             reserve=(TARGET_MOVE_SHARE * params.time_limit
-                     if init is not None else 0.0))
+                     if init is not None and math.isfinite(params.time_limit)
+                     else 0.0))
         plan, bound, details = co.plan, co.bound, co.details
         if (co.termination == Termination.TIME_LIMIT and init is not None
                 and timer.remaining > 2 * EXIT_S):
