@@ -320,8 +320,11 @@ def test_clique_lp_is_between_optimum_and_pairwise():
     from tasking_opt.solvers.milp.matrix import solve_highs
 
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=4)
+    # the flow LP by IPM: HiGHS 1.16.1's dual simplex takes 104 s on it
+    # (IPM 3.3 s), the other two 1 s together
     lp = {f: solve_highs(build(inst, f, "expected").model, relax=True,
-                         threads=1).objective
+                         threads=1,
+                         lp_solver="ipm" if f == "flow" else None).objective
           for f in ("pairwise", "clique", "flow")}
     opt = solve(inst, solver="milp", formulation="clique", gap=0.0,
                 threads=1, time_limit=60).objective
