@@ -23,9 +23,16 @@ def _dense_day(seed: int, rate: float = 1.0):
     return inst
 
 
-@pytest.mark.parametrize("seed, rate", [(0, 1.0), (1, 0.3), (2, 2.0)])
-@pytest.mark.parametrize("rule", ["earliest", "probability"])
-@pytest.mark.parametrize("depth", [0, 1])
+# the depth-1 search on the slow-slew day takes 16-20 s a rule: on demand
+_CASES = [
+    pytest.param(seed, rate, rule, depth, marks=(
+        [pytest.mark.slow] if (depth, rate) == (1, 0.3) else []))
+    for depth in (0, 1) for rule in ("earliest", "probability")
+    for seed, rate in ((0, 1.0), (1, 0.3), (2, 2.0))
+]
+
+
+@pytest.mark.parametrize("seed, rate, rule, depth", _CASES)
 def test_polished_plan_is_feasible_and_never_worse(seed, rate, rule, depth):
     inst = _dense_day(seed, rate)
     w = collect_weights(inst, "expected")
@@ -37,6 +44,7 @@ def test_polished_plan_is_feasible_and_never_worse(seed, rate, rule, depth):
     assert w[p1.collects].sum() >= w[p0.collects].sum() - 1e-9
 
 
+@pytest.mark.slow  # 38 s, most of it the MILP's proof
 def test_polish_improves_crowded_days_and_stays_below_the_optimum():
     inst = _dense_day(0)
     w = collect_weights(inst, "expected")
