@@ -368,11 +368,12 @@ def target_lns_pass(
     Time-window LNS cannot move a target from one pass to another hours
     later: the target is taken outside the window. Here each neighbourhood
     of a planned target is *two* regions, around the target's planned
-    collect and around its best collects; both are freed together and
+    collect and around its better collects; both are freed together and
     re-solved as one MILP (the candidates of each region fit between that
     region's fixed neighbours, so splicing keeps the plan feasible by
     transitivity). Regions closer than twice the slew horizon are merged
-    into one. A target left out gets one region, around its best collects.
+    into one. A target left out gets one region, around its better
+    collects.
 
     Parameters
     ----------
@@ -435,15 +436,10 @@ def target_lns_pass(
         # them all (up to 89,000 candidates on the synthetic 5,000-target
         # day); a target left out of the plan may also go in below its
         # best (the engine-made 1200-target day's optimum takes one such)
-        wins = c.window[better]
-        uw, inv = np.unique(wins, return_inverse=True)
-        top = np.full(uw.size, -np.inf)
-        np.maximum.at(top, inv, w[better])
         moved = False
-        for j in np.lexsort((uw, -top))[:BEST_WINDOWS]:
+        for b in _by_window_best_first(day, better)[:BEST_WINDOWS]:
             if until - timer.elapsed < 0.5 * sub_time:
                 break
-            b = better[inv == j]
             regs = [(float(day.start[b].min()) - r,
                      float(day.start[b].max()) + r)]
             if a >= 0:
@@ -466,6 +462,17 @@ def target_lns_pass(
         else:
             fails += 1
     return plan, improved
+
+
+def _by_window_best_first(
+    day: _Day, idx: NDArray[np.int64],
+) -> list[NDArray[np.int64]]:
+    """Collects ``idx`` grouped by window, the window holding the highest
+    weight first (ties: lower window id)."""
+    uw, inv = np.unique(day.inst.collects.window[idx], return_inverse=True)
+    top = np.full(uw.size, -np.inf)
+    np.maximum.at(top, inv, day.w[idx])
+    return [idx[inv == j] for j in np.lexsort((uw, -top))]
 
 
 def _blockers_elsewhere(
@@ -493,11 +500,8 @@ def _blockers_elsewhere(
             alt = alt[day.allowed[alt]]
         if alt.size == 0:
             continue
-        uw, inv = np.unique(c.window[alt], return_inverse=True)
-        top = np.full(uw.size, -np.inf)
-        np.maximum.at(top, inv, day.w[alt])
-        for j in np.lexsort((uw, -top))[:BLOCKER_WINDOWS]:
-            st = day.start[alt[inv == j]]
+        for grp in _by_window_best_first(day, alt)[:BLOCKER_WINDOWS]:
+            st = day.start[grp]
             regs.append((float(st.min()) - 0.5 * r, float(st.max()) + 0.5 * r))
     return regs
 
