@@ -95,14 +95,16 @@ SPLIT_POLISH_SHARE = 0.05
 SPLIT_MAX_SHARE = 0.8
 # Target LNS after the component MILPs: region sizes (collects) of its
 # passes and each neighbourhood's time limit, s (engine-made 1200-target
-# day: a neighbourhood of 600 collects solves in 0.1-1.5 s)
+# day: a neighbourhood of 600 collects solves in 0.1-2.4 s; the move that
+# proves it, a 600-collect blocked move, took 1.6-2.35 s across sessions:
+# at 2 s some 60-s runs stopped at 1073.0 / 1073.4, at 4 s they prove it)
 TARGET_MOVE_REGIONS = (150, 600, 1500)
 # ... and the share of the time limit kept for it: HiGHS's first run on
 # the engine-made 1200-target day's 559-target component found 557.4 of
 # 558.4 by its feasibility jump in ~12 s, then the rest only after ~52 s;
 # from there the target moves need a few seconds
 TARGET_MOVE_SHARE = 0.2
-TARGET_MOVE_SUB_S = 2.0
+TARGET_MOVE_SUB_S = 4.0
 FRONTENDS = ("highs", "pyomo", "cvxpy")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
