@@ -52,7 +52,7 @@ from ..base import collect_weights as collect_weight
 from .build import build
 from .lagrangian import lagrangian_bound
 from .matrix import solve_highs
-from .paths import VALUE_TOL
+from .paths import meets
 
 __all__ = ["Decomposed", "collect_weight", "solve_decomposed", "target_lns"]
 
@@ -329,8 +329,7 @@ def target_lns(
 
 def _reached(day: _Day, plan: NDArray[np.int64], stop_at: float) -> bool:
     """The plan's weight is within the value tolerance of ``stop_at``."""
-    return float(day.w[plan].sum()) >= stop_at - VALUE_TOL * max(
-        1.0, abs(stop_at))
+    return meets(day.w[plan].sum(), stop_at)
 
 
 def _short_targets(

@@ -30,11 +30,23 @@ from ..chains import (
 )
 from .subset import LocalStructure, local_structure
 
-__all__ = ["VALUE_TOL", "PathValues"]
+__all__ = ["VALUE_TOL", "PathValues", "meets"]
 
 # Relative allowance for rounding (sums of up to ~10^6 weights in different
 # orders): fixing decisions keep this much slack.
 VALUE_TOL = 1e-7
+
+
+def meets(value: float, bound: float) -> bool:
+    """``value`` reaches ``bound`` within :data:`VALUE_TOL` (relative,
+    absolute below 1): a plan of that value is proven optimal.
+
+    Examples
+    --------
+    >>> meets(1073.4, 1073.4000000001), meets(1073.3, 1073.4)
+    (True, False)
+    """
+    return float(value) >= float(bound) - VALUE_TOL * max(1.0, abs(bound))
 
 
 class PathValues:

@@ -41,7 +41,7 @@ from .matrix import (
     solve_highs,
     write_model,
 )
-from .paths import VALUE_TOL, PathValues
+from .paths import PathValues, meets
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
@@ -476,8 +476,7 @@ class MilpSolver:
         if lag.plan_value > inc + 1e-9:
             # a filled Lagrangian path beats the heuristics: start there
             init, inc = Plan(lag.plan), lag.plan_value
-        if init is not None and lag.bound - inc <= VALUE_TOL * max(
-                1.0, abs(lag.bound)):
+        if init is not None and meets(inc, lag.bound):
             # the warm start meets the Lagrangian bound: proven, no MILP
             out = HighsOutcome(
                 Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc,
@@ -562,9 +561,8 @@ class MilpSolver:
                                         bound, co.open_targets)
             details["target_moves"] = moved
             details["target_moves_s"] = round(timer.elapsed - t0, 3)
-            if timer.remaining > 2 * EXIT_S and float(
-                    w[plan.collects].sum()) < bound - VALUE_TOL * max(
-                        1.0, abs(bound)):
+            if timer.remaining > 2 * EXIT_S and not meets(
+                    w[plan.collects].sum(), bound):
                 plan, _ = _kicks_instead(instance, w, plan, params,
                                          timer.remaining, lag, bound,
                                          co.open_targets)
@@ -576,8 +574,7 @@ class MilpSolver:
         details["lagrangian_bound"] = round(lag.bound, 6)
         details["lagrangian_iterations"] = lag.iterations
         value = float(w[plan.collects].sum())
-        if term != Termination.OPTIMAL and bound - value <= VALUE_TOL * max(
-                1.0, abs(bound)):
+        if term != Termination.OPTIMAL and meets(value, bound):
             # the kicks met the bound (engine-made 1200-target day at
             # 1000 m, 60 s: the 476-target component skipped, its kicked
             # part at its trivial bound 476, the other one proven)
