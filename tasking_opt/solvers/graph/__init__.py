@@ -120,9 +120,10 @@ class GraphSolver:
                           "| networkx", choices=("dp", "networkx")),
         "relaxation": Option(
             str, "auto", "Lagrangian path: no-return (target-aware, no "
-            "return into the window just left; dp only) | plain (any "
-            "chain, the paper's DAG) | auto (no-return with dp, plain with "
-            "networkx)", choices=("auto", *RELAXATIONS)),
+            "return into the window just left; dp only) | ng (no return "
+            "into any window still open: tighter, slower; dp only) | "
+            "plain (any chain, the paper's DAG) | auto (no-return with "
+            "dp, plain with networkx)", choices=("auto", *RELAXATIONS)),
         "max_memory": Option(float, 2.0e9, "paper: bytes allowed for the "
                              "visited-target sets", check=_positive,
                              check_msg="must be > 0"),
@@ -148,9 +149,9 @@ class GraphSolver:
             if relaxation == "auto":
                 relaxation = ("plain" if o["backend"] == "networkx"
                               else "no-return")
-            if relaxation == "no-return" and o["backend"] == "networkx":
+            if relaxation != "plain" and o["backend"] == "networkx":
                 raise SolverError(
-                    "graph: relaxation 'no-return' needs backend 'dp' "
+                    f"graph: relaxation {relaxation!r} needs backend 'dp' "
                     "(networkx runs the plain longest path)")
             details["relaxation"] = relaxation
             _check_memory(instance, relaxation)

@@ -7,7 +7,7 @@ multipliers ``lambda_t >= 0`` gives
     L(lambda) = max over paths of sum_c (w_c - lambda_{t(c)}) x_c
                 + sum_t lambda_t  >=  optimum,
 
-one longest path per evaluation. Two relaxations of the path:
+one longest path per evaluation. Three relaxations of the path:
 
 * ``"plain"`` -- any chain of collects (the paper's DAG). A collect whose
   modified weight is negative is never worth taking: skipping a collect
@@ -51,6 +51,7 @@ from ...instance import Instance
 from ..base import Timer
 from ..chains import ChainStructure, longest_chain_no_return, repair
 from ..local_search import fill_gaps
+from ..ngchains import NgChains
 from .longest import DagArrays, longest_path
 
 PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]
@@ -60,7 +61,7 @@ __all__ = [
     "no_return_paths", "repair",
 ]
 
-RELAXATIONS = ("no-return", "plain")
+RELAXATIONS = ("no-return", "plain", "ng")
 # stop once this many times ``patience`` iterations in a row gave no
 # better bound (theta has then been halved that often: converged)
 STALL_STOP = 5
@@ -136,8 +137,8 @@ def lagrangian(
     multipliers
         ``(num_targets,)`` starting multipliers (default 0).
     relaxation
-        ``"no-return"`` or ``"plain"`` (see the module text), when no
-        ``path_solver`` is given. The loop also ends after
+        ``"no-return"``, ``"ng"`` or ``"plain"`` (see the module text),
+        when no ``path_solver`` is given. The loop also ends after
         :data:`STALL_STOP` x ``patience`` iterations without a better
         bound.
 
@@ -159,6 +160,12 @@ def lagrangian(
 
         def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
             return longest_path(arrays, x)
+    elif path_solver is None and relaxation == "ng":
+        ng = NgChains.of_instance(instance)
+
+        def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
+            val, path = ng.best_path(x)
+            return val, path.tolist()
     elif path_solver is None:
         path_solver = no_return_paths(instance)
     timer = timer or Timer()

@@ -58,13 +58,19 @@ class DagArrays:
 
         The plain path: the start order and six work arrays per collect
         (nothing per entry). The no-return path: its own copy of the kept
-        entries (instance index dtype) and ~25 work arrays per collect.
+        entries (instance index dtype) and ~25 work arrays per collect;
+        the ng path its label tables on top.
         """
         n = transitions.num_collects
         if relaxation == "plain":
             return 64 * n
-        return 224 * n + int(np.asarray(transitions.first).itemsize
+        need = 224 * n + int(np.asarray(transitions.first).itemsize
                              * transitions.num_entries)
+        if relaxation == "ng":
+            from ..ngchains import NgChains
+
+            need += NgChains.memory_estimate(n)
+        return need
 
     def __init__(self, transitions: Transitions, start: NDArray) -> None:
         self.n = transitions.num_collects
