@@ -38,6 +38,8 @@ CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
     "graph-paper-nominal": ("graph", {"method": "paper",
                                       "weights": "nominal"}),
     "graph-lagrangian": ("graph", {"method": "lagrangian"}),
+    "graph-lagrangian-ng": ("graph", {"method": "lagrangian",
+                                      "relaxation": "ng"}),
     "mdp-depth1": ("mdp", {"depth": 1}),
     "mdp-depth2": ("mdp", {"depth": 2}),
     "mdp-depth3": ("mdp", {"depth": 3}),

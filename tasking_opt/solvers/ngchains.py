@@ -286,6 +286,11 @@ def _backward_ng(w, win, wtgt, wopen, start, order, far,  # pragma: no cover
                                    v, GN[fd, j], GK[fd, j], mem, mb, wtgt)
         for q in range(ptr[d], ptr[d + 1]):
             i = first[q]
+            # the first label is the tail's best (a catch-all is never
+            # above it): skip a tail the catch-all covers whole
+            if TV[i, 0] == _NEG or (pool[0] > 0 and w[d] + TV[i, 0] <= pool[1]
+                                    and _only(pm, wd)):
+                continue
             for j in range(K):
                 if TV[i, j] == _NEG:
                     break

@@ -192,17 +192,63 @@ def test_fixing_threshold_respects_ties():
     assert fixing_threshold(np.full(4, 2.0), 0.0, 1, 1e-9) == 0.0
 
 
-def test_harvest_on_the_whole_day_when_too_many_survive():
-    # fix_collects=1: no exact reduced MILP fits, so HiGHS first runs on
-    # the whole day's clique model; its plan and bound are used
+@pytest.fixture(scope="module")
+def busy_day():
     inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
     full = solve(inst, solver="milp", method="direct", time_limit=60,
                  threads=1, gap=0.0)
+    assert full.status is SolutionStatus.OPTIMAL
+    return inst, full.objective
+
+
+def test_ng_stage_when_too_many_survive(busy_day):
+    # fix_collects=1: no exact reduced MILP fits, so the ng relaxation
+    # runs from the converged multipliers; its bound holds, and the plan
+    # (the shared scorer checked it) is below it
+    inst, opt = busy_day
+    res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=20,
+                threads=1, gap=0.0)
+    assert res.details["ng_iterations"] >= 1
+    assert "harvest_s" not in res.details
+    assert res.details["ng_bound"] >= opt - 1e-6
+    assert opt - 1e-6 <= res.bound <= res.details["ng_bound"] + 1e-9
+    assert res.objective <= opt + 1e-6
+
+
+def test_harvest_on_the_whole_day_without_the_ng_stage(busy_day,
+                                                        monkeypatch):
+    # NG_SHARE = 0: HiGHS first runs on the whole day's clique model; its
+    # plan and bound are used
+    import tasking_opt.solvers.milp.fixing as fixing
+
+    monkeypatch.setattr(fixing, "NG_SHARE", 0.0)
+    inst, opt = busy_day
     res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=60,
                 threads=1, gap=0.0)
     assert "harvest_s" in res.details
     assert res.status is SolutionStatus.OPTIMAL
-    assert res.objective == pytest.approx(full.objective, abs=1e-6)
+    assert res.objective == pytest.approx(opt, abs=1e-6)
+
+
+def test_lagrangian_bound_goes_on_with_the_ng_relaxation():
+    # no-return steps first, then the ng ones from their multipliers:
+    # the bound is no higher, still valid, and the plan feasible
+    from tasking_opt.evaluate import is_feasible
+    from tasking_opt.plan import Plan
+    from tasking_opt.solvers.milp.lagrangian import lagrangian_bound
+
+    inst = random_instance(25, horizon=1800.0, seed=2,
+                           window_duration=(120.0, 200.0))[0]
+    opt = solve(inst, solver="milp", time_limit=60, gap=0.0)
+    assert opt.status is SolutionStatus.OPTIMAL
+    w = collect_weights(inst, "expected")
+    nr = lagrangian_bound(inst, w, iterations=300)
+    both = lagrangian_bound(inst, w, iterations=300, time_limit=5.0,
+                            ng=True)
+    assert both.iterations > nr.iterations
+    assert opt.objective - 1e-6 <= both.bound <= nr.bound + 1e-9
+    assert both.plan_value <= opt.objective + 1e-6
+    assert is_feasible(Plan(both.plan), inst)
 
 
 def test_subgradient_refuses_gap_filling_on_a_subset():

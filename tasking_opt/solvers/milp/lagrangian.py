@@ -35,9 +35,13 @@ from ...instance import Instance
 from ..base import Timer, target_best
 from ..chains import repair
 from ..local_search import fill_gaps
+from ..ngchains import NgChains
 from .paths import PathValues
 
-__all__ = ["FILL_WITHIN", "Multipliers", "lagrangian_bound", "subgradient"]
+__all__ = [
+    "FILL_WITHIN", "Multipliers", "lagrangian_bound", "merged",
+    "ng_subgradient", "subgradient",
+]
 
 # Repaired paths within this share of the best plan get their gaps filled
 # (as in the graph solver's loop): filling is a few path passes' work.
@@ -160,6 +164,7 @@ def lagrangian_bound(
     theta: float = 0.25,
     patience: int = 5,
     fill: bool = True,
+    ng: bool = False,
 ) -> Multipliers:
     """Subgradient minimisation of ``L(lam)`` over a whole day.
 
@@ -184,6 +189,10 @@ def lagrangian_bound(
         Complete near-best repaired paths with ``fill_gaps`` (see
         :func:`subgradient`); off where the budget is a few seconds and
         the steps are the bound.
+    ng
+        Once the no-return steps stop (converged) with time left, go on
+        from their best multipliers on the ng relaxation
+        (:func:`ng_subgradient`) until ``time_limit``.
 
     Returns
     -------
@@ -201,8 +210,62 @@ def lagrangian_bound(
         time_limit=timer.remaining, lam0=lam, theta=theta, patience=patience,
         instance=instance if fill else None,
     )
+    if ng and timer.remaining > 0:
+        more = ng_subgradient(instance, pv, weight, mult.lam,
+                              max(lower, mult.plan_value), timer.remaining,
+                              fill)
+        mult = merged(mult, more)
     wmax = target_best(tgt, weight, nt)
     if float(wmax.sum()) < mult.bound:
         # lam = max weight gives the trivial bound (the empty best path)
         mult.bound, mult.lam = float(wmax.sum()), wmax
     return mult
+
+
+def ng_subgradient(
+    instance: Instance, pv: PathValues, w: NDArray[np.float64],
+    lam0: NDArray[np.float64], lower: float, time_limit: float,
+    fill: bool = True,
+) -> Multipliers:
+    """Subgradient steps on the ng relaxation (chains that remember the
+    open windows they visited, :class:`~tasking_opt.solvers.ngchains.
+    NgChains`) from ``lam0``, the converged no-return multipliers.
+
+    Small steps (``theta = 0.1``): the no-return multipliers are already
+    close. Synthetic 5,000-target day, 300 s from them: bound 3745.4
+    against 3786.8 (114 steps of ~2.6 s); on a 625-target 3-h day of the
+    same density 474.4 against 478.9, and its repaired paths gave 453.5,
+    where a 300-s clique MILP stopped at 442.1.
+
+    Parameters
+    ----------
+    instance, pv
+        The instance and its whole-day path values (their chain structure
+        is reused).
+    w
+        ``(n,)`` collect weights.
+    lam0
+        Starting multipliers per target.
+    lower
+        Value of a known plan (Polyak's target).
+    time_limit
+        Seconds.
+    fill
+        Gap-fill near-best repaired paths (:func:`subgradient`).
+    """
+    tgt = instance.collects.target.astype(np.int64)
+    return subgradient(
+        NgChains.of_instance(instance, pv.chains), w, tgt,
+        instance.num_targets, lower, iterations=1_000_000,
+        time_limit=time_limit, lam0=lam0, theta=0.1, patience=10,
+        instance=instance if fill else None,
+    )
+
+
+def merged(a: Multipliers, b: Multipliers) -> Multipliers:
+    """The better bound (with its multipliers) and the better plan of two
+    subgradient runs; iterations add up."""
+    best = a if a.bound <= b.bound else b
+    plan = a if a.plan_value >= b.plan_value else b
+    return Multipliers(best.lam, best.bound, plan.plan, plan.plan_value,
+                       a.iterations + b.iterations)
