@@ -605,3 +605,25 @@ def test_target_lns_stops_at_a_known_bound():
                         sub_time=2.0, stop_at=res.objective)
     assert day.w[new].sum() == pytest.approx(res.objective, abs=1e-6)
     assert len(solved) == 1  # the first move met the bound: no more
+
+
+@pytest.mark.parametrize("gate", [0.0, 0.5])
+def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
+                                                           gate):
+    # a busy day whose no-return bound is below the trivial one: with the
+    # gate at 0 the ng steps run before the MILP, the MILP still proves
+    # the same optimum; with the gate above the day's gaps they do not run
+    import tasking_opt.solvers.milp.solver as milp_solver
+
+    inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
+    monkeypatch.setattr(milp_solver, "NG_DIRECT_GAP", 0.5)
+    ref = solve(inst, solver="milp", method="direct", threads=1, gap=0.0,
+                components=False, warm_start=False)
+    assert ref.details["ng_iterations"] == 0
+    assert ref.status is SolutionStatus.OPTIMAL
+    monkeypatch.setattr(milp_solver, "NG_DIRECT_GAP", gate)
+    res = solve(inst, solver="milp", method="direct", threads=1, gap=0.0,
+                components=False, warm_start=False, time_limit=60)
+    assert (res.details["ng_iterations"] > 0) == (gate == 0.0)
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(ref.objective, abs=1e-6)

@@ -593,11 +593,12 @@ def solve_decomposed(
         # first, so that its best repaired path can seed the plan: on the
         # engine's 16,868-target day those beat every heuristic (4412.7
         # against 3768.5 from the rolling horizon over the warm start)
-        # once the no-return steps converge, the ng relaxation goes on
-        # from their multipliers in the time left of this stage
+        # (not the ng relaxation after it: on the engine-made 5,000-target
+        # day its 10-s passes gave 3228.1 after 24 steps from the
+        # converged no-return multipliers, whose bound is 3218.8)
         lag = lagrangian_bound(
             instance, day.w, lower=float(day.w[base].sum()),
-            iterations=10_000, time_limit=F_LAGRANGIAN * limit, ng=True,
+            iterations=10_000, time_limit=F_LAGRANGIAN * limit,
         )
         bound = lag.bound
         details.update(bound_iterations=lag.iterations,

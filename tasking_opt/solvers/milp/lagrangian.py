@@ -57,6 +57,8 @@ class Multipliers:
     plan: NDArray[np.int64]
     plan_value: float
     iterations: int
+    #: of ``iterations``, the steps on the ng relaxation
+    ng_iterations: int = 0
 
 
 def subgradient(
@@ -254,12 +256,14 @@ def ng_subgradient(
         Gap-fill near-best repaired paths (:func:`subgradient`).
     """
     tgt = instance.collects.target.astype(np.int64)
-    return subgradient(
+    out = subgradient(
         NgChains.of_instance(instance, pv.chains), w, tgt,
         instance.num_targets, lower, iterations=1_000_000,
         time_limit=time_limit, lam0=lam0, theta=0.1, patience=10,
         instance=instance if fill else None,
     )
+    out.ng_iterations = out.iterations
+    return out
 
 
 def merged(a: Multipliers, b: Multipliers) -> Multipliers:
@@ -268,4 +272,5 @@ def merged(a: Multipliers, b: Multipliers) -> Multipliers:
     best = a if a.bound <= b.bound else b
     plan = a if a.plan_value >= b.plan_value else b
     return Multipliers(best.lam, best.bound, plan.plan, plan.plan_value,
-                       a.iterations + b.iterations)
+                       a.iterations + b.iterations,
+                       a.ng_iterations + b.ng_iterations)

@@ -30,7 +30,12 @@ from ..base import (
 from ..chains import repair
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
-from .lagrangian import Multipliers, lagrangian_bound
+from .lagrangian import (
+    Multipliers,
+    lagrangian_bound,
+    merged,
+    ng_subgradient,
+)
 from .matrix import (
     EXIT_S,
     FEASIBILITY_JUMP_S_PER_NONZERO,
@@ -70,6 +75,16 @@ FIX_AUTO_MAX = 200_000
 # the dual sits at the trivial bound (1000 m) it stops after ~50 steps.
 LAGRANGIAN_SHARE = 0.05
 LAGRANGIAN_MAX_S = 30.0
+# ... then, while the warm start is more than NG_DIRECT_GAP below that
+# bound and the bound that far below the trivial one, this share of the
+# time left goes to the ng relaxation from its multipliers (its
+# gap-filled paths are the MILP's start where they are better). Engine
+# 1200-target day at 5000 m, 60 s: 991.7-994.8 / 1022.7-1022.8 with it,
+# 979.3-982.8 / 1026.0-1028.2 without; at 1000 m and 2500 m, where the
+# dual sits at the trivial bound, it only took the time the proof needs
+# (1069.9 / 1073.5 instead of proven 1073.4)
+NG_DIRECT_GAP = 0.02
+NG_DIRECT_SHARE = 0.25
 # auto (highs front end) solves one MILP up to this many collects: with the
 # clique model and presolve off on big models, HiGHS's feasibility jump and
 # root proved the engine-made 600-target day at 2500 m optimal in 94 s
@@ -201,17 +216,20 @@ def heuristic_plan(
 
 def _lagrangian(
     instance: Instance, w: NDArray[np.float64], lower: float,
-    time_limit: float,
+    time_limit: float, ng_time: float = 0.0,
 ) -> Multipliers:
     """The Lagrangian dual of the target rows within ``time_limit`` s.
 
     Subgradient from the trivial bound's multipliers (every target at its
     best weight ``w``), Polyak steps aimed at ``lower`` (the warm start's
     value); valid for every objective (the scenario objective has the
-    expected weights).
+    expected weights). Where the gap to ``lower`` is still above
+    ``NG_DIRECT_GAP`` and the bound is that far below the trivial one
+    (the relaxation binds), the ng relaxation goes on from those
+    multipliers for ``ng_time`` s (gap-filled plans).
     """
     tgt = instance.collects.target.astype(np.int64)
-    return lagrangian_bound(
+    lag = lagrangian_bound(
         instance, w, lower=lower, iterations=100_000,
         time_limit=time_limit,
         lam0=target_best(tgt, w, instance.num_targets), theta=1.0,
@@ -221,6 +239,13 @@ def _lagrangian(
         # 1033.1 with them, 1021.0 without)
         fill=False,
     )
+    lower = max(lower, lag.plan_value)
+    trivial = float(target_best(tgt, w, instance.num_targets).sum())
+    if (ng_time > 0 and lag.bound - lower > NG_DIRECT_GAP * abs(lag.bound)
+            and lag.bound < trivial - NG_DIRECT_GAP * abs(trivial)):
+        lag = merged(lag, ng_subgradient(instance, PathValues(instance), w,
+                                         lag.lam, lower, ng_time))
+    return lag
 
 
 def _target_moves(
@@ -275,7 +300,8 @@ def _kicks_instead(
         lag.bound, left,
         {"bound_source": "lagrangian", "highs_skipped": True,
          "lagrangian_bound": round(lag.bound, 6),
-         "lagrangian_iterations": lag.iterations})
+         "lagrangian_iterations": lag.iterations,
+         "ng_iterations": lag.ng_iterations})
 
 
 @register
@@ -472,7 +498,8 @@ class MilpSolver:
         w = collect_weights(instance, o["objective"])
         inc = float(w[init.collects].sum()) if init is not None else 0.0
         lag = _lagrangian(instance, w, inc, min(
-            LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S))
+            LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S),
+            NG_DIRECT_SHARE * timer.remaining)
         if lag.plan_value > inc + 1e-9:
             # a filled Lagrangian path beats the heuristics: start there
             init, inc = Plan(lag.plan), lag.plan_value
@@ -482,7 +509,8 @@ class MilpSolver:
                 Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc,
                 inc, timer.elapsed, {"bound_source": "lagrangian",
                                      "lagrangian_bound": round(lag.bound, 6),
-                                     "lagrangian_iterations": lag.iterations})
+                                     "lagrangian_iterations": lag.iterations,
+                                     "ng_iterations": lag.ng_iterations})
             return init, out
         if split is not None and split[0] > 1:
             return self._by_components(instance, params, o, init, timer, w,
@@ -503,6 +531,7 @@ class MilpSolver:
         out.details["build_s"] = round(build_s, 3)
         out.details["lagrangian_bound"] = round(lag.bound, 6)
         out.details["lagrangian_iterations"] = lag.iterations
+        out.details["ng_iterations"] = lag.ng_iterations
         plan = b.plan(out.values) if out.values is not None else None
         if plan is None and init is not None and warm is not None:
             # the backend found nothing better in time: keep the warm start
@@ -573,6 +602,7 @@ class MilpSolver:
             details["bound_source"] = "lagrangian"
         details["lagrangian_bound"] = round(lag.bound, 6)
         details["lagrangian_iterations"] = lag.iterations
+        details["ng_iterations"] = lag.ng_iterations
         value = float(w[plan.collects].sum())
         if term != Termination.OPTIMAL and meets(value, bound):
             # the kicks met the bound (engine-made 1200-target day at
