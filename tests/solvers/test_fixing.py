@@ -206,7 +206,7 @@ def test_ng_stage_when_too_many_survive(busy_day):
     # runs from the converged multipliers; its bound holds, and the plan
     # (the shared scorer checked it) is below it
     inst, opt = busy_day
-    res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=20,
+    res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=8,
                 threads=1, gap=0.0)
     assert res.details["ng_iterations"] >= 1
     assert "harvest_s" not in res.details

@@ -623,7 +623,7 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
     assert ref.status is SolutionStatus.OPTIMAL
     monkeypatch.setattr(milp_solver, "NG_DIRECT_GAP", gate)
     res = solve(inst, solver="milp", method="direct", threads=1, gap=0.0,
-                components=False, warm_start=False, time_limit=60)
+                components=False, warm_start=False, time_limit=30)
     assert (res.details["ng_iterations"] > 0) == (gate == 0.0)
     assert res.status is SolutionStatus.OPTIMAL
     assert res.objective == pytest.approx(ref.objective, abs=1e-6)
