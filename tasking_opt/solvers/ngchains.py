@@ -205,6 +205,22 @@ def _extend(out, m, wd, wopen, sd, wtgt):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
+def _merge_row(kv, kn, kk, km, kb, size, pool, pm, pb,  # pragma: no cover
+               V, N, Kx, M, B, row, own, wtgt):
+    """Insert the labels of row ``row`` as they are; their origin is the
+    row itself (``own``: a collect's labels) or the one they store."""
+    for j in range(V.shape[1]):
+        if V[row, j] > _NEG:
+            if own:
+                on, ok = row, j
+            else:
+                on, ok = N[row, j], Kx[row, j]
+            size, pb = _insert(kv, kn, kk, km, kb, size, pool, pm, pb,
+                               V[row, j], on, ok, M[row, j], B[row, j], wtgt)
+    return size, pb
+
+
+@numba.njit(cache=True, nogil=True)
 def _backward_ng(w, win, wtgt, wopen, start, order, far,  # pragma: no cover
                  ptr, first, same_next, K, S):
     n = w.shape[0]
@@ -246,20 +262,12 @@ def _backward_ng(w, win, wtgt, wopen, start, order, far,  # pragma: no cover
             while gptr > fd:
                 gptr -= 1
                 e = gptr
-                size = 0
                 pool[0] = 0
-                pb = np.uint64(0)
-                for j in range(K):
-                    if GV[e + 1, j] > _NEG:
-                        size, pb = _insert(
-                            kv, kn, kk, km, kb, size, pool, pm, pb,
-                            GV[e + 1, j], GN[e + 1, j], GK[e + 1, j],
-                            GM[e + 1, j], GB[e + 1, j], wtgt)
-                for j in range(K):
-                    if LV[e, j] > _NEG:
-                        size, pb = _insert(
-                            kv, kn, kk, km, kb, size, pool, pm, pb,
-                            LV[e, j], e, j, LM[e, j], LB[e, j], wtgt)
+                size, pb = _merge_row(kv, kn, kk, km, kb, 0, pool, pm,
+                                      np.uint64(0), GV, GN, GK, GM, GB,
+                                      e + 1, False, wtgt)
+                size, pb = _merge_row(kv, kn, kk, km, kb, size, pool, pm, pb,
+                                      LV, LN, LK, LM, LB, e, True, wtgt)
                 _store(GV, GN, GK, GM, GB, e, kv, kn, kk, km, kb, size,
                        pool, pm, pb)
         size = 0
@@ -304,20 +312,12 @@ def _backward_ng(w, win, wtgt, wopen, start, order, far,  # pragma: no cover
                                    v, TN[i, j], TK[i, j], mem, mb, wtgt)
         _store(LV, LN, LK, LM, LB, d, kv, kn, kk, km, kb, size, pool, pm, pb)
         # the window tail from d on
-        size = 0
         pool[0] = 0
-        pb = np.uint64(0)
-        for j in range(K):
-            if LV[d, j] > _NEG:
-                size, pb = _insert(kv, kn, kk, km, kb, size, pool, pm, pb,
-                                   LV[d, j], d, j, LM[d, j], LB[d, j], wtgt)
+        size, pb = _merge_row(kv, kn, kk, km, kb, 0, pool, pm, np.uint64(0),
+                              LV, LN, LK, LM, LB, d, True, wtgt)
         if same_next[d]:
-            for j in range(K):
-                if TV[d + 1, j] > _NEG:
-                    size, pb = _insert(
-                        kv, kn, kk, km, kb, size, pool, pm, pb,
-                        TV[d + 1, j], TN[d + 1, j], TK[d + 1, j],
-                        TM[d + 1, j], TB[d + 1, j], wtgt)
+            size, pb = _merge_row(kv, kn, kk, km, kb, size, pool, pm, pb,
+                                  TV, TN, TK, TM, TB, d + 1, False, wtgt)
         _store(TV, TN, TK, TM, TB, d, kv, kn, kk, km, kb, size, pool, pm, pb)
     return LV[:, 0].copy(), LN, LK
 
