@@ -320,7 +320,8 @@ def solve_lagrangian_fixing(
     bound = min(L, mult.bound)
     tol = VALUE_TOL * max(1.0, abs(bound))
     keep = _kept(ub, inc, tol, plan)
-    if int(keep.sum()) > int(o["fix_collects"]) and NG_SHARE > 0:
+    too_many = int(keep.sum()) > int(o["fix_collects"])
+    if too_many and NG_SHARE > 0:
         # too many survivors for one exact MILP: the ng relaxation (chains
         # that remember the open windows they visited) from the converged
         # multipliers, for a tighter bound and, repaired, better plans
@@ -336,8 +337,7 @@ def solve_lagrangian_fixing(
             details["ng_value"] = inc
             keep = _kept(ub, inc, tol, plan)
         bound = min(bound, ngm.bound)
-    elif (int(keep.sum()) > int(o["fix_collects"])
-          and n <= HARVEST_MAX_COLLECTS):
+    elif too_many and n <= HARVEST_MAX_COLLECTS:
         # the ng stage off: let HiGHS's heuristics (feasibility jump
         # first) improve the start on the whole day's clique model before
         # the LNS rounds

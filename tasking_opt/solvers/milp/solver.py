@@ -229,10 +229,10 @@ def _lagrangian(
     multipliers for ``ng_time`` s (gap-filled plans).
     """
     tgt = instance.collects.target.astype(np.int64)
+    wmax = target_best(tgt, w, instance.num_targets)
     lag = lagrangian_bound(
         instance, w, lower=lower, iterations=100_000,
-        time_limit=time_limit,
-        lam0=target_best(tgt, w, instance.num_targets), theta=1.0,
+        time_limit=time_limit, lam0=wmax, theta=1.0,
         patience=10,
         # no gap filling: in the few seconds direct gives the dual, the
         # fills cost steps (engine 1200-target day at 5000 m, 60 s: bound
@@ -240,7 +240,7 @@ def _lagrangian(
         fill=False,
     )
     lower = max(lower, lag.plan_value)
-    trivial = float(target_best(tgt, w, instance.num_targets).sum())
+    trivial = float(wmax.sum())
     if (ng_time > 0 and lag.bound - lower > NG_DIRECT_GAP * abs(lag.bound)
             and lag.bound < trivial - NG_DIRECT_GAP * abs(trivial)):
         lag = merged(lag, ng_subgradient(instance, PathValues(instance), w,
