@@ -627,3 +627,29 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
     assert (res.details["ng_iterations"] > 0) == (gate == 0.0)
     assert res.status is SolutionStatus.OPTIMAL
     assert res.objective == pytest.approx(ref.objective, abs=1e-6)
+
+
+def test_lns_windows_hold_at_most_their_collects_and_time():
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import _Day, lns
+
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
+    day = _Day(inst, "expected", make_params("milp", threads=1))
+    seen = []
+    real = day.solve_sub
+
+    def spy(idx, warm, time_limit, want_duals=False):
+        seen.append((idx.size, time_limit))
+        return real(idx, warm, time_limit)
+
+    day.solve_sub = spy
+    plan = greedy_plan(inst).collects
+    new, _ = lns(day, plan, 5700.0, Timer(60.0), 20.0, 0,
+                      collects=150, sub_time=0.5)
+    assert is_feasible(Plan(new), inst)
+    assert day.w[new].sum() >= day.w[plan].sum() - 1e-9
+    # one sweep alone needs a window per ~150 collects
+    assert len(seen) >= inst.num_collects // 150
+    assert max(k for k, _ in seen) <= 150
+    assert max(t for _, t in seen) <= 0.5

@@ -75,6 +75,12 @@ BEST_WINDOWS = 3
 # to another pass, and how many of their other windows are freed
 MAX_BLOCKERS = 6
 BLOCKER_WINDOWS = 2
+# LNS windows: at most this many collects, and this many seconds for each
+# window's MILP. At the 5,000-target density a 600-collect window's clique
+# LP is 4-11 % above its optimum, and HiGHS often cannot close that in
+# 30 s: small windows with short limits try many more of them.
+LNS_COLLECTS = 600
+LNS_SUB_S = 2.0
 # Share of the time limit for the flow LP bound (bound="lp", run last).
 F_BOUND = 0.25
 # Most the Lagrangian stage (run first) may take; it stops by itself once
@@ -173,22 +179,26 @@ def _warm_inside(plan: NDArray, idx: NDArray, tgt: NDArray) -> NDArray:
     return keep[np.sort(first)]
 
 
-def _block_length(day: _Day, block: float) -> float:
+def _block_length(day: _Day, block: float,
+                  collects: int = SUB_COLLECTS) -> float:
+    """``block``, shortened (to no less than 60 s) so that an average
+    block holds at most ``collects`` collects."""
     span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
     count = (day.inst.num_collects if day.allowed is None
              else int(day.allowed.sum()))
     density = max(count, 1) / span
-    return max(min(block, SUB_COLLECTS / density), 60.0)
+    return max(min(block, collects / density), 60.0)
 
 
-def _local_length(day: _Day, t: float, L: float) -> float:
+def _local_length(day: _Day, t: float, L: float,
+                  collects: int = SUB_COLLECTS) -> float:
     """Block length from ``t``: ``L``, shortened (to no less than
-    :data:`MIN_BLOCK_S`) so the block holds at most :data:`SUB_COLLECTS`
+    :data:`MIN_BLOCK_S`) so the block holds at most ``collects``
     collects. On the engine's 16,868-target day the average block of 368 s
     held up to 14,618 candidates over the poles, and each such MILP took
     ~30 s; with a 60-s floor one polar block still held 22,772."""
     lo = int(np.searchsorted(day.s_sorted, t, side="left"))
-    k = lo + SUB_COLLECTS
+    k = lo + collects
     if k >= day.s_sorted.shape[0]:
         return L
     return max(min(L, float(day.s_sorted[k]) - t), MIN_BLOCK_S)
@@ -259,13 +269,21 @@ def _rest_of(
 
 def lns(
     day: _Day, plan: NDArray[np.int64], block: float, timer: Timer,
-    until: float, seed: int,
+    until: float, seed: int, collects: int | None = None,
+    sub_time: float | None = None,
 ) -> tuple[NDArray[np.int64], int]:
-    """Re-optimise time windows of ``plan`` until ``until`` (timer s)."""
+    """Re-optimise time windows of ``plan`` until ``until`` (timer s).
+
+    Windows hold at most ``collects`` collects (default
+    :data:`LNS_COLLECTS`) and each window's MILP stops after ``sub_time``
+    seconds (default :data:`LNS_SUB_S`).
+    """
     inst = day.inst
     tgt = inst.collects.target
     rng = np.random.default_rng(seed)
-    L = _block_length(day, block)
+    collects = LNS_COLLECTS if collects is None else int(collects)
+    sub_time = LNS_SUB_S if sub_time is None else float(sub_time)
+    L = _block_length(day, block, collects)
     t_lo, t_hi = float(day.s_sorted[0]), float(day.s_sorted[-1]) + 1.0
     passes = 0
     while timer.elapsed < until:
@@ -273,7 +291,7 @@ def lns(
         off = rng.uniform(0, L) if passes else 0.0
         t0 = t_lo - off
         while t0 < t_hi and timer.elapsed < until:
-            t1 = t0 + _local_length(day, t0, L)
+            t1 = t0 + _local_length(day, t0, L, collects)
             s = day.start[plan]
             inside = (s >= t0) & (s < t1)
             before = np.flatnonzero(s < t0)
@@ -285,7 +303,7 @@ def lns(
             idx = day.candidates(t0, t1, taken, prev, nxt)
             warm = plan[inside]
             left = until - timer.elapsed
-            got = day.solve_sub(idx, warm, min(left, 30.0))
+            got = day.solve_sub(idx, warm, min(left, sub_time))
             if day.w[got].sum() > day.w[warm].sum() + 1e-9:
                 plan = np.concatenate(
                     [plan[before], got, plan[after]]
