@@ -194,6 +194,31 @@ def test_decomposition_starts_from_the_repaired_path(monkeypatch):
     assert dec.bound >= value - 1e-6
 
 
+def test_lns_from_a_warm_start_skips_the_rolling_horizon(monkeypatch):
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp import decompose
+
+    calls = []
+    real = decompose.rolling_horizon
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(decompose, "rolling_horizon", spy)
+    inst, _ = random_instance(120, horizon=4 * 3600.0, seed=6)
+    params = make_params("milp", threads=1, time_limit=3.0)
+    start = greedy_plan(inst)
+    dec = decompose.solve_decomposed(inst, params, "lns", start, Timer(3.0))
+    assert calls == []
+    assert is_feasible(dec.plan, inst)
+    assert (score(dec.plan, inst).expected
+            >= score(start, inst).expected - 1e-9)
+    decompose.solve_decomposed(inst, params, "lns", None, Timer(3.0))
+    assert calls == [1]
+
+
 def test_longest_path_and_lagrangian_bound():
     inst = tiny_instance(6, 2)
     w = collect_weight(inst, "nominal")

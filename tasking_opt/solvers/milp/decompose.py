@@ -577,7 +577,8 @@ def solve_decomposed(
     init: Plan | None,
     timer: Timer,
 ) -> Decomposed:
-    """Rolling horizon (``method="rolling"``), then LNS (``"lns"``).
+    """Rolling horizon (``method="rolling"``) or LNS (``"lns"``; after a
+    rolling horizon when there is no warm start).
 
     Parameters
     ----------
@@ -629,12 +630,16 @@ def solve_decomposed(
     # or (rolling alone) all that the bound leaves; the flow LP runs last
     # on the last 25 %
     if method == "lns":
-        roll = 0.4 * limit
+        # from a warm start, LNS only: on the engine-made 5,000-target day
+        # the rolling horizon's 300 s left the polished start (2984.2) as
+        # it was, while LNS windows from it reached 2989.3 in the same time
+        roll = 0.4 * limit if init is None else 0.0
     elif o["bound"] == "lp":
         roll = (1.0 - F_BOUND) * limit
     else:
         roll = max(limit - timer.elapsed, 0.0)
-    plan = rolling_horizon(day, base, o["block"], o["overlap"], timer, roll)
+    plan = (rolling_horizon(day, base, o["block"], o["overlap"], timer,
+                            roll) if roll > 0 else base)
     details.update(rolling_value=float(day.w[plan].sum()),
                    block_s=round(_block_length(day, o["block"]), 1))
     if method == "lns":
