@@ -507,10 +507,12 @@ def test_direct_lagrangian_bound_is_valid(tiny, objective):
 
 
 def test_time_limited_direct_bound_is_the_smaller_valid_one():
-    inst, _ = random_instance(300, horizon=6 * 3600.0, seed=0)
+    # 150 targets in 4 h: proven in ~3 s without a limit, not in 2 s
+    inst, _ = random_instance(150, horizon=4 * 3600.0, seed=0)
     exact = solve(inst, solver="milp", objective="expected", threads=1)
     res = solve(inst, solver="milp", method="direct", objective="expected",
                 time_limit=2.0, threads=1)
+    assert exact.termination == Termination.OPTIMAL
     assert res.bound >= exact.objective - 1e-6
     if "lagrangian_bound" in res.details:
         assert res.bound <= res.details["lagrangian_bound"] + 1e-6
