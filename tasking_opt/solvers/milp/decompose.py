@@ -76,9 +76,10 @@ BEST_WINDOWS = 3
 MAX_BLOCKERS = 6
 BLOCKER_WINDOWS = 2
 # LNS windows: at most this many collects, and this many seconds for each
-# window's MILP. At the 5,000-target density a 600-collect window's clique
-# LP is 4-11 % above its optimum, and HiGHS often cannot close that in
-# 30 s: small windows with short limits try many more of them.
+# window's MILP. At the 5,000-target density a window's clique LP is ~30 %
+# above its optimum (12 windows of 750 s: 480.1 against 365.4), and HiGHS
+# solved 4 of 12 in 40 s: small windows with short limits try many more
+# of them (docs/milp.md, (B)).
 LNS_COLLECTS = 600
 LNS_SUB_S = 2.0
 # Share of the time limit for the flow LP bound (bound="lp", run last).
@@ -626,8 +627,8 @@ def solve_decomposed(
         if (lag.plan_value > float(day.w[base].sum())
                 and is_feasible(Plan(lag.plan), instance)):
             base = lag.plan
-    # budget: the rolling horizon gets 40 % of the limit before the LNS,
-    # or (rolling alone) all that the bound leaves; the flow LP runs last
+    # budget: the rolling horizon gets 40 % of the limit before the LNS
+    # (without a warm start), or (rolling alone) all that the bound leaves; the flow LP runs last
     # on the last 25 %
     if method == "lns":
         # from a warm start, LNS only: on the engine-made 5,000-target day
