@@ -628,8 +628,8 @@ def solve_decomposed(
                 and is_feasible(Plan(lag.plan), instance)):
             base = lag.plan
     # budget: the rolling horizon gets 40 % of the limit before the LNS
-    # (without a warm start), or (rolling alone) all that the bound leaves; the flow LP runs last
-    # on the last 25 %
+    # (without a warm start), or (rolling alone) all that the bound
+    # leaves; the flow LP runs last on the last 25 %
     if method == "lns":
         # from a warm start, LNS only: on the engine-made 5,000-target day
         # the rolling horizon's 300 s left the polished start (2984.2) as
