@@ -680,3 +680,37 @@ def test_lns_windows_hold_at_most_their_collects_and_time():
     assert len(seen) >= inst.num_collects // 150
     assert max(k for k, _ in seen) <= 150
     assert max(t for _, t in seen) <= 0.5
+
+
+@pytest.mark.parametrize("method", ["lns", "lagrangian-fixing"])
+def test_lns_options_reach_the_windows(monkeypatch, method):
+    from tasking_opt.solvers.milp import decompose, fixing
+
+    seen = []
+    real = decompose.build
+
+    def spy(inst, formulation, kind, idx=None):
+        seen.append((formulation, 0 if idx is None else idx.size))
+        return real(inst, formulation, kind, idx)
+
+    monkeypatch.setattr(decompose, "build", spy)
+    monkeypatch.setattr(fixing, "NG_SHARE", 0.1)
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
+    # a start and no bound stage: the time goes to the windows, even on
+    # a loaded machine
+    res = solve(inst, solver="milp", method=method, threads=1,
+                time_limit=8.0, lns_formulation="flow", lns_collects=150,
+                lns_time=0.5, fix_collects=50, fix_iterations=20,
+                bound="none", initial_plan=greedy_plan(inst))
+    assert is_feasible(res.plan, inst)
+    assert seen and {f for f, _ in seen} == {"flow"}
+    assert max(k for _, k in seen) <= 150
+
+
+@pytest.mark.parametrize("opt, value", [
+    ("lns_collects", 0), ("lns_time", 0.0), ("lns_formulation", "tree"),
+])
+def test_bad_lns_options_are_refused(opt, value):
+    inst, _ = random_instance(20, horizon=3600.0, seed=0)
+    with pytest.raises(SolverError, match=opt):
+        solve(inst, solver="milp", **{opt: value})

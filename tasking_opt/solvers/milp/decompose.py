@@ -645,8 +645,11 @@ def solve_decomposed(
                    block_s=round(_block_length(day, o["block"]), 1))
     if method == "lns":
         until = limit * (1.0 - F_BOUND) if o["bound"] == "lp" else limit
+        if o.get("lns_formulation"):
+            day.formulation = o["lns_formulation"]
         plan, passes = lns(
-            day, plan, o["block"] * 0.5, timer, until, params.seed
+            day, plan, o["block"] * 0.5, timer, until, params.seed,
+            collects=o.get("lns_collects"), sub_time=o.get("lns_time"),
         )
         details["lns_passes"] = passes
     details["subproblems"] = day.subsolves

@@ -278,10 +278,11 @@ def solve_lagrangian_fixing(
     """
     from .decompose import _Day, lns, target_lns
 
-    # LNS neighbourhoods are small: pairwise or clique rows (the flow
-    # model's LP is too slow to re-solve many times)
-    lns_form = ("clique" if params.options["formulation"]
-                in ("clique", "strong") else "pairwise")
+    # LNS neighbourhoods are small: pairwise or clique rows by default
+    # (the flow model's LP is too slow to re-solve many times)
+    lns_form = params.options.get("lns_formulation") or (
+        "clique" if params.options["formulation"] in ("clique", "strong")
+        else "pairwise")
     lns_params = replace(
         params, options={**params.options, "formulation": lns_form}
     )
@@ -452,7 +453,9 @@ def solve_lagrangian_fixing(
         share = 0.25 if n_exact <= cap else 0.5
         end = timer.elapsed + share * left
         new, _ = lns(day, plan, o["block"] * 0.5, timer,
-                     timer.elapsed + 0.6 * share * left, params.seed + rounds)
+                     timer.elapsed + 0.6 * share * left, params.seed + rounds,
+                     collects=o.get("lns_collects"),
+                     sub_time=o.get("lns_time"))
         # then move targets imaged below their best to a better pass
         new, moved = target_lns(day, new, timer, end)
         details["target_moves"] = details.get("target_moves", 0) + moved

@@ -30,6 +30,7 @@ from ..base import (
 from ..chains import repair
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
+from .decompose import LNS_COLLECTS, LNS_SUB_S
 from .lagrangian import (
     Multipliers,
     lagrangian_bound,
@@ -362,6 +363,17 @@ class MilpSolver:
             check=lambda v: v >= 0, check_msg="must be >= 0"),
         "block": Option(
             float, 5700.0, "decomposition time block, s (about one orbit)",
+            check=lambda v: v > 0, check_msg="must be > 0 s"),
+        "lns_formulation": Option(
+            str, "", "model of the LNS windows: pairwise | clique | flow "
+            "(default: clique, pairwise where formulation is pairwise; "
+            "flow solves more windows exactly but fewer in the time)",
+            choices=("", "pairwise", "clique", "strong", "flow")),
+        "lns_collects": Option(
+            int, LNS_COLLECTS, "most collects in one LNS window",
+            check=lambda v: v >= 1, check_msg="must be >= 1"),
+        "lns_time": Option(
+            float, LNS_SUB_S, "time limit of each LNS window's MILP, s",
             check=lambda v: v > 0, check_msg="must be > 0 s"),
         "overlap": Option(
             float, 600.0, "rolling horizon look-ahead past each block, s",
