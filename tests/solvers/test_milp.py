@@ -659,7 +659,7 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
 def test_lns_windows_hold_at_most_their_collects_and_time():
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import _Day, lns
+    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, _Day, lns
 
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
     day = _Day(inst, "expected", make_params("milp", threads=1))
@@ -678,8 +678,38 @@ def test_lns_windows_hold_at_most_their_collects_and_time():
     assert day.w[new].sum() >= day.w[plan].sum() - 1e-9
     # one sweep alone needs a window per ~150 collects
     assert len(seen) >= inst.num_collects // 150
-    assert max(k for k, _ in seen) <= 150
-    assert max(t for _, t in seen) <= 0.5
+    first = seen[: inst.num_collects // 150]
+    assert max(k for k, _ in first) <= 150
+    assert max(t for _, t in first) <= 0.5
+    # later passes may grow the windows, never past LNS_GROWTH times
+    assert max(k for k, _ in seen) <= 150 * LNS_GROWTH
+    assert max(t for _, t in seen) <= 0.5 * LNS_GROWTH + 1e-9
+
+
+def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
+    from tasking_opt.solvers import make_params
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, _Day, lns
+
+    inst, _ = random_instance(60, horizon=2 * 3600.0, seed=4)
+    day = _Day(inst, "expected", make_params("milp", threads=1))
+    seen = []
+    real = day.solve_sub
+
+    def spy(idx, warm, time_limit, want_duals=False):
+        seen.append((idx.size, time_limit))
+        return real(idx, warm, time_limit)
+
+    day.solve_sub = spy
+    plan = greedy_plan(inst).collects
+    timer = Timer(300.0)
+    new, passes = lns(day, plan, 5700.0, timer, 300.0, 0, collects=20,
+                      sub_time=0.5)
+    assert is_feasible(Plan(new), inst)
+    # it ended by itself, long before the deadline
+    assert timer.elapsed < 150.0
+    assert max(t for _, t in seen) == pytest.approx(0.5 * LNS_GROWTH)
+    assert 20 < max(k for k, _ in seen) <= 20 * LNS_GROWTH
 
 
 @pytest.mark.parametrize("method", ["lns", "lagrangian-fixing"])
@@ -704,7 +734,8 @@ def test_lns_options_reach_the_windows(monkeypatch, method):
                 bound="none", initial_plan=greedy_plan(inst))
     assert is_feasible(res.plan, inst)
     assert seen and {f for f, _ in seen} == {"flow"}
-    assert max(k for _, k in seen) <= 150
+    assert seen[0][1] <= 150
+    assert max(k for _, k in seen) <= 150 * decompose.LNS_GROWTH
 
 
 @pytest.mark.parametrize("opt, value", [

@@ -82,6 +82,9 @@ BLOCKER_WINDOWS = 2
 # of them (docs/milp.md, (B)).
 LNS_COLLECTS = 600
 LNS_SUB_S = 2.0
+# A pass of LNS windows that improves nothing doubles the window and its
+# limit, up to this many times the first size.
+LNS_GROWTH = 4
 # Share of the time limit for the flow LP bound (bound="lp", run last).
 F_BOUND = 0.25
 # Most the Lagrangian stage (run first) may take; it stops by itself once
@@ -277,13 +280,16 @@ def lns(
 
     Windows hold at most ``collects`` collects (default
     :data:`LNS_COLLECTS`) and each window's MILP stops after ``sub_time``
-    seconds (default :data:`LNS_SUB_S`).
+    seconds (default :data:`LNS_SUB_S`). A pass that improves nothing
+    doubles both, up to :data:`LNS_GROWTH` times the first size; a pass at
+    the largest size that improves nothing ends the search.
     """
     inst = day.inst
     tgt = inst.collects.target
     rng = np.random.default_rng(seed)
     collects = LNS_COLLECTS if collects is None else int(collects)
     sub_time = LNS_SUB_S if sub_time is None else float(sub_time)
+    largest = LNS_GROWTH * collects
     L = _block_length(day, block, collects)
     t_lo, t_hi = float(day.s_sorted[0]), float(day.s_sorted[-1]) + 1.0
     passes = 0
@@ -315,7 +321,15 @@ def lns(
         log.info("lns: pass %d done at %.0f s, value %.3f", passes,
                  timer.elapsed, float(day.w[plan].sum()))
         if not improved and passes > 1:
-            break
+            if collects >= largest:
+                break
+            # a local optimum for windows of this size: larger windows
+            # (and limits) can still move targets between them
+            collects, sub_time = 2 * collects, 2.0 * sub_time
+            block *= 2.0
+            L = _block_length(day, block, collects)
+            log.info("lns: windows of %d collects, %.1f s", collects,
+                     sub_time)
     return plan, passes
 
 
