@@ -706,6 +706,8 @@ def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
     new, passes = lns(day, plan, 5700.0, timer, 300.0, 0, collects=20,
                       sub_time=0.5)
     assert is_feasible(Plan(new), inst)
+    # 20 -> 40 -> 80 collects: one pass at each size after the first
+    assert passes >= 4
     # it ended by itself, long before the deadline
     assert timer.elapsed < 150.0
     assert max(t for _, t in seen) == pytest.approx(0.5 * LNS_GROWTH)
