@@ -741,9 +741,41 @@ def test_lns_options_reach_the_windows(monkeypatch, method):
 
 
 @pytest.mark.parametrize("opt, value", [
-    ("lns_collects", 0), ("lns_time", 0.0), ("lns_formulation", "tree"),
+    ("lns_collects", 0), ("lns_time", -1.0), ("lns_formulation", "tree"),
 ])
 def test_bad_lns_options_are_refused(opt, value):
     inst, _ = random_instance(20, horizon=3600.0, seed=0)
     with pytest.raises(SolverError, match=opt):
         solve(inst, solver="milp", **{opt: value})
+
+
+@pytest.mark.parametrize("method, form, limit", [
+    ("lns", "flow", 10.0), ("lagrangian-fixing", "clique", 2.0),
+])
+def test_lns_windows_default_by_method(monkeypatch, method, form, limit):
+    from tasking_opt.solvers.milp import decompose, fixing
+
+    seen = []
+    real_build, real_highs = decompose.build, decompose.solve_highs
+
+    def spy_build(inst, formulation, kind, idx=None):
+        seen.append(formulation)
+        return real_build(inst, formulation, kind, idx)
+
+    limits = []
+
+    def spy_highs(model, **kw):
+        limits.append(kw["time_limit"])
+        return real_highs(model, **kw)
+
+    monkeypatch.setattr(decompose, "build", spy_build)
+    monkeypatch.setattr(decompose, "solve_highs", spy_highs)
+    monkeypatch.setattr(fixing, "NG_SHARE", 0.1)
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
+    res = solve(inst, solver="milp", method=method, threads=1,
+                time_limit=15.0, fix_collects=50, fix_iterations=20,
+                bound="none", initial_plan=greedy_plan(inst))
+    assert is_feasible(res.plan, inst)
+    assert seen and set(seen) == {form}
+    assert limits[0] == pytest.approx(limit)
+    assert decompose.LNS_FLOW_SUB_S == 10.0 and decompose.LNS_SUB_S == 2.0

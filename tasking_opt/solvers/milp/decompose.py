@@ -14,7 +14,8 @@ subproblem small, and both keep the plan feasible by construction:
   fixed collect after it and image no target taken outside. Windows sweep
   the day with shifting offsets; an improvement is kept.
 
-Subproblems use the solver's ``formulation`` option.
+Rolling blocks use the solver's ``formulation`` option; LNS windows use
+``lns_formulation`` (default: the flow model, :data:`LNS_FLOW_SUB_S`).
 
 Because the transition relation is transitive, a chain stays a chain when
 a piece between two of its collects is replaced by any chain that fits
@@ -82,6 +83,13 @@ BLOCKER_WINDOWS = 2
 # of them (docs/milp.md, (B)).
 LNS_COLLECTS = 600
 LNS_SUB_S = 2.0
+# ... and for windows on the flow model, whose MILPs HiGHS proves in
+# ~3-17 s at this size (12 windows of the synthetic day). On the dense
+# engine-made days flow windows sweep the day ~4x faster than clique
+# ones: 600 s, 5,000 targets 2995.4 against 2990.5, 16,868 targets
+# 4624.9 against 4606.0; on the synthetic day (lagrangian-fixing)
+# clique windows stay ahead, 3566.2 against 3560.2.
+LNS_FLOW_SUB_S = 10.0
 # A pass of LNS windows that improves nothing doubles the window and its
 # limit, up to this many times the first size.
 LNS_GROWTH = 4
@@ -89,9 +97,10 @@ LNS_GROWTH = 4
 F_BOUND = 0.25
 # Most the Lagrangian stage (run first) may take; it stops by itself once
 # the dual has converged (the synthetic 5,000-target day: 19 s). On the
-# engine's 16,868-target day its filled paths *are* the plan (the rolling
-# horizon and LNS added nothing in either run, 600 s): 4594.5 / 4749.7
-# (3.27 %) with half the limit, 4571.6 / 4754.5 (3.85 %) with a quarter.
+# engine's 16,868-target day its filled paths are most of the plan, 600 s:
+# 4594.5 / 4749.7 (3.27 %) with half the limit, 4571.6 / 4754.5 (3.85 %)
+# with a quarter; flow LNS windows on the other half lift the first to
+# 4624.9 / 4750.25 (session 12).
 F_LAGRANGIAN = 0.5
 
 
@@ -280,7 +289,8 @@ def lns(
 
     Windows hold at most ``collects`` collects (default
     :data:`LNS_COLLECTS`) and each window's MILP stops after ``sub_time``
-    seconds (default :data:`LNS_SUB_S`). A pass that improves nothing
+    seconds (default :data:`LNS_FLOW_SUB_S` on the flow model, else
+    :data:`LNS_SUB_S`). A pass that improves nothing
     doubles both, up to :data:`LNS_GROWTH` times the first size; a pass at
     the largest size that improves nothing ends the search.
     """
@@ -288,7 +298,9 @@ def lns(
     tgt = inst.collects.target
     rng = np.random.default_rng(seed)
     collects = LNS_COLLECTS if collects is None else int(collects)
-    sub_time = LNS_SUB_S if sub_time is None else float(sub_time)
+    if not sub_time:
+        sub_time = (LNS_FLOW_SUB_S if day.formulation == "flow"
+                    else LNS_SUB_S)
     largest = LNS_GROWTH * collects
     L = _block_length(day, block, collects)
     t_lo, t_hi = float(day.s_sorted[0]), float(day.s_sorted[-1]) + 1.0
@@ -659,8 +671,8 @@ def solve_decomposed(
                    block_s=round(_block_length(day, o["block"]), 1))
     if method == "lns":
         until = limit * (1.0 - F_BOUND) if o["bound"] == "lp" else limit
-        if o.get("lns_formulation"):
-            day.formulation = o["lns_formulation"]
+        # flow windows by default (LNS_FLOW_SUB_S)
+        day.formulation = o.get("lns_formulation") or "flow"
         plan, passes = lns(
             day, plan, o["block"] * 0.5, timer, until, params.seed,
             collects=o.get("lns_collects"), sub_time=o.get("lns_time"),

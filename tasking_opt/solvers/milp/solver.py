@@ -30,7 +30,7 @@ from ..base import (
 from ..chains import repair
 from ..greedy import greedy_plan
 from .build import FORMULATIONS, build
-from .decompose import LNS_COLLECTS, LNS_SUB_S
+from .decompose import LNS_COLLECTS, LNS_FLOW_SUB_S, LNS_SUB_S
 from .lagrangian import (
     Multipliers,
     lagrangian_bound,
@@ -366,15 +366,18 @@ class MilpSolver:
             check=lambda v: v > 0, check_msg="must be > 0 s"),
         "lns_formulation": Option(
             str, "", "model of the LNS windows: pairwise | clique | flow "
-            "(default: clique, pairwise where formulation is pairwise; "
-            "flow solves more windows exactly but fewer in the time)",
+            "(default: flow for method lns, the dense engine-made days; "
+            "clique, or pairwise where formulation is pairwise, for "
+            "lagrangian-fixing)",
             choices=("", "pairwise", "clique", "strong", "flow")),
         "lns_collects": Option(
             int, LNS_COLLECTS, "most collects in one LNS window",
             check=lambda v: v >= 1, check_msg="must be >= 1"),
         "lns_time": Option(
-            float, LNS_SUB_S, "time limit of each LNS window's MILP, s",
-            check=lambda v: v > 0, check_msg="must be > 0 s"),
+            float, 0.0, "time limit of each LNS window's MILP, s (0: "
+            f"{LNS_FLOW_SUB_S:g} s for flow windows, {LNS_SUB_S:g} s "
+            "for the others)",
+            check=lambda v: v >= 0, check_msg="must be >= 0 s"),
         "overlap": Option(
             float, 600.0, "rolling horizon look-ahead past each block, s",
             check=lambda v: v >= 0, check_msg="must be >= 0 s"),
