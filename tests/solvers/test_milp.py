@@ -656,12 +656,11 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
     assert res.objective == pytest.approx(ref.objective, abs=1e-6)
 
 
-def test_lns_windows_hold_at_most_their_collects_and_time():
+def _window_spy(inst):
+    """A ``_Day`` whose subproblems are recorded as (collects, limit)."""
     from tasking_opt.solvers import make_params
-    from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, _Day, lns
+    from tasking_opt.solvers.milp.decompose import _Day
 
-    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
     day = _Day(inst, "expected", make_params("milp", threads=1))
     seen = []
     real = day.solve_sub
@@ -671,9 +670,36 @@ def test_lns_windows_hold_at_most_their_collects_and_time():
         return real(idx, warm, time_limit)
 
     day.solve_sub = spy
+    return day, seen
+
+
+def _build_spy(monkeypatch):
+    """Record each LNS model built as (formulation, collects); the ng
+    stage of lagrangian-fixing gets a tenth of the time left, so the
+    windows get the rest."""
+    from tasking_opt.solvers.milp import decompose, fixing
+
+    seen = []
+    real = decompose.build
+
+    def spy(inst, formulation, kind, idx=None):
+        seen.append((formulation, 0 if idx is None else idx.size))
+        return real(inst, formulation, kind, idx)
+
+    monkeypatch.setattr(decompose, "build", spy)
+    monkeypatch.setattr(fixing, "NG_SHARE", 0.1)
+    return seen
+
+
+def test_lns_windows_hold_at_most_their_collects_and_time():
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, lns
+
+    inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
+    day, seen = _window_spy(inst)
     plan = greedy_plan(inst).collects
     new, _ = lns(day, plan, 5700.0, Timer(60.0), 20.0, 0,
-                      collects=150, sub_time=0.5)
+                 collects=150, sub_time=0.5)
     assert is_feasible(Plan(new), inst)
     assert day.w[new].sum() >= day.w[plan].sum() - 1e-9
     # one sweep alone needs a window per ~150 collects
@@ -687,20 +713,11 @@ def test_lns_windows_hold_at_most_their_collects_and_time():
 
 
 def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
-    from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, _Day, lns
+    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, lns
 
     inst, _ = random_instance(60, horizon=2 * 3600.0, seed=4)
-    day = _Day(inst, "expected", make_params("milp", threads=1))
-    seen = []
-    real = day.solve_sub
-
-    def spy(idx, warm, time_limit, want_duals=False):
-        seen.append((idx.size, time_limit))
-        return real(idx, warm, time_limit)
-
-    day.solve_sub = spy
+    day, seen = _window_spy(inst)
     plan = greedy_plan(inst).collects
     timer = Timer(300.0)
     new, passes = lns(day, plan, 5700.0, timer, 300.0, 0, collects=20,
@@ -716,17 +733,9 @@ def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
 
 @pytest.mark.parametrize("method", ["lns", "lagrangian-fixing"])
 def test_lns_options_reach_the_windows(monkeypatch, method):
-    from tasking_opt.solvers.milp import decompose, fixing
+    from tasking_opt.solvers.milp import decompose
 
-    seen = []
-    real = decompose.build
-
-    def spy(inst, formulation, kind, idx=None):
-        seen.append((formulation, 0 if idx is None else idx.size))
-        return real(inst, formulation, kind, idx)
-
-    monkeypatch.setattr(decompose, "build", spy)
-    monkeypatch.setattr(fixing, "NG_SHARE", 0.1)
+    seen = _build_spy(monkeypatch)
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
     # a start and no bound stage: the time goes to the windows, even on
     # a loaded machine
@@ -753,29 +762,22 @@ def test_bad_lns_options_are_refused(opt, value):
     ("lns", "flow", 10.0), ("lagrangian-fixing", "clique", 2.0),
 ])
 def test_lns_windows_default_by_method(monkeypatch, method, form, limit):
-    from tasking_opt.solvers.milp import decompose, fixing
+    from tasking_opt.solvers.milp import decompose
 
-    seen = []
-    real_build, real_highs = decompose.build, decompose.solve_highs
-
-    def spy_build(inst, formulation, kind, idx=None):
-        seen.append(formulation)
-        return real_build(inst, formulation, kind, idx)
-
+    seen = _build_spy(monkeypatch)
     limits = []
+    real_highs = decompose.solve_highs
 
     def spy_highs(model, **kw):
         limits.append(kw["time_limit"])
         return real_highs(model, **kw)
 
-    monkeypatch.setattr(decompose, "build", spy_build)
     monkeypatch.setattr(decompose, "solve_highs", spy_highs)
-    monkeypatch.setattr(fixing, "NG_SHARE", 0.1)
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
     res = solve(inst, solver="milp", method=method, threads=1,
                 time_limit=15.0, fix_collects=50, fix_iterations=20,
                 bound="none", initial_plan=greedy_plan(inst))
     assert is_feasible(res.plan, inst)
-    assert seen and set(seen) == {form}
+    assert seen and {f for f, _ in seen} == {form}
     assert limits[0] == pytest.approx(limit)
     assert decompose.LNS_FLOW_SUB_S == 10.0 and decompose.LNS_SUB_S == 2.0
