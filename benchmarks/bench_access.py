@@ -9,7 +9,7 @@ two-body circular orbits at 550 km, 97.6 deg, each with a small random
 change of altitude (sd 100 m), orbit phase (sd 1 km along track) and
 inclination (sd 1e-4 deg) so that their windows differ as Monte Carlo
 samples' do: propagation is not what is measured here. Prints, per case,
-the wall time of :func:`tasking_opt.access.find_windows`, windows per
+the wall time of :func:`tasking_opt.engine.access.find_windows`, windows per
 trajectory, mean window duration and the peak memory traced during the
 search (tracemalloc; numpy reports its buffers to it). The search is
 single-threaded; on a shared machine compare its CPU seconds too.
@@ -25,9 +25,9 @@ import tracemalloc
 
 import numpy as np
 
-from tasking_opt.access import find_windows
-from tasking_opt.orbit.trajectory import OMEGA_EARTH, Trajectories
-from tasking_opt.targets import land_scenes, random_subset
+from tasking_opt.engine.access import find_windows
+from tasking_opt.engine.orbit.trajectory import OMEGA_EARTH, Trajectories
+from tasking_opt.engine.targets import land_scenes, random_subset
 
 GM = 3.986004418e14
 

@@ -12,7 +12,7 @@ the instance's sizes and the peak memory.
     python benchmarks/bench_generate.py --targets 16868   # every WRS-2 scene
 
 Targets: a random subset of the WRS-2 land/coast scenes
-(``tasking_opt.targets.wrs2_targets``), or the list in ``--targets-csv``.
+(``tasking_opt.engine.targets.wrs2_targets``), or the list in ``--targets-csv``.
 The machine's load matters: say what else ran.
 """
 
@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tasking_opt.generate import generate
+from tasking_opt.engine.generate import generate
+from tasking_opt.engine.scenario import load_scenario
 from tasking_opt.instance import Targets
 from tasking_opt.io import write
-from tasking_opt.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,7 +87,7 @@ def main() -> None:
     if args.targets_csv:
         targets, src = csv_targets(args.targets_csv), str(args.targets_csv)
     else:
-        from tasking_opt.targets import random_subset, wrs2_targets
+        from tasking_opt.engine.targets import random_subset, wrs2_targets
 
         targets = random_subset(wrs2_targets(), args.targets, args.seed)
         src = "WRS-2 random subset"

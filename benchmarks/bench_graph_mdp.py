@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import score
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.graph import DagArrays, collect_weights, reduced_dag
 from tasking_opt.solvers.graph.longest import longest_path, longest_path_nx
-from tasking_opt.synthetic import random_instance
 
 # name -> (solver, options)
 CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {

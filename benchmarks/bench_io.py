@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from tasking_opt import io
-from tasking_opt.synthetic import random_instance
+from tasking_opt.engine.synthetic import random_instance
 
 
 def main() -> None:

@@ -27,9 +27,9 @@ import os
 import time
 from typing import Any
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.io import read_instance
 from tasking_opt.solvers import solve
-from tasking_opt.synthetic import random_instance
 
 # name -> milp options
 CONFIGS: dict[str, dict[str, Any]] = {

@@ -37,7 +37,7 @@ QUICKSTART = [
         "## 1. The scenario\n\nA scenario is a TOML file; overrides "
         "shrink it for a quick look."),
     new_code_cell('''\
-from tasking_opt.scenario import default_scenario_path, load_scenario
+from tasking_opt.engine.scenario import default_scenario_path, load_scenario
 
 scenario = load_scenario(
     default_scenario_path(),
@@ -60,7 +60,7 @@ print(scenario.sensor)'''),
 from tasking_opt import write
 from tasking_opt.cli._table import table
 from tasking_opt.cli.info import instance_rows
-from tasking_opt.generate import generate
+from tasking_opt.engine.generate import generate
 
 inst, ev = generate(scenario, workers=2, progress=False)
 write(inst, OUT / "quickstart.npz")
@@ -113,7 +113,7 @@ COMPARISON = [
     new_code_cell(SETUP),
     new_code_cell('''\
 from tasking_opt import read_evaluation, read_instance, write
-from tasking_opt.synthetic import random_instance
+from tasking_opt.engine.synthetic import random_instance
 
 shipped = Path("../instances/default/default-150t-s0.npz")
 paths = []
@@ -127,7 +127,7 @@ for p in paths:
     i = read_instance(p)
     print(p.name, i.num_targets, "targets", i.num_collects, "collects")'''),
     new_code_cell('''\
-from tasking_opt.experiments import RunSpec, evaluation_path_for, markdown_table, run_grid
+from tasking_opt.studies.experiments import RunSpec, evaluation_path_for, markdown_table, run_grid
 from IPython.display import Markdown, display
 
 solvers = [
@@ -172,8 +172,8 @@ UNCERTAINTY = [
     new_code_cell('''\\
 import numpy as np
 
-from tasking_opt.reproduce import paper_scenario_path
-from tasking_opt.scenario import load_scenario
+from tasking_opt.studies.reproduce import paper_scenario_path
+from tasking_opt.engine.scenario import load_scenario
 
 overrides = {"horizon": (6 if SMALL else 24) * 3600.0}
 if SMALL:
@@ -188,7 +188,7 @@ print(scenario.uncertainty)'''),
         "## Sampled trajectories\n\nThe along-track error grows with "
         "time: the sampled positions spread out along the orbit."),
     new_code_cell('''\\
-from tasking_opt.generate import trajectories
+from tasking_opt.engine.generate import trajectories
 
 sc = scenario.replace(planning_scenarios=5, evaluation_scenarios=10 if SMALL else 50)
 traj = trajectories(sc, linear=True, progress=False)
@@ -200,8 +200,8 @@ for h in (1, 3, 6, 12, 24):
               f"max {dist[:, i].max() / 1e3:8.2f} km")'''),
     new_markdown_cell("## Windows of one target in each trajectory"),
     new_code_cell('''\\
-from tasking_opt.access import find_windows
-from tasking_opt.targets import random_subset, wrs2_targets
+from tasking_opt.engine.access import find_windows
+from tasking_opt.engine.targets import random_subset, wrs2_targets
 
 targets = random_subset(wrs2_targets(), 60 if SMALL else 600, seed=0)
 ws = find_windows(traj, targets.lat, targets.lon, targets.alt,
@@ -222,7 +222,7 @@ for k, w in enumerate(ws[1:6], 1):
     new_code_cell('''\\
 from IPython.display import Image, display
 
-from tasking_opt.uncertainty import spread_study, write_study
+from tasking_opt.studies.spread import spread_study, write_study
 
 cases = ["sigma-100m", "sigma-1000m", "sigma-5000m"]
 results = spread_study(paper_scenario_path(), cases=cases, targets=60 if SMALL else 600,

@@ -7,8 +7,8 @@ The public surface: problem data (:class:`Instance`, :class:`EvaluationSet`,
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+from . import _moved
+from ._version import __version__ as __version__
 from .evaluate import Score as Score
 from .evaluate import is_feasible as is_feasible
 from .evaluate import score as score
@@ -22,6 +22,8 @@ from .io import read_instance as read_instance
 from .io import read_plan as read_plan
 from .io import write as write
 from .plan import Plan as Plan
+
+_moved.install()
 
 __all__ = [
     "EvaluationSet",

@@ -62,7 +62,7 @@ def is_feasible(plan: Plan, instance: Instance) -> Feasibility:
 
     Examples
     --------
-    >>> from tasking_opt.synthetic import chain_instance
+    >>> from tasking_opt.engine.synthetic import chain_instance
     >>> inst = chain_instance(3)
     >>> bool(is_feasible(Plan([0, 2]), inst))
     True

@@ -26,8 +26,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .agility import SlewModel, Transitions
 from .exceptions import InvalidInstanceError
+from .transitions import SlewModel, Transitions
 
 __all__ = [
     "Collect",
@@ -415,7 +415,7 @@ class Instance:
     slew
         Slew model that produced ``transitions``.
     transitions
-        Exact compact transition structure (see :mod:`tasking_opt.agility`).
+        Exact compact transition structure (see :mod:`tasking_opt.engine.agility`).
     feasible
         ``(num_collects, K)`` bool: collect feasible in planning scenario k.
     meta
@@ -423,7 +423,7 @@ class Instance:
 
     Examples
     --------
-    >>> from tasking_opt.synthetic import chain_instance
+    >>> from tasking_opt.engine.synthetic import chain_instance
     >>> inst = chain_instance(4)
     >>> inst.num_collects, inst.num_scenarios
     (4, 10)

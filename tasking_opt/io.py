@@ -30,8 +30,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from . import __version__
-from .agility import SlewModel, Transitions, _window_ptr
+from ._version import __version__
 from .exceptions import (
     InvalidFileError,
     InvalidInstanceError,
@@ -48,6 +47,7 @@ from .instance import (
     Windows,
 )
 from .plan import Plan
+from .transitions import SlewModel, Transitions, window_ptr
 
 __all__ = [
     "atomic_write",
@@ -448,7 +448,7 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
         raise InvalidInstanceError(
             "collects.window", "indices out of range of windows"
         )
-    wptr = _window_ptr(collects.window, len(windows))
+    wptr = window_ptr(collects.window, len(windows))
     if v1:
         win, first = a["transitions.window"], a["transitions.first"]
     else:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tasking_opt.synthetic import random_instance
+from tasking_opt.engine.synthetic import random_instance
 
 from .helpers import DATA, read
 

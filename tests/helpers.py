@@ -7,7 +7,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from tasking_opt import io
-from tasking_opt.synthetic import chain_instance, random_instance
+from tasking_opt.engine.synthetic import chain_instance, random_instance
 
 DATA = Path(__file__).parent / "data"
 

@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasking_opt.agility import (
-    SlewModel,
-    build_transitions,
-    physical_may_follow,
-)
+from tasking_opt.engine.agility import build_transitions, physical_may_follow
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.exceptions import InvalidInstanceError
-from tasking_opt.synthetic import random_instance
+from tasking_opt.transitions import SlewModel
 
 
 def brute_force_matrix(inst) -> np.ndarray:
@@ -41,7 +38,7 @@ def test_walk_and_scan_agree_with_the_rule(rate):
     the staircase walk, the others pair by pair; at these rates the day
     mixes both, and the relation must be exactly the physical one wherever
     nothing is dropped (and never claim an impossible transition)."""
-    from tasking_opt import agility
+    from tasking_opt.engine import agility
 
     inst, _ = random_instance(30, horizon=3 * 3600.0, seed=4,
                               window_duration=(100.0, 400.0))

@@ -8,13 +8,13 @@ import importlib
 import pytest
 
 MODULES = [
-    "tasking_opt.agility",
+    "tasking_opt.engine.agility",
     "tasking_opt.evaluate",
     "tasking_opt.instance",
     "tasking_opt.io",
     "tasking_opt.plan",
     "tasking_opt.solvers",
-    "tasking_opt.solvers.chains",
+    "tasking_opt.solvers.paths.chains",
 ]
 
 

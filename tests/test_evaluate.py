@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tasking_opt.agility import physical_may_follow
+from tasking_opt.engine.agility import physical_may_follow
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import (
     expected_reward,
     is_feasible,
@@ -16,7 +17,6 @@ from tasking_opt.evaluate import (
     score,
 )
 from tasking_opt.plan import Plan
-from tasking_opt.synthetic import random_instance
 
 SMALL = [random_instance(6, horizon=1800.0, seed=s,
                          window_duration=(60.0, 300.0)) for s in range(4)]

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from tasking_opt.exceptions import SolverError
-from tasking_opt.experiments import (
+from tasking_opt.studies.experiments import (
     RunSpec,
     markdown_table,
     parse_solver_spec,

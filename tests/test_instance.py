@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import chain_instance
 from tasking_opt.exceptions import InvalidInstanceError
 from tasking_opt.instance import Metadata, Targets, Windows
-from tasking_opt.synthetic import chain_instance
 
 
 def test_arrays_are_read_only(chain3):
@@ -85,7 +85,7 @@ def test_entry_checks_do_not_depend_on_the_batch(monkeypatch, random8, chunk):
 
 
 def test_by_start_is_the_stable_start_order_and_read_only():
-    from tasking_opt.synthetic import random_instance
+    from tasking_opt.engine.synthetic import random_instance
 
     inst, _ = random_instance(30, horizon=3600.0, seed=1)
     order = inst.by_start

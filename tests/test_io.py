@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from tasking_opt import io
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.exceptions import InvalidInstanceError
 from tasking_opt.plan import Plan
-from tasking_opt.synthetic import random_instance
 
 from .helpers import DATA
 

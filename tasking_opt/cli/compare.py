@@ -8,14 +8,14 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import SolverError
-from ..experiments import (
+from ..io import atomic_write
+from ..studies.experiments import (
     RunSpec,
     evaluation_path_for,
     markdown_table,
     parse_solver_spec,
     run_grid,
 )
-from ..io import atomic_write
 from ._table import table
 
 

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from ..engine.scenario import Scenario, load_scenario
 from ..exceptions import InvalidScenarioError
 from ..instance import EvaluationSet, Instance
 from ..io import write
-from ..scenario import Scenario, load_scenario
 from ._table import table
 
 __all__ = ["add_parser", "output_paths", "run", "scenario_from_args"]
@@ -133,7 +133,7 @@ def summary_rows(inst: Instance, ev: EvaluationSet,
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..generate import generate
+    from ..engine.generate import generate
 
     scenario = scenario_from_args(args)
     inst_path, eval_path = output_paths(args.output)

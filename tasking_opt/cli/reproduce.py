@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..reproduce import Study, run_study
+from ..studies.reproduce import Study, run_study
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

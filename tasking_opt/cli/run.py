@@ -12,10 +12,10 @@ import argparse
 import time
 from pathlib import Path
 
+from ..engine.scenario import default_scenario_path
 from ..evaluate import score
 from ..exceptions import SolverError
 from ..io import write
-from ..scenario import default_scenario_path
 from ._table import table
 from .generate import add_scenario_arguments, scenario_from_args, summary_rows
 
@@ -45,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..generate import generate
+    from ..engine.generate import generate
     from ..solvers import get_solver, solve
 
     path = args.scenario or default_scenario_path()

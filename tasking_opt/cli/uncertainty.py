@@ -58,9 +58,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..paper import FIGURE1_SD_24H, FIGURE2_RATIO_24H
-    from ..scenario import load_scenario
-    from ..uncertainty import binned_spread, spread_study, write_study
+    from ..engine.scenario import load_scenario
+    from ..studies.paper import FIGURE1_SD_24H, FIGURE2_RATIO_24H
+    from ..studies.spread import binned_spread, spread_study, write_study
 
     for name in ("targets", "samples", "workers"):
         v = getattr(args, name)

@@ -1,6 +1,6 @@
 """Solvers: one entry point, :func:`solve`, over a registry of formulations.
 
->>> from tasking_opt.synthetic import chain_instance
+>>> from tasking_opt.engine.synthetic import chain_instance
 >>> res = solve(chain_instance(5), solver="greedy")
 >>> res.status.value, res.objective
 ('feasible', 5.0)
@@ -38,7 +38,7 @@ __all__ = [
 
 # Modules that register solvers; each imports its heavy backend lazily.
 _MODULES = (
-    "greedy",
+    "heuristics.greedy",
     "milp",
     "graph",
     "mdp",

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from tasking_opt import io
-from tasking_opt.agility import SlewModel, build_transitions
+from tasking_opt.engine.agility import build_transitions
+from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.instance import Collects, Instance, Metadata, Targets, Windows
 from tasking_opt.plan import Plan
-from tasking_opt.synthetic import chain_instance, random_instance
+from tasking_opt.transitions import SlewModel
 
 HERE = Path(__file__).parent
 BAD = HERE / "bad"

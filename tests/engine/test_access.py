@@ -10,8 +10,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import tasking_opt.access
-from tasking_opt.access import (
+import tasking_opt.engine.access
+from tasking_opt.engine.access import (
     WindowSet,
     find_windows,
     geodetic_up,
@@ -19,7 +19,7 @@ from tasking_opt.access import (
     visibility_cone,
     visibility_margin,
 )
-from tasking_opt.orbit.trajectory import OMEGA_EARTH, Trajectories
+from tasking_opt.engine.orbit.trajectory import OMEGA_EARTH, Trajectories
 
 GM = 3.986004418e14
 EPOCH = "2024-06-01T00:00:00Z"
@@ -80,11 +80,11 @@ def six_hours() -> Trajectories:
 
 
 def test_doctests():
-    assert doctest.testmod(tasking_opt.access).failed == 0
+    assert doctest.testmod(tasking_opt.engine.access).failed == 0
 
 
 def test_ground_points_match_brahe():
-    from tasking_opt.orbit.frames import brahe
+    from tasking_opt.engine.orbit.frames import brahe
 
     bh = brahe()
     lat, lon = random_points(20, 3)
@@ -232,7 +232,7 @@ def test_matches_brahe_location_accesses():
     """Our windows against brahe's own access search (OffNadir AND
     Elevation) on the same Keplerian orbit: same windows, edges within
     10 ms."""
-    from tasking_opt.orbit.frames import brahe, epoch_of, grid_rotations
+    from tasking_opt.engine.orbit.frames import brahe, epoch_of, grid_rotations
 
     bh = brahe()
     epoch = epoch_of(EPOCH)

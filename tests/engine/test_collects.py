@@ -5,24 +5,24 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasking_opt.access import WindowSet, find_windows
-from tasking_opt.agility import (
-    SlewModel,
+from tasking_opt.engine.access import WindowSet, find_windows
+from tasking_opt.engine.agility import (
     build_transitions,
     certified_horizon,
     physical_may_follow,
 )
-from tasking_opt.collects import (
+from tasking_opt.engine.collects import (
     collect_times,
     feasibility,
     make_collects,
     off_nadir_angle,
     target_points,
 )
+from tasking_opt.engine.orbit.initial import initial_state
+from tasking_opt.engine.orbit.propagate import propagate
+from tasking_opt.engine.scenario import default_scenario_path, load_scenario
 from tasking_opt.instance import Collects, Windows
-from tasking_opt.orbit.initial import initial_state
-from tasking_opt.orbit.propagate import propagate
-from tasking_opt.scenario import default_scenario_path, load_scenario
+from tasking_opt.transitions import SlewModel
 
 
 def _window_set(rng, num_targets, horizon, per_target):
@@ -78,7 +78,7 @@ def test_collect_times_fill_each_window():
 def nominal_case():
     """Default scenario, 1 h: nominal trajectory and windows of 300
     random targets."""
-    from tasking_opt.generate import random_targets
+    from tasking_opt.engine.generate import random_targets
 
     s = load_scenario(default_scenario_path(), horizon=3600.0)
     tg = random_targets(300, 1)

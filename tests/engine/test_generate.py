@@ -7,16 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tasking_opt.access import find_windows
 from tasking_opt.cli import main
-from tasking_opt.collects import feasibility
-from tasking_opt.generate import (
+from tasking_opt.engine.access import find_windows
+from tasking_opt.engine.collects import feasibility
+from tasking_opt.engine.generate import (
     generate,
     instance_from_trajectories,
     trajectories,
 )
+from tasking_opt.engine.scenario import default_scenario_path, load_scenario
 from tasking_opt.io import read_evaluation, read_instance, write
-from tasking_opt.scenario import default_scenario_path, load_scenario
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "scenarios"
 ROOT = Path(__file__).resolve().parents[2]
@@ -138,7 +138,7 @@ def window_start_errors(sigma, horizon, num, targets=300, degree=20):
     """Linear minus nonlinear window start times (s), matched windows of
     ``num`` sampled trajectories, and the nonlinear start-time spread.
     The nominal uses gravity ``degree``; the STM always 20x20."""
-    from tasking_opt.generate import random_targets
+    from tasking_opt.engine.generate import random_targets
 
     s = small(horizon=horizon, planning_scenarios=num,
               evaluation_scenarios=1,

@@ -7,21 +7,21 @@ import math
 import numpy as np
 import pytest
 
-from tasking_opt.orbit.frames import brahe, epoch_of, time_grid
-from tasking_opt.orbit.initial import (
+from tasking_opt.engine.orbit.frames import brahe, epoch_of, time_grid
+from tasking_opt.engine.orbit.initial import (
     initial_state,
     rtn_basis,
     sample_deviations,
     sample_initial_states,
     scenario_streams,
 )
-from tasking_opt.orbit.linear import linear_ensemble
-from tasking_opt.orbit.propagate import (
+from tasking_opt.engine.orbit.linear import linear_ensemble
+from tasking_opt.engine.orbit.propagate import (
     propagate,
     propagate_eci,
     to_trajectories,
 )
-from tasking_opt.scenario import (
+from tasking_opt.engine.scenario import (
     GM_EARTH,
     R_EARTH,
     default_scenario_path,
@@ -44,7 +44,7 @@ def nominal_2h():
     """Default scenario over 2 h: scenario, initial state and brahe
     propagator (20x20, full Table 1 terms)."""
     bh = brahe()
-    from tasking_opt.orbit.forces import (
+    from tasking_opt.engine.orbit.forces import (
         force_config,
         parameters,
         propagation_config,

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from tasking_opt.exceptions import InvalidScenarioError
-from tasking_opt.scenario import (
+from tasking_opt.engine.scenario import (
     R_EARTH,
     default_scenario_path,
     load_scenario,
     parse_scenario,
 )
+from tasking_opt.exceptions import InvalidScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).resolve().parents[1] / "data" / "scenarios"

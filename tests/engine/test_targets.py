@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-import tasking_opt.targets.files
-import tasking_opt.targets.wrs2
-from tasking_opt.exceptions import InvalidScenarioError
-from tasking_opt.targets import (
+import tasking_opt.engine.targets.files
+import tasking_opt.engine.targets.wrs2
+from tasking_opt.engine.targets import (
     DAYTIME_ROWS,
     land_or_coast,
     land_scenes,
@@ -24,6 +23,7 @@ from tasking_opt.targets import (
     wrs2_scenes,
     wrs2_targets,
 )
+from tasking_opt.exceptions import InvalidScenarioError
 
 from ..helpers import DATA
 
@@ -56,7 +56,7 @@ def samples() -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    "module", [tasking_opt.targets.wrs2, tasking_opt.targets.files]
+    "module", [tasking_opt.engine.targets.wrs2, tasking_opt.engine.targets.files]
 )
 def test_doctests(module):
     assert doctest.testmod(module).failed == 0

@@ -8,11 +8,11 @@ import doctest
 import numpy as np
 import pytest
 
-import tasking_opt.uncertainty
-from tasking_opt.access import WindowSet
+import tasking_opt.studies.spread
 from tasking_opt.cli import main
-from tasking_opt.scenario import default_scenario_path
-from tasking_opt.uncertainty import (
+from tasking_opt.engine.access import WindowSet
+from tasking_opt.engine.scenario import default_scenario_path
+from tasking_opt.studies.spread import (
     binned_spread,
     match_start_times,
     start_spread,
@@ -30,7 +30,7 @@ def windows(target, start, duration=100.0, clipped=()) -> WindowSet:
 
 
 def test_doctests():
-    assert doctest.testmod(tasking_opt.uncertainty).failed == 0
+    assert doctest.testmod(tasking_opt.studies.spread).failed == 0
 
 
 def test_match_nearest_same_target_within_shift():

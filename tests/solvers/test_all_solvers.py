@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible, score
 from tasking_opt.solvers import get_solver, solve, solver_names
 from tasking_opt.solvers.base import SolutionStatus, objective_of
-from tasking_opt.synthetic import random_instance
 
 from ..helpers import read
 

@@ -4,7 +4,7 @@ The reference lists every arc the compact structure stands for (``b >=
 far[a]``, or ``b`` in the tail of a window that a CSR entry of ``a``
 enters) and runs the textbook O(n^2) DP in start order, so it shares no
 code with the Fenwick tree, the lazy suffix maximum or the reverse entry
-lists of :mod:`tasking_opt.solvers.chains`.
+lists of :mod:`tasking_opt.solvers.paths.chains`.
 """
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasking_opt.solvers.chains import (
+from tasking_opt.engine.synthetic import chain_instance, random_instance
+from tasking_opt.solvers.paths.chains import (
     ChainStructure,
     chain_values,
     longest_chain,
     longest_chain_no_return,
 )
-from tasking_opt.solvers.milp.paths import PathValues
-from tasking_opt.synthetic import chain_instance, random_instance
+from tasking_opt.solvers.paths.values import PathValues
 
 
 def arcs(cs: ChainStructure) -> np.ndarray:

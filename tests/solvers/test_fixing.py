@@ -11,18 +11,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.base import SolutionStatus, collect_weights
-from tasking_opt.solvers.milp.build import build
-from tasking_opt.solvers.milp.fixing import (
+from tasking_opt.solvers.milp.backends.highs import solve_highs
+from tasking_opt.solvers.milp.formulations.build import build
+from tasking_opt.solvers.milp.methods.fixing import (
     collect_upper_bounds,
     fixing_threshold,
     lp_multipliers,
     subgradient,
 )
-from tasking_opt.solvers.milp.matrix import solve_highs
-from tasking_opt.solvers.milp.paths import PathValues
-from tasking_opt.synthetic import random_instance
+from tasking_opt.solvers.paths.values import PathValues
 
 from ..helpers import TINY
 
@@ -105,8 +105,8 @@ def test_subgradient_fills_the_gaps_of_its_repaired_paths():
     # repair alone on a busy day, and feasible
     from tasking_opt.evaluate import is_feasible
     from tasking_opt.plan import Plan
-    from tasking_opt.solvers.chains import repair
-    from tasking_opt.solvers.local_search import fill_gaps
+    from tasking_opt.solvers.heuristics.local_search import fill_gaps
+    from tasking_opt.solvers.paths.chains import repair
 
     inst, _ = random_instance(200, horizon=4 * 3600.0, seed=1)
     w = collect_weights(inst, "expected")
@@ -219,7 +219,7 @@ def test_harvest_on_the_whole_day_without_the_ng_stage(busy_day,
                                                         monkeypatch):
     # NG_SHARE = 0: HiGHS first runs on the whole day's clique model; its
     # plan and bound are used
-    import tasking_opt.solvers.milp.fixing as fixing
+    import tasking_opt.solvers.milp.methods.fixing as fixing
 
     monkeypatch.setattr(fixing, "NG_SHARE", 0.0)
     inst, opt = busy_day
@@ -235,7 +235,7 @@ def test_lagrangian_bound_goes_on_with_the_ng_relaxation():
     # the bound is no higher, still valid, and the plan feasible
     from tasking_opt.evaluate import is_feasible
     from tasking_opt.plan import Plan
-    from tasking_opt.solvers.milp.lagrangian import lagrangian_bound
+    from tasking_opt.solvers.paths.lagrangian import lagrangian_bound
 
     inst = random_instance(25, horizon=1800.0, seed=2,
                            window_duration=(120.0, 200.0))[0]

@@ -8,6 +8,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.exceptions import SolverError
 from tasking_opt.instance import Instance
@@ -24,7 +25,6 @@ from tasking_opt.solvers.graph import (
     repair,
     to_networkx,
 )
-from tasking_opt.synthetic import chain_instance, random_instance
 
 
 def brute_force(instance: Instance, weights: np.ndarray) -> float:

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.plan import Plan
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.base import collect_weights
-from tasking_opt.solvers.greedy import greedy_plan
-from tasking_opt.solvers.local_search import eject_and_insert
-from tasking_opt.synthetic import random_instance
+from tasking_opt.solvers.heuristics.greedy import greedy_plan
+from tasking_opt.solvers.heuristics.local_search import eject_and_insert
 
 from ..helpers import TINY
 
@@ -90,7 +90,7 @@ def test_polish_of_empty_plan_inserts_collects():
 def test_milp_warm_start_is_polished(kind):
     from tasking_opt.evaluate import score
     from tasking_opt.solvers.base import objective_of
-    from tasking_opt.solvers.milp.solver import heuristic_plan
+    from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
 
     inst = _dense_day(0)
     hp = heuristic_plan(inst, kind)
@@ -106,7 +106,7 @@ def test_milp_warm_start_is_polished(kind):
 
 
 def test_iterated_search_is_seeded_and_never_below_one_polish():
-    from tasking_opt.solvers.local_search import iterated_ejection
+    from tasking_opt.solvers.heuristics.local_search import iterated_ejection
 
     inst = _dense_day(0)
     w = collect_weights(inst, "expected")
@@ -130,8 +130,8 @@ def test_bad_polish_kicks_is_refused():
 
 
 def test_focused_kicks_keep_the_other_targets_part():
-    from tasking_opt.solvers.local_search import iterated_ejection
-    from tasking_opt.solvers.milp.components import target_components
+    from tasking_opt.solvers.heuristics.local_search import iterated_ejection
+    from tasking_opt.solvers.milp.methods.components import target_components
 
     # focus on some conflict components: nothing there conflicts with the
     # rest, so the rest of the plan stays as it was
@@ -153,7 +153,7 @@ def test_focused_kicks_keep_the_other_targets_part():
 
 
 def test_kicks_stop_at_a_known_bound():
-    from tasking_opt.solvers.local_search import iterated_ejection
+    from tasking_opt.solvers.heuristics.local_search import iterated_ejection
 
     inst, _ = random_instance(400, horizon=8 * 3600.0, seed=2)
     w = collect_weights(inst, "expected")

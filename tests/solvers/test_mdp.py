@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.exceptions import SolverError
 from tasking_opt.instance import Instance
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.mdp import ActionModel, ForwardSearch
-from tasking_opt.synthetic import chain_instance, random_instance
 
 
 @pytest.fixture(scope="module")

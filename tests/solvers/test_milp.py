@@ -13,18 +13,18 @@ import math
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.evaluate import is_feasible, score
 from tasking_opt.exceptions import SolverError
 from tasking_opt.plan import Plan
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.base import SolutionStatus, Termination
-from tasking_opt.solvers.greedy import greedy_plan
-from tasking_opt.solvers.milp.build import build
-from tasking_opt.solvers.milp.conflicts import conflict_pairs
-from tasking_opt.solvers.milp.decompose import collect_weight
-from tasking_opt.solvers.milp.lagrangian import lagrangian_bound
-from tasking_opt.solvers.milp.paths import PathValues
-from tasking_opt.synthetic import chain_instance, random_instance
+from tasking_opt.solvers.heuristics.greedy import greedy_plan
+from tasking_opt.solvers.milp.formulations.build import build
+from tasking_opt.solvers.milp.formulations.conflicts import conflict_pairs
+from tasking_opt.solvers.milp.methods.decompose import collect_weight
+from tasking_opt.solvers.paths.lagrangian import lagrangian_bound
+from tasking_opt.solvers.paths.values import PathValues
 
 from ..helpers import TINY, tiny_instance
 
@@ -171,7 +171,7 @@ def test_decomposition_feasible_with_valid_bound(method, bound):
 def test_decomposition_starts_from_the_repaired_path(monkeypatch):
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp import decompose
+    from tasking_opt.solvers.milp.methods import decompose
 
     # no warm start: the rolling horizon is handed the Lagrangian's best
     # repaired path as its start (here it returns it unchanged)
@@ -197,7 +197,7 @@ def test_decomposition_starts_from_the_repaired_path(monkeypatch):
 def test_lns_from_a_warm_start_skips_the_rolling_horizon(monkeypatch):
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp import decompose
+    from tasking_opt.solvers.milp.methods import decompose
 
     calls = []
     real = decompose.rolling_horizon
@@ -342,7 +342,7 @@ def test_clique_rows_are_cliques_covering_every_conflict(seed, rate):
 
 
 def test_clique_lp_is_between_optimum_and_pairwise():
-    from tasking_opt.solvers.milp.matrix import solve_highs
+    from tasking_opt.solvers.milp.backends.highs import solve_highs
 
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=4)
     # the flow LP by IPM: HiGHS 1.16.1's dual simplex takes 104 s on it
@@ -380,7 +380,10 @@ def test_auto_solves_small_days_as_one_clique_milp():
 def test_rolling_out_of_budget_finishes_with_the_warm_start():
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import SolveParams, Timer
-    from tasking_opt.solvers.milp.decompose import _Day, rolling_horizon
+    from tasking_opt.solvers.milp.methods.decompose import (
+        _Day,
+        rolling_horizon,
+    )
 
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=5)
     init = greedy_plan(inst).collects
@@ -400,7 +403,7 @@ def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
     # HiGHS checks its own time limit between phases only; the guard's
     # callbacks stop it inside them. A deadline already past must stop the
     # solve at once, and the warm start must come back as the plan.
-    from tasking_opt.solvers.milp import matrix
+    from tasking_opt.solvers.milp.backends import highs as matrix
 
     inst, _ = random_instance(300, horizon=8 * 3600.0, seed=3)
     ref = solve(inst, solver="milp", method="direct", threads=1,
@@ -461,8 +464,8 @@ def test_direct_starts_from_the_lagrangian_plan_without_a_warm_start(
 def test_auto_presolve_off_on_dense_models(rows_per_column, expected):
     # HiGHS's presolve ignored a 2.6-s limit for 30 s on a dense engine
     # block (204 nonzeros per column): auto turns it off above 50
-    from tasking_opt.solvers.milp.matrix import solve_highs
-    from tasking_opt.solvers.milp.model import LinearModel
+    from tasking_opt.solvers.milp.backends.highs import solve_highs
+    from tasking_opt.solvers.milp.formulations.model import LinearModel
 
     n = 40
     m = LinearModel()
@@ -521,7 +524,10 @@ def test_time_limited_direct_bound_is_the_smaller_valid_one():
 def test_target_lns_regions_stay_local_on_multi_pass_targets(monkeypatch):
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+    from tasking_opt.solvers.milp.methods.decompose import (
+        _Day,
+        target_lns_pass,
+    )
 
     # a day where targets have their best collects on several passes:
     # each neighbourhood is the planned collect's region plus the region
@@ -569,7 +575,10 @@ def _optimum_without_one(inst):
 def test_target_lns_puts_a_left_out_target_back():
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+    from tasking_opt.solvers.milp.methods.decompose import (
+        _Day,
+        target_lns_pass,
+    )
 
     inst, _ = random_instance(60, horizon=3 * 3600.0, seed=5)
     res, _, plan, t = _optimum_without_one(inst)
@@ -591,8 +600,11 @@ def test_target_lns_blocked_move_frees_the_neighbours_other_passes(
         monkeypatch):
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp import decompose
-    from tasking_opt.solvers.milp.decompose import _Day, target_lns_pass
+    from tasking_opt.solvers.milp.methods import decompose
+    from tasking_opt.solvers.milp.methods.decompose import (
+        _Day,
+        target_lns_pass,
+    )
 
     # a crowded day: left-out targets whose slot is taken; a failed
     # neighbourhood is retried with regions around the other windows of
@@ -620,7 +632,7 @@ def test_target_lns_blocked_move_frees_the_neighbours_other_passes(
 def test_target_lns_stops_at_a_known_bound():
     from tasking_opt.solvers import make_params
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import _Day, target_lns
+    from tasking_opt.solvers.milp.methods.decompose import _Day, target_lns
 
     inst, _ = random_instance(60, horizon=3 * 3600.0, seed=5)
     res, _, plan, _ = _optimum_without_one(inst)
@@ -659,7 +671,7 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
 def _window_spy(inst):
     """A ``_Day`` whose subproblems are recorded as (collects, limit)."""
     from tasking_opt.solvers import make_params
-    from tasking_opt.solvers.milp.decompose import _Day
+    from tasking_opt.solvers.milp.methods.decompose import _Day
 
     day = _Day(inst, "expected", make_params("milp", threads=1))
     seen = []
@@ -677,7 +689,7 @@ def _build_spy(monkeypatch):
     """Record each LNS model built as (formulation, collects); the ng
     stage of lagrangian-fixing gets a tenth of the time left, so the
     windows get the rest."""
-    from tasking_opt.solvers.milp import decompose, fixing
+    from tasking_opt.solvers.milp.methods import decompose, fixing
 
     seen = []
     real = decompose.build
@@ -693,7 +705,7 @@ def _build_spy(monkeypatch):
 
 def test_lns_windows_hold_at_most_their_collects_and_time():
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, lns
+    from tasking_opt.solvers.milp.methods.decompose import LNS_GROWTH, lns
 
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
     day, seen = _window_spy(inst)
@@ -714,7 +726,7 @@ def test_lns_windows_hold_at_most_their_collects_and_time():
 
 def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
     from tasking_opt.solvers.base import Timer
-    from tasking_opt.solvers.milp.decompose import LNS_GROWTH, lns
+    from tasking_opt.solvers.milp.methods.decompose import LNS_GROWTH, lns
 
     inst, _ = random_instance(60, horizon=2 * 3600.0, seed=4)
     day, seen = _window_spy(inst)
@@ -733,7 +745,7 @@ def test_lns_grows_its_windows_at_a_local_optimum_then_stops():
 
 @pytest.mark.parametrize("method", ["lns", "lagrangian-fixing"])
 def test_lns_options_reach_the_windows(monkeypatch, method):
-    from tasking_opt.solvers.milp import decompose
+    from tasking_opt.solvers.milp.methods import decompose
 
     seen = _build_spy(monkeypatch)
     inst, _ = random_instance(200, horizon=6 * 3600.0, seed=2)
@@ -762,7 +774,7 @@ def test_bad_lns_options_are_refused(opt, value):
     ("lns", "flow", 10.0), ("lagrangian-fixing", "clique", 2.0),
 ])
 def test_lns_windows_default_by_method(monkeypatch, method, form, limit):
-    from tasking_opt.solvers.milp import decompose
+    from tasking_opt.solvers.milp.methods import decompose
 
     seen = _build_spy(monkeypatch)
     limits = []

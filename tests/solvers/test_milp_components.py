@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.base import SolutionStatus, Termination
-from tasking_opt.solvers.milp.components import target_components
-from tasking_opt.solvers.milp.conflicts import conflict_pairs
-from tasking_opt.solvers.milp.decompose import collect_weight
-from tasking_opt.synthetic import random_instance
+from tasking_opt.solvers.milp.formulations.conflicts import conflict_pairs
+from tasking_opt.solvers.milp.methods.components import target_components
+from tasking_opt.solvers.milp.methods.decompose import collect_weight
 
 
 @pytest.fixture(scope="module")
@@ -91,9 +91,9 @@ def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch, by):
     # moves (or, without them, the kicks) bring the plan up to the sum of
     # the components' (trivial) bounds, which proves it optimal
     from tasking_opt.solvers.base import target_best, trivial_bound
-    from tasking_opt.solvers.greedy import greedy_plan
+    from tasking_opt.solvers.heuristics.greedy import greedy_plan
     from tasking_opt.solvers.milp import solver as milp_solver
-    from tasking_opt.solvers.milp.lagrangian import Multipliers
+    from tasking_opt.solvers.paths.lagrangian import Multipliers
 
     inst = random_instance(80, horizon=86400.0, seed=1)[0]
     tb = trivial_bound(inst, "expected")
@@ -138,7 +138,7 @@ def test_cold_first_runs_keep_the_warm_start_as_floor():
     # and still the plan is optimal and never below the given start
     sparse = random_instance(150, horizon=86400.0, seed=0)[0]
     w = collect_weight(sparse, "expected")
-    from tasking_opt.solvers.greedy import greedy_plan
+    from tasking_opt.solvers.heuristics.greedy import greedy_plan
 
     start = greedy_plan(sparse)
     res = solve(sparse, solver="milp", method="direct", gap=0.0, threads=1,
@@ -151,7 +151,7 @@ def test_cold_first_runs_keep_the_warm_start_as_floor():
 
 
 def test_unfit_targets_are_those_of_components_too_big_for_the_budget():
-    from tasking_opt.solvers.milp.components import unfit_targets
+    from tasking_opt.solvers.milp.methods.components import unfit_targets
 
     sparse = random_instance(150, horizon=86400.0, seed=0)[0]
     n, label, pairs = target_components(sparse)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.solvers import solve
-from tasking_opt.solvers.chains import longest_chain_no_return
-from tasking_opt.solvers.milp.paths import PathValues
-from tasking_opt.solvers.ngchains import NgChains
-from tasking_opt.synthetic import random_instance
+from tasking_opt.solvers.paths.chains import longest_chain_no_return
+from tasking_opt.solvers.paths.ngchains import NgChains
+from tasking_opt.solvers.paths.values import PathValues
 
 from .test_chains import best_plan_value
 

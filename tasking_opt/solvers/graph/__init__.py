@@ -42,15 +42,10 @@ from ..base import (
     register,
     target_best,
 )
+from ..paths.paper import paper_longest_path
 from .dag import ReducedDag, reduced_dag, to_networkx
 from .lagrangian import RELAXATIONS, fill_gaps, lagrangian, repair
-from .longest import (
-    DagArrays,
-    available_memory,
-    longest_path,
-    longest_path_nx,
-)
-from .paper import paper_longest_path
+from .longest import DagArrays, available_memory, longest_path, longest_path_nx
 
 __all__ = [
     "DagArrays",
@@ -204,7 +199,7 @@ def _warm_plan(
 ) -> np.ndarray | None:
     """The best of the caller's plan and the requested heuristic plan."""
     from ...evaluate import is_feasible
-    from ..greedy import greedy_plan
+    from ..heuristics.greedy import greedy_plan
 
     plans = []
     if params.initial_plan is not None and is_feasible(

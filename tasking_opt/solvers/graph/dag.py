@@ -2,7 +2,7 @@
 
 The full transition relation of a 24 h day holds ~10^8 pairs (380 million
 on a synthetic 1200-target day). The compact structure of
-:mod:`tasking_opt.agility` allows an equivalent DAG with O(n + nnz) edges,
+:mod:`tasking_opt.engine.agility` allows an equivalent DAG with O(n + nnz) edges,
 where ``nnz`` is the number of CSR entries (about 7 per collect):
 
 * a *take* node ``c_i`` per collect ``i``;
@@ -33,7 +33,7 @@ import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
-from ...agility import Transitions
+from ...transitions import Transitions
 
 __all__ = ["ReducedDag", "reduced_dag", "to_networkx"]
 
@@ -91,7 +91,7 @@ def reduced_dag(transitions: Transitions) -> ReducedDag:
 
     Examples
     --------
-    >>> from tasking_opt.synthetic import chain_instance
+    >>> from tasking_opt.engine.synthetic import chain_instance
     >>> dag = reduced_dag(chain_instance(4).transitions)
     >>> dag.num_nodes, dag.num_edges, dag.num_full_pairs
     (13, 18, 6)

@@ -15,7 +15,7 @@ one longest path per evaluation. Three relaxations of the path:
   clipped at 0 without changing ``L``, and the path stays a networkx
   longest path;
 * ``"no-return"`` (default) -- the target-aware chain of
-  :func:`~tasking_opt.solvers.chains.longest_chain_no_return`: no entry
+  :func:`~tasking_opt.solvers.paths.chains.longest_chain_no_return`: no entry
   into a window of the collect's own target, and no return into the
   window just left (X, Y, X in one pass). No feasible plan does either,
   so ``L`` is still an upper bound, and a much lower one (synthetic
@@ -49,9 +49,9 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 from ..base import Timer
-from ..chains import ChainStructure, longest_chain_no_return, repair
-from ..local_search import fill_gaps
-from ..ngchains import NgChains
+from ..heuristics.local_search import fill_gaps
+from ..paths.chains import ChainStructure, longest_chain_no_return, repair
+from ..paths.ngchains import NgChains
 from .longest import DagArrays, longest_path
 
 PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]

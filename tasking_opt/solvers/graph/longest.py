@@ -1,6 +1,6 @@
 """Longest path over the transition DAG: the compiled DP and networkx.
 
-:func:`longest_path` runs the chain DP of :mod:`tasking_opt.solvers.chains`
+:func:`longest_path` runs the chain DP of :mod:`tasking_opt.solvers.paths.chains`
 directly on the compact transition structure, which *is* the reduced DAG of
 :mod:`.dag` with the chain nodes folded into two running maxima:
 
@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ...agility import Transitions
-from ..chains import ChainStructure, longest_chain
+from ...transitions import Transitions
+from ..paths.chains import ChainStructure, longest_chain
 from .dag import ReducedDag, reduced_dag, to_networkx
 
 __all__ = ["DagArrays", "available_memory", "longest_path", "longest_path_nx"]
@@ -67,7 +67,7 @@ class DagArrays:
         need = 224 * n + int(np.asarray(transitions.first).itemsize
                              * transitions.num_entries)
         if relaxation == "ng":
-            from ..ngchains import NgChains
+            from ..paths.ngchains import NgChains
 
             need += NgChains.memory_estimate(n)
         return need
@@ -97,7 +97,7 @@ def longest_path(
 
     Examples
     --------
-    >>> from tasking_opt.synthetic import chain_instance
+    >>> from tasking_opt.engine.synthetic import chain_instance
     >>> inst = chain_instance(3)
     >>> arr = DagArrays(inst.transitions, inst.collects.start)
     >>> longest_path(arr, np.array([1.0, 0.0, 2.0]))

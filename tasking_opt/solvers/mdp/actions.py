@@ -76,7 +76,7 @@ class ActionModel:
 
     Examples
     --------
-    >>> from tasking_opt.synthetic import chain_instance
+    >>> from tasking_opt.engine.synthetic import chain_instance
     >>> am = ActionModel(chain_instance(5), horizon=25.0)
     >>> am.candidates(0).tolist()
     [1, 2]

@@ -31,7 +31,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from ...agility import ranges
+from ...transitions import ranges
 from ..base import Timer
 from .actions import ActionModel, IndexCache
 

@@ -10,7 +10,7 @@ Registered solvers:
 * ``milp-cvxpy`` -- the same with the cvxpy front end by default.
 
 >>> from tasking_opt.solvers import solve
->>> from tasking_opt.synthetic import chain_instance
+>>> from tasking_opt.engine.synthetic import chain_instance
 >>> res = solve(chain_instance(4), solver="milp", objective="nominal")
 >>> res.status.value, res.objective
 ('optimal', 4.0)

@@ -27,17 +27,15 @@ from ..base import (
     target_best,
     trivial_bound,
 )
-from ..chains import repair
-from ..greedy import greedy_plan
-from .build import FORMULATIONS, build
-from .decompose import LNS_COLLECTS, LNS_FLOW_SUB_S, LNS_SUB_S
-from .lagrangian import (
+from ..heuristics.warm_start import heuristic_plan
+from ..paths.lagrangian import (
     Multipliers,
     lagrangian_bound,
     merged,
     ng_subgradient,
 )
-from .matrix import (
+from ..paths.values import PathValues, meets
+from .backends.highs import (
     EXIT_S,
     FEASIBILITY_JUMP_S_PER_NONZERO,
     PRESOLVE_MAX_NONZEROS,
@@ -47,7 +45,8 @@ from .matrix import (
     solve_highs,
     write_model,
 )
-from .paths import PathValues, meets
+from .formulations.build import FORMULATIONS, build
+from .methods.decompose import LNS_COLLECTS, LNS_FLOW_SUB_S, LNS_SUB_S
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
@@ -156,63 +155,12 @@ def run_frontend(
                            presolve=params.options.get("presolve", "auto"),
                            **kw)
     if frontend == "pyomo":
-        from .pyomo_model import solve_pyomo
+        from .backends.pyomo import solve_pyomo
 
         return solve_pyomo(model, **kw)
-    from .cvxpy_model import solve_cvxpy
+    from .backends.cvxpy import solve_cvxpy
 
     return solve_cvxpy(model, **kw)
-
-
-def heuristic_plan(
-    instance: Instance, kind: str, polish_time: float = math.inf,
-    kicks: int = 0, seed: int = 0, paper_graph: bool = True,
-    focus: NDArray[np.bool_] | None = None,
-) -> Plan:
-    """The best of the fast heuristics, as the MILP's first incumbent.
-
-    Greedy by earliest end, greedy by reward x p, the paper's graph
-    longest path (weights matching ``kind``, when its label matrices fit in
-    memory) and the longest no-return chain with repeated targets dropped;
-    the best of them is polished for at most ``polish_time``
-    seconds by the ejection local search with ``kicks`` kicks
-    (:func:`~tasking_opt.solvers.local_search.iterated_ejection`): a few
-    seconds on a 1200-target day, and on dense engine-made days within a
-    few percent of the optimum, where HiGHS alone can spend its whole
-    budget in presolve or the root LP. Measured on the engine-made
-    1200-target day: 1031.1 (paper graph) before the polish, 1054.7 after
-    (1.3 s). ``paper_graph=False`` leaves the paper's graph out (5.6 s on
-    that day); ``focus`` (per target) limits the polish to those targets.
-    """
-    from ...evaluate import score
-    from ..base import objective_of
-    from ..local_search import iterated_ejection
-
-    w = collect_weights(instance, kind)
-    plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
-    if paper_graph:
-        try:
-            from ..graph.paper import paper_longest_path
-
-            _, path = paper_longest_path(instance, w)
-            plans.append(Plan(np.asarray(path, dtype=np.int64)))
-        except (ImportError, SolverError):  # too big for its label matrices
-            pass
-    # the longest no-return chain with repeated targets dropped: one pass
-    # of the compiled DP (1.8 s on the engine's 16,868-target day, where it
-    # gives 4198.8 against 3752.0 for the best greedy rule)
-    tgt = instance.collects.target.astype(np.int64)
-    _, path = PathValues(instance).best_path(w)
-    plans.append(Plan(repair(path, tgt, w)))
-
-    def value(pl: Plan) -> float:
-        return objective_of(score(pl, instance), kind)
-
-    values = [value(pl) for pl in plans]
-    best = plans[int(np.argmax(values))]
-    polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
-                                 time_limit=polish_time, focus=focus)
-    return polished if value(polished) > max(values) else best
 
 
 def _lagrangian(
@@ -263,7 +211,7 @@ def _target_moves(
     to another pass, reach the optimum 1073.4 in 7.4 s (150 and 600
     only: 4.5 s).
     """
-    from .decompose import _Day, target_lns
+    from .methods.decompose import _Day, target_lns
 
     day = _Day(instance, o["objective"], params)
     # half the time left at most: the rest goes to kicks (on the
@@ -289,7 +237,7 @@ def _kicks_instead(
     (default all). The bound reported is the Lagrangian one; the outcome
     holds no column vector (no model was solved).
     """
-    from ..local_search import iterated_ejection
+    from ..heuristics.local_search import iterated_ejection
 
     plan = iterated_ejection(
         instance, init, w, kicks=2**31, seed=params.seed + 1,
@@ -432,7 +380,7 @@ class MilpSolver:
             )
         split = None
         if method == "direct" and frontend == "highs" and o["components"]:
-            from .components import target_components
+            from .methods.components import target_components
 
             split = target_components(instance)
         cold = split is not None and _splits(instance, split)
@@ -448,7 +396,7 @@ class MilpSolver:
             share = 0.25 if method == "direct" else 0.1
             focus = None
             if cold:
-                from .components import unfit_targets
+                from .methods.components import unfit_targets
 
                 share = SPLIT_POLISH_SHARE
                 # the polish goes to the components too big for a MILP in
@@ -479,7 +427,7 @@ class MilpSolver:
             term, status, bound = out.termination, out.status, out.bound
             details.update(out.details)
         elif method == "lagrangian-fixing":
-            from .fixing import solve_lagrangian_fixing
+            from .methods.fixing import solve_lagrangian_fixing
 
             fx = solve_lagrangian_fixing(instance, params, init, timer)
             plan, term, status, bound = (
@@ -487,7 +435,7 @@ class MilpSolver:
             )
             details.update(fx.details)
         else:
-            from .decompose import solve_decomposed
+            from .methods.decompose import solve_decomposed
 
             dec = solve_decomposed(instance, params, method, init, timer)
             plan, term, status, bound = (
@@ -581,7 +529,7 @@ class MilpSolver:
     ) -> tuple[Plan, HighsOutcome]:
         """One MILP per conflict component (:mod:`.components`); ``cold``:
         their first runs start without the warm start."""
-        from .components import solve_components
+        from .methods.components import solve_components
 
         n, label, pairs = split
         co = solve_components(

@@ -1,0 +1,414 @@
+"""Agility: build the exact compact transition structure from slew physics.
+
+The stored relation and the slew model live in :mod:`tasking_opt.transitions`;
+this module computes it for a set of collects. A per-collect horizon
+tighter than ``settle + 180 / rate`` is proved from the off-nadir angles
+(:func:`certified_horizon`). Where the physics is not monotone within a
+window (a slew rate slower than the line-of-sight rotation),
+:func:`build_transitions` keeps only the suffix and reports how many
+physically possible transitions it dropped, so plans stay physically
+feasible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..transitions import SlewModel, Transitions, ranges, window_ptr
+
+__all__ = [
+    "SlewModel",
+    "Transitions",
+    "build_transitions",
+    "certified_horizon",
+    "physical_may_follow",
+    "ranges",
+]
+
+_PAIR_CHUNK = 4_000_000  # candidate pairs evaluated per numpy batch
+
+
+def physical_may_follow(
+    slew: SlewModel,
+    end_a: ArrayLike,
+    los_end_a: ArrayLike,
+    start_b: ArrayLike,
+    los_start_b: ArrayLike,
+) -> NDArray[np.bool_]:
+    """The transition rule itself, evaluated pair by pair (broadcasting)."""
+    need = np.asarray(end_a) + slew.slew_time(los_end_a, los_start_b)
+    return np.asarray(start_b) >= need
+
+
+#: Relative margin on the nadir rate and absolute one on angles (deg) in
+#: :func:`certified_horizon`: the rate is sampled at grid nodes and angles
+#: come from ``arccos``; both margins are far above those errors.
+NADIR_RATE_MARGIN = 0.01
+ANGLE_MARGIN = 1e-3
+
+
+def certified_horizon(
+    slew: SlewModel,
+    off_nadir_end: ArrayLike,
+    max_off_nadir_start: float,
+    nadir_rate: float,
+) -> NDArray[np.float64]:
+    """Per-collect time after which every transition is certainly possible.
+
+    The slew from collect ``a`` (line of sight ``e`` at its end, time
+    ``t_a``) to ``b`` (line of sight ``s`` at its start, ``t_b``) turns by
+
+        angle(e, s) <= angle(e, n_a) + angle(n_a, n_b) + angle(n_b, s)
+                    <= theta_a + omega (t_b - t_a) + theta_max,
+
+    with ``n`` the geocentric nadir (triangle inequality on the sphere),
+    ``theta`` off-nadir angles and ``omega`` the fastest nadir rotation.
+    So ``b`` may follow ``a`` once ``dt = t_b - t_a`` satisfies
+    ``dt >= settle + (theta_a + theta_max + omega dt) / rate``, i.e. from
+
+        H_a = (settle + (theta_a + theta_max) / rate) / (1 - omega / rate),
+
+    and never later than the angle-free :attr:`SlewModel.horizon`. With a
+    50 deg sensor at 550 km and 1 deg/s this is about 95 s instead of 182 s:
+    the compact structure needs a row entry only for windows inside it.
+
+    Parameters
+    ----------
+    slew
+        The slew model.
+    off_nadir_end
+        ``(n,)`` off-nadir angle of every collect's line of sight at its
+        end, deg.
+    max_off_nadir_start
+        Largest off-nadir angle of any collect's line of sight at its
+        start, deg.
+    nadir_rate
+        Fastest rotation of the nadir direction in inertial space, deg/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` horizons, s.
+
+    Examples
+    --------
+    >>> h = certified_horizon(SlewModel(1.0, 2.0), [0.0, 50.0], 50.0, 0.0)
+    >>> h.tolist()
+    [52.001, 102.001]
+    """
+    theta = np.asarray(off_nadir_end, dtype=np.float64)
+    if (theta.size and not np.isfinite(theta).all()) or not (
+        np.isfinite(max_off_nadir_start) and np.isfinite(nadir_rate)
+        and nadir_rate >= 0
+    ):
+        raise ValueError("off-nadir angles and nadir rate must be finite")
+    omega = nadir_rate * (1.0 + NADIR_RATE_MARGIN)
+    plain = np.full(theta.shape, slew.horizon)
+    if omega >= slew.rate:
+        return plain
+    angle = theta + max_off_nadir_start + ANGLE_MARGIN
+    h = (slew.settle + angle / slew.rate) / (1.0 - omega / slew.rate)
+    return np.minimum(h, plain)
+
+
+def build_transitions(
+    collect_window: ArrayLike,
+    start: ArrayLike,
+    end: ArrayLike,
+    los_start: ArrayLike,
+    los_end: ArrayLike,
+    slew: SlewModel,
+    num_windows: int | None = None,
+    horizon: ArrayLike | None = None,
+) -> tuple[Transitions, int]:
+    """Build the exact compact transition structure of a set of collects.
+
+    Each row entry is the first collect of a window ``W`` that may follow a
+    collect ``a``. Where the line of sight turns slower than the slew within
+    both windows (certified from consecutive collects, true at 550 km and
+    1 deg/s), that first follower is nondecreasing along ``a``'s window, so
+    one walk over the pair of windows finds it for every collect of ``a``'s
+    window in ``|A| + |W|`` tests instead of ``|A| x |W|``. Rows of other
+    windows are scanned pair by pair.
+
+    Parameters
+    ----------
+    collect_window
+        ``(n,)`` window of each collect, nondecreasing (collects grouped by
+        window), start times increasing within a window.
+    start, end
+        ``(n,)`` collect start and end, s since epoch.
+    los_start, los_end
+        ``(n, 3)`` unit line-of-sight vectors at start and end (one inertial
+        frame).
+    slew
+        The slew model.
+    num_windows
+        Number of windows (default: ``max(collect_window) + 1``).
+    horizon
+        Scalar or ``(n,)``: every collect starting at least this long after
+        collect ``a`` ends may follow it (default: ``slew.horizon``, which
+        holds for any geometry; :func:`certified_horizon` gives a tighter
+        one from the off-nadir angles). It only sets ``far``: a horizon
+        longer than needed costs entries, never exactness; a shorter one
+        would make the structure claim impossible transitions.
+
+    Returns
+    -------
+    transitions
+        The structure.
+    dropped
+        Physically possible transitions left out because they precede an
+        impossible one in the same window (0 when waiting never hurts).
+    """
+    cw = np.asarray(collect_window, dtype=np.int64)
+    g = _Geometry(
+        start=np.asarray(start, dtype=np.float64),
+        end=np.asarray(end, dtype=np.float64),
+        ls=np.asarray(los_start, dtype=np.float64),
+        le=np.asarray(los_end, dtype=np.float64),
+        slew=slew,
+    )
+    n = cw.shape[0]
+    nw = int(cw.max()) + 1 if num_windows is None and n else num_windows or 0
+    wptr = window_ptr(cw, nw)
+    if n == 0:
+        empty = np.zeros(0, dtype=np.int32)
+        return (
+            Transitions(
+                empty, np.zeros(1, np.int64), empty, empty.copy(), wptr
+            ),
+            0,
+        )
+
+    # far[a]: first index c with min(start[c:]) >= end[a] + H.
+    hz = slew.horizon if horizon is None else np.asarray(horizon, float)
+    if np.any(~np.isfinite(hz)) or np.any(hz < 0):
+        raise ValueError("horizon must be finite and >= 0")
+    sufmin = np.minimum.accumulate(g.start[::-1])[::-1]
+    far = np.searchsorted(sufmin, g.end + hz, side="left")
+
+    # lo[a]: first collect of the first window whose last collect starts
+    # at or after end[a]; earlier windows hold no possible successor.
+    nonempty = np.flatnonzero(np.diff(wptr) > 0)
+    last_start = g.start[wptr[nonempty + 1] - 1]
+    prefmax = np.maximum.accumulate(last_start)
+    wlo = np.searchsorted(prefmax, g.end, side="left")
+    lo = np.where(
+        wlo < nonempty.shape[0],
+        wptr[nonempty[np.minimum(wlo, nonempty.shape[0] - 1)]],
+        n,
+    )
+    lo = np.minimum(lo, far)
+
+    wl, wh = _partner_range(cw, wptr, lo, far)
+    walk = _walkable_windows(cw, wptr, g, wl, wh)
+    by_walk = walk[cw]
+    counts, rw, rf = _walk_rows(np.flatnonzero(walk), wptr, g, far, wl, wh)
+    dropped = 0
+    if not by_walk.all():
+        rows = np.flatnonzero(~by_walk)
+        (ra, sw, sf), dropped = _scan_rows(rows, cw, wptr, g, lo, far)
+        # both parts are sorted by row, and their rows are disjoint
+        walk_row = np.repeat(np.arange(n), counts)
+        ra = np.concatenate([walk_row, ra.astype(np.int64)])
+        order = np.argsort(ra, kind="stable")
+        rw = np.concatenate([rw, sw])[order]
+        rf = np.concatenate([rf, sf])[order]
+        counts = np.bincount(ra, minlength=n)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=ptr[1:])
+    for arr in (rw, rf):
+        arr.setflags(write=False)  # the instance may then keep them as is
+    trans = Transitions(
+        far=far.astype(np.int32), ptr=ptr, window=rw, first=rf,
+        window_ptr=wptr,
+    )
+    return trans, dropped
+
+
+_Entries = tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]
+
+#: Cells (collect x partner window) laid out per batch of the walk.
+_CELL_CHUNK = 1 << 20  # cache-sized batches: measured 1.3-1.6x faster than 2^23
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+    ls: NDArray[np.float64]
+    le: NDArray[np.float64]
+    slew: SlewModel
+
+    def ok(self, a: NDArray, b: NDArray) -> NDArray[np.bool_]:
+        return physical_may_follow(self.slew, self.end[a], self.le[a],
+                                   self.start[b], self.ls[b])
+
+
+def _turn(vec: NDArray, cw: NDArray, times: NDArray, rate: float,
+          num_windows: int) -> NDArray[np.bool_]:
+    """Per window: the line of sight turns slower than the slew between
+    every two consecutive collects (then the suffix and staircase
+    properties hold exactly, by the triangle inequality)."""
+    good = np.ones(num_windows, dtype=bool)
+    if vec.shape[0] < 2:
+        return good
+    dot = np.einsum("ij,ij->i", vec[1:], vec[:-1])
+    angle = np.degrees(np.arccos(np.clip(dot, -1.0, 1.0)))
+    ok = angle <= rate * np.diff(times) * (1.0 - 1e-9)
+    bad = ~ok & (cw[1:] == cw[:-1])
+    good[cw[1:][bad]] = False
+    return good
+
+
+def _walkable_windows(cw, wptr, g: _Geometry, wl, wh) -> NDArray[np.bool_]:
+    """Windows whose rows may be built by the staircase walk: the window
+    itself turns slower than the slew at collect ends, and every partner
+    window in its rows' range ``[wl, wh]`` at collect starts."""
+    nw = wptr.shape[0] - 1
+    succ = _turn(g.ls, cw, g.start, g.slew.rate, nw)
+    pred = _turn(g.le, cw, g.end, g.slew.rate, nw)
+    bad = np.concatenate([[0], np.cumsum(~succ)])
+    nonempty = np.diff(wptr) > 0
+    clean = bad[np.maximum(wh + 1, wl)] - bad[wl] == 0
+    return pred & nonempty & clean
+
+
+def _partner_range(cw, wptr, lo, far) -> tuple[NDArray, NDArray]:
+    """Per window: the range ``[wl, wh]`` of windows its rows can reach."""
+    nw = wptr.shape[0] - 1
+    n = cw.shape[0]
+    has = far > lo
+    first_w = np.where(has, cw[np.minimum(lo, n - 1)], nw)
+    last_w = np.where(has, cw[np.maximum(far - 1, 0)], -1)
+    wl = np.full(nw, nw, dtype=np.int64)
+    wh = np.full(nw, -1, dtype=np.int64)
+    np.minimum.at(wl, cw, first_w)
+    np.maximum.at(wh, cw, last_w)
+    wl = np.minimum(wl, nw)
+    return wl, np.maximum(wh, wl - 1)
+
+
+def _walk_rows(windows: NDArray, wptr, g: _Geometry, far, wl, wh
+               ) -> tuple[NDArray[np.int64], NDArray[np.int32],
+                          NDArray[np.int32]]:
+    """Entries of every collect of the given (walkable) windows, whose rows
+    reach the partner windows ``[wl, wh]``.
+
+    Returns the entry count of every collect (0 outside ``windows``) and
+    the window and first-follower arrays in row order.
+    """
+    n = far.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    m = (wptr[windows + 1] - wptr[windows]).astype(np.int64)
+    partners = np.maximum(wh[windows] - wl[windows] + 1, 0)
+    cells = np.cumsum(m * partners)
+    total = int(cells[-1]) if cells.size else 0
+    # The cells bound the entries; pages of np.empty that are never written
+    # are never resident, so the output costs its final size, not the bound
+    # (and no concatenation doubles it on a 10^8-entry day).
+    out_w = np.empty(total, dtype=np.int32)
+    out_f = np.empty(total, dtype=np.int32)
+    used = 0
+    j0 = 0
+    while j0 < windows.size:
+        base = cells[j0 - 1] if j0 else 0
+        j1 = int(np.searchsorted(cells, base + _CELL_CHUNK, side="right"))
+        j1 = max(j1, j0 + 1)
+        ra, rw, rf = _walk_batch(windows[j0:j1], m[j0:j1], partners[j0:j1],
+                                 wl, wptr, g, far)
+        counts += np.bincount(ra, minlength=n)
+        out_w[used:used + rw.size] = rw
+        out_f[used:used + rf.size] = rf
+        used += rw.size
+        j0 = j1
+    return counts, out_w[:used], out_f[:used]
+
+
+def _walk_batch(wins, m, partners, wl, wptr, g: _Geometry, far) -> _Entries:
+    """The staircase walk over every (window, partner window) pair of a
+    batch. Cells are laid out window-major, then collect, then partner, so
+    the kept cells come out in the structure's row order unsorted."""
+    np_ = int(partners.sum())
+    pair_a = np.repeat(wins, partners)
+    pair_off = ranges(0, partners)
+    pair_w = wl[pair_a] + pair_off
+    q = wptr[pair_w + 1] - wptr[pair_w]
+    live = q > 0
+    # cell of (pair p, collect i) = cell0[p] + i * partners_of_window
+    win_cells = m * partners
+    cell_base = np.repeat(np.cumsum(win_cells) - win_cells, partners)
+    stride = np.repeat(partners, partners)
+    cell0 = cell_base + pair_off
+    mp = np.repeat(m, partners)
+    cell = np.full(int(win_cells.sum()), -1, dtype=np.int64)
+
+    act = np.flatnonzero(live)
+    i = np.zeros(np_, dtype=np.int64)
+    k = np.zeros(np_, dtype=np.int64)
+    a0 = wptr[pair_a]
+    b0 = wptr[pair_w]
+    while act.size:
+        a = a0[act] + i[act]
+        b = b0[act] + k[act]
+        ok = g.ok(a, b)
+        hit = act[ok]
+        ah, bh = a[ok], b[ok]
+        keep = bh < far[ah]
+        cell[cell0[hit[keep]] + i[hit[keep]] * stride[hit[keep]]] = bh[keep]
+        i[hit] += 1
+        k[act[~ok]] += 1
+        act = act[(i[act] < mp[act]) & (k[act] < q[act])]
+    filled = np.flatnonzero(cell >= 0)
+    # row and partner window of each filled cell
+    row_of_cell = np.repeat(ranges(wptr[wins], m), np.repeat(partners, m))
+    w_of_cell = ranges(np.repeat(wl[wins], m), np.repeat(partners, m))
+    return (row_of_cell[filled].astype(np.int32),
+            w_of_cell[filled].astype(np.int32),
+            cell[filled].astype(np.int32))
+
+
+def _scan_rows(rows: NDArray, cw, wptr, g: _Geometry, lo, far
+               ) -> tuple[_Entries, int]:
+    """Entries of the given rows by testing every pair in ``[lo, far)``;
+    where the physics is not monotone within a window only the suffix
+    after the last impossible transition is kept (counted as dropped)."""
+    counts = (far - lo)[rows]
+    none = np.zeros(0, dtype=np.int32)
+    rows_a: list[NDArray] = [none]
+    rows_w: list[NDArray] = [none]
+    rows_f: list[NDArray] = [none]
+    dropped = 0
+    cum = np.concatenate([[0], np.cumsum(counts)])
+    j0 = 0
+    while j0 < rows.size:
+        j1 = int(np.searchsorted(cum, cum[j0] + _PAIR_CHUNK, side="right"))
+        j1 = max(j1 - 1, j0 + 1)
+        aa = np.repeat(rows[j0:j1], counts[j0:j1])
+        if aa.size:
+            bb = ranges(lo[rows[j0:j1]], counts[j0:j1])
+            ok = g.ok(aa, bb)
+            wb = cw[bb]
+            # group boundaries of (a, window(b)); pairs are sorted by a, b
+            brk = np.flatnonzero(
+                (np.diff(aa) != 0) | (np.diff(wb) != 0)
+            ) + 1
+            gs = np.concatenate([[0], brk])
+            last_bad = np.maximum.reduceat(np.where(ok, -1, bb), gs)
+            ga, gw = aa[gs], wb[gs]
+            f = np.maximum(last_bad + 1, wptr[gw])
+            limit = np.minimum(wptr[gw + 1], far[ga])
+            keep = f < limit
+            # dropped: possible transitions below the suffix start
+            fe = np.repeat(f, np.diff(np.concatenate([gs, [aa.size]])))
+            dropped += int(np.count_nonzero(ok & (bb < fe)))
+            rows_a.append(ga[keep].astype(np.int32))
+            rows_w.append(gw[keep].astype(np.int32))
+            rows_f.append(f[keep].astype(np.int32))
+        j0 = j1
+    return ((np.concatenate(rows_a), np.concatenate(rows_w),
+             np.concatenate(rows_f)), dropped)

@@ -1,0 +1,297 @@
+"""Scenario -> instance and evaluation set: the whole engine, pure given the
+seed.
+
+Stages (timed in ``timings`` when a dict is passed):
+
+1. **targets**: from the scenario (WRS-2 subset, file, or random points);
+2. **propagation**: the nominal trajectory, K planning and M evaluation
+   trajectories from initial states sampled with independent streams
+   (nonlinear, in parallel; or the linearised ensemble);
+3. **access**: visibility windows of every target in every trajectory;
+4. **collects**: collects in the nominal windows, line of sight, the
+   compact transition structure, and the feasibility of every collect in
+   every planning and evaluation trajectory.
+
+Trajectory 0 is the nominal, 1..K the planning and K+1..K+M the evaluation
+trajectories. The same scenario and seed give identical arrays whatever the
+number or kind of workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..exceptions import InvalidScenarioError
+from ..instance import EvaluationSet, Instance, Metadata, Targets
+from ..transitions import SlewModel
+from .access import find_windows
+from .agility import build_transitions, certified_horizon
+from .collects import (
+    feasibility,
+    make_collects,
+    off_nadir_angle,
+    target_points,
+)
+from .orbit.frames import grid_rotations, time_grid
+from .orbit.initial import initial_state, sample_deviations, scenario_streams
+from .orbit.linear import linear_ensemble
+from .orbit.propagate import propagate, propagate_eci, to_trajectories
+from .orbit.trajectory import Trajectories
+from .scenario import Scenario
+
+__all__ = [
+    "generate",
+    "instance_from_trajectories",
+    "instance_name",
+    "load_targets",
+    "random_targets",
+    "trajectories",
+]
+
+log = logging.getLogger("tasking_opt")
+
+#: Window edge accuracy, s (the issue asks for 0.1 s or better).
+EDGE_TOLERANCE = 0.01
+
+
+def random_targets(count: int, seed: np.random.SeedSequence | int
+                   ) -> Targets:
+    """``count`` targets uniform on the sphere, reward 1.
+
+    Examples
+    --------
+    >>> len(random_targets(5, 0))
+    5
+    """
+    rng = np.random.default_rng(seed)
+    lat = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, count)))
+    lon = rng.uniform(-180.0, 180.0, count)
+    return Targets(tuple(f"R{i:05d}" for i in range(count)), lat, lon,
+                   np.zeros(count), np.ones(count))
+
+
+def load_targets(scenario: Scenario,
+                 seed: np.random.SeedSequence | int) -> Targets:
+    """The scenario's targets (see :class:`~.scenario.TargetSource`).
+
+    ``count`` targets are drawn without replacement from the source (all
+    WRS-2 daytime land/coast scenes, or the file) with the targets stream
+    of the scenario seed, keeping the source order.
+    """
+    from .targets import random_subset, read_targets, wrs2_targets
+
+    src = scenario.targets
+    if src.source == "random":
+        assert src.count is not None
+        return random_targets(src.count, seed)
+    found = read_targets(src.path) if src.source == "file" \
+        else wrs2_targets()
+    if src.count is None:
+        return found
+    if src.count > len(found):
+        raise InvalidScenarioError(
+            f"{scenario.file or 'scenario'}: targets.count: {src.count} "
+            f"targets asked, the source has {len(found)}")
+    # one integer from the targets stream: random_subset wants an int seed
+    sub_seed = int(np.random.SeedSequence(seed).generate_state(1)[0]) \
+        if isinstance(seed, int) else int(seed.generate_state(1)[0])
+    return random_subset(found, src.count, sub_seed)
+
+
+def instance_name(scenario: Scenario, num_targets: int) -> str:
+    """``<name>[-<case>]-<targets>t-s<seed>``."""
+    parts = [scenario.name]
+    if scenario.case:
+        parts.append(scenario.case)
+    parts += [f"{num_targets}t", f"s{scenario.seed}"]
+    return "-".join(parts)
+
+
+@contextmanager
+def _stage(timings: dict[str, float] | None, name: str):
+    t0 = time.perf_counter()
+    yield
+    dt = time.perf_counter() - t0
+    log.info("%s: %.2f s", name, dt)
+    if timings is not None:
+        timings[name] = timings.get(name, 0.0) + dt
+
+
+def trajectories(
+    scenario: Scenario,
+    *,
+    linear: bool = False,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> Trajectories:
+    """Nominal, K planning and M evaluation trajectories (in that order)."""
+    k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
+    plan_ss, eval_ss, _ = scenario_streams(scenario.seed)
+    x0 = initial_state(scenario)
+    dev = np.vstack([
+        sample_deviations(scenario.uncertainty, x0, k, plan_ss),
+        sample_deviations(scenario.uncertainty, x0, m, eval_ss),
+    ])
+    rot = grid_rotations(scenario.orbit.epoch,
+                         time_grid(scenario.horizon, scenario.grid_step))
+    if not linear:
+        return propagate(scenario, np.vstack([x0, x0 + dev]),
+                         scheduler=scheduler, workers=workers,
+                         progress=progress, rotations=rot)
+    nominal = propagate_eci(scenario, x0[None])
+    nom = to_trajectories(scenario, nominal, rot)
+    ens = linear_ensemble(scenario, x0, dev, nominal_eci=nominal[0],
+                          rotations=rot)
+    return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
+                        np.concatenate([nom.v, ens.v]), rot, nom.epoch)
+
+
+def instance_from_trajectories(
+    scenario: Scenario,
+    traj: Trajectories,
+    targets: Targets,
+    *,
+    linear: bool = False,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> tuple[Instance, EvaluationSet]:
+    """Windows, collects and feasibility of ``targets`` in ``traj``.
+
+    One propagation serves several target sets (e.g. the paper's 600 and
+    1200 targets of one uncertainty case).
+
+    Parameters
+    ----------
+    scenario
+        The scenario that made ``traj`` (sensor, K, M, seed, metadata).
+    traj
+        Nominal, K planning and M evaluation trajectories, in that order
+        (:func:`trajectories`).
+    targets
+        The targets.
+    linear
+        Whether ``traj`` came from the linearised ensemble (metadata only).
+    progress, timings
+        As for :func:`generate`.
+    """
+    k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
+    if traj.num_trajectories != 1 + k + m:
+        raise ValueError(f"expected 1 + {k} + {m} trajectories, got "
+                         f"{traj.num_trajectories}")
+    sensor = scenario.sensor
+    with _stage(timings, "access"):
+        window_sets = find_windows(
+            traj, targets.lat, targets.lon, targets.alt,
+            max_off_nadir=sensor.max_off_nadir,
+            min_elevation=sensor.min_elevation, tol=EDGE_TOLERANCE,
+            progress=progress,
+        )
+    with _stage(timings, "collects"):
+        windows = window_sets[0].to_windows()
+        collects = make_collects(
+            windows, traj, targets.lat, targets.lon, targets.alt,
+            duration=sensor.collect_duration, step=sensor.collect_step,
+        )
+        slew = SlewModel(sensor.slew_rate, sensor.settle_time)
+        horizon = None
+        if len(collects):
+            # a horizon from the geometry (about half the angle-free one)
+            # halves the pairs to test and cuts a third of the entries
+            pts = target_points(collects.target, targets.lat, targets.lon,
+                                targets.alt)
+            horizon = certified_horizon(
+                slew, off_nadir_angle(traj, 0, collects.end, pts),
+                float(off_nadir_angle(traj, 0, collects.start, pts).max()),
+                traj.nadir_rate(0))
+            del pts
+        trans, dropped = build_transitions(
+            collects.window, collects.start, collects.end,
+            collects.los_start, collects.los_end, slew, len(windows),
+            horizon=horizon,
+        )
+        if dropped:
+            log.warning("agility: %d physically possible transitions "
+                        "dropped (slew rate below the line-of-sight rate)",
+                        dropped)
+        feas = feasibility(collects, window_sets[1:])
+    settings = scenario.to_dict()
+    settings["ensemble"] = "linear" if linear else "nonlinear"
+    settings["num_targets"] = len(targets)
+    settings["dropped_transitions"] = int(dropped)
+    meta = Metadata(
+        name=instance_name(scenario, len(targets)),
+        epoch=scenario.orbit.epoch,
+        horizon=float(scenario.horizon),
+        seed=int(scenario.seed),
+        generator={"package": "tasking_opt", "version": __version__,
+                   "module": "tasking_opt.engine.generate"},
+        scenario=settings,
+    )
+    inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
+                    meta)
+    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
+    return inst, ev
+
+
+def generate(
+    scenario: Scenario,
+    *,
+    targets: Targets | None = None,
+    linear: bool = False,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> tuple[Instance, EvaluationSet]:
+    """Make the instance and its evaluation set for a scenario.
+
+    Parameters
+    ----------
+    scenario
+        The settings, seed included.
+    targets
+        Use these targets instead of the scenario's target source.
+    linear
+        Use the linearised (STM) ensemble for the K + M sampled
+        trajectories; the nominal is always propagated in full.
+    scheduler
+        Dask scheduler address or client for the propagation.
+    workers
+        Local propagation processes (default: all cores).
+    progress
+        Progress bars on stderr.
+    timings
+        If given, filled with the wall time of each stage, s.
+
+    Returns
+    -------
+    instance, evaluation
+        The planners' instance (K planning scenarios) and the held-out
+        evaluation set (M scenarios).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.scenario import default_scenario_path, load_scenario
+    >>> s = load_scenario(default_scenario_path(), horizon=1800.0,
+    ...                   planning_scenarios=2, evaluation_scenarios=2,
+    ...                   targets={"source": "random", "count": 20})
+    >>> inst, ev = generate(s, progress=False, workers=1)
+    >>> inst.num_scenarios, ev.num_scenarios
+    (2, 2)
+    """
+    _, _, target_ss = scenario_streams(scenario.seed)
+    with _stage(timings, "targets"):
+        tg = load_targets(scenario, target_ss) if targets is None \
+            else targets
+    with _stage(timings, "propagation"):
+        traj = trajectories(scenario, linear=linear, scheduler=scheduler,
+                            workers=workers, progress=progress)
+    return instance_from_trajectories(scenario, traj, tg, linear=linear,
+                                      progress=progress, timings=timings)

@@ -1,0 +1,1 @@
+"""Fast heuristics: greedy plans, local search, the MILP's warm start."""

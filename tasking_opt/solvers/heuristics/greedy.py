@@ -1,0 +1,97 @@
+"""Greedy baselines, also used as warm starts.
+
+* ``earliest``: classic interval scheduling -- scan collects by end time and
+  take each one that may follow the last taken and images a new target.
+* ``probability``: at each step, among the collects that may follow and
+  image a new target, look ``lookahead`` seconds past the earliest one and
+  take the highest reward x p(collect) (ties: earliest end).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ...instance import Instance
+from ...plan import Plan
+from ..base import (
+    Option,
+    Result,
+    SolutionStatus,
+    SolveParams,
+    Termination,
+    Timer,
+    make_result,
+    register,
+)
+
+__all__ = ["GreedySolver", "greedy_plan"]
+
+
+def greedy_plan(
+    instance: Instance, rule: str = "earliest", lookahead: float = 60.0
+) -> Plan:
+    """A greedy plan (see the module docstring for the rules)."""
+    c = instance.collects
+    n = instance.num_collects
+    taken = np.zeros(instance.num_targets, dtype=bool)
+    chosen: list[int] = []
+    if rule == "earliest":
+        for i in np.argsort(c.end, kind="stable"):
+            if taken[c.target[i]]:
+                continue
+            if chosen and not instance.may_follow(chosen[-1], i):
+                continue
+            chosen.append(int(i))
+            taken[c.target[i]] = True
+        return Plan(np.asarray(chosen, dtype=np.int64))
+    value = instance.collect_reward * instance.p
+    cand = np.arange(n)
+    while True:
+        if chosen:
+            cand = instance.successors(chosen[-1])
+        cand = cand[~taken[c.target[cand]]]
+        if cand.size == 0:
+            break
+        t0 = c.start[cand].min()
+        near = cand[c.start[cand] <= t0 + lookahead]
+        best = near[np.lexsort((c.end[near], -value[near]))[0]]
+        chosen.append(int(best))
+        taken[c.target[best]] = True
+    return Plan(np.asarray(chosen, dtype=np.int64))
+
+
+@register
+class GreedySolver:
+    """Greedy plan by earliest end or by highest reward x p."""
+
+    name: ClassVar[str] = "greedy"
+    description: ClassVar[str] = (
+        "greedy baseline: earliest-finishing feasible collect, or highest "
+        "reward x p within a look-ahead"
+    )
+    options: ClassVar[dict[str, Option]] = {
+        "rule": Option(str, "earliest", "earliest | probability",
+                       choices=("earliest", "probability")),
+        "lookahead": Option(float, 60.0, "look-ahead for rule=probability, s",
+                            check=lambda v: v >= 0, check_msg="must be >= 0"),
+        "objective": Option(str, "expected", "objective reported",
+                            choices=("nominal", "expected", "scenario")),
+    }
+
+    def available(self) -> bool:
+        return True
+
+    def solve(self, instance: Instance, params: SolveParams) -> Result:
+        timer = Timer(params.time_limit)
+        o = params.options
+        plan = greedy_plan(instance, o["rule"], o["lookahead"])
+        return make_result(
+            self.name, instance, plan,
+            objective_kind=o["objective"],
+            termination=Termination.HEURISTIC,
+            status=SolutionStatus.FEASIBLE,
+            bound=None, runtime=timer.elapsed, params=params,
+            details={"rule": o["rule"]},
+        )

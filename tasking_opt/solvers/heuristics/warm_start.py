@@ -1,0 +1,65 @@
+"""The warm start of the exact planners: the best of the fast heuristics,
+polished by the ejection local search."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...evaluate import score
+from ...exceptions import SolverError
+from ...instance import Instance
+from ...plan import Plan
+from ..base import collect_weights, objective_of
+from ..paths.chains import repair
+from ..paths.paper import paper_longest_path
+from ..paths.values import PathValues
+from .greedy import greedy_plan
+from .local_search import iterated_ejection
+
+__all__ = ["heuristic_plan"]
+
+
+def heuristic_plan(
+    instance: Instance, kind: str, polish_time: float = math.inf,
+    kicks: int = 0, seed: int = 0, paper_graph: bool = True,
+    focus: NDArray[np.bool_] | None = None,
+) -> Plan:
+    """The best of the fast heuristics, as the MILP's first incumbent.
+
+    Greedy by earliest end, greedy by reward x p, the paper's graph
+    longest path (weights matching ``kind``, when its label matrices fit in
+    memory) and the longest no-return chain with repeated targets dropped;
+    the best of them is polished for at most ``polish_time``
+    seconds by the ejection local search with ``kicks`` kicks
+    (:func:`~tasking_opt.solvers.heuristics.local_search.iterated_ejection`): a few
+    seconds on a 1200-target day, and on dense engine-made days within a
+    few percent of the optimum, where HiGHS alone can spend its whole
+    budget in presolve or the root LP. ``paper_graph=False`` leaves the
+    paper's graph out (it takes seconds on a dense 1200-target day);
+    ``focus`` (per target) limits the polish to those targets.
+    """
+    w = collect_weights(instance, kind)
+    plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
+    if paper_graph:
+        try:
+            _, path = paper_longest_path(instance, w)
+            plans.append(Plan(np.asarray(path, dtype=np.int64)))
+        except (ImportError, SolverError):  # too big for its label matrices
+            pass
+    # the longest no-return chain with repeated targets dropped: one pass
+    # of the compiled DP, far ahead of greedy on the densest days
+    tgt = instance.collects.target.astype(np.int64)
+    _, path = PathValues(instance).best_path(w)
+    plans.append(Plan(repair(path, tgt, w)))
+
+    def value(pl: Plan) -> float:
+        return objective_of(score(pl, instance), kind)
+
+    values = [value(pl) for pl in plans]
+    best = plans[int(np.argmax(values))]
+    polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
+                                 time_limit=polish_time, focus=focus)
+    return polished if value(polished) > max(values) else best

@@ -1,0 +1,6 @@
+"""Backends that solve a :class:`~..formulations.model.LinearModel`.
+
+* :mod:`.highs`: the matrix straight to highspy (the default).
+* :mod:`.pyomo`: a Pyomo model solved by HiGHS through Pyomo.
+* :mod:`.cvxpy`: a cvxpy problem (HiGHS backend), for cross-checks.
+"""

@@ -1,0 +1,339 @@
+"""The highspy front end: pass the sparse matrix to HiGHS in one call.
+
+Pyomo builds one Python object per variable and per constraint term, which
+is fine for a few thousand collects and far too slow for 10^5-10^6 columns;
+this path hands HiGHS the CSC arrays directly, so model build time is numpy
+time. It also writes the model as ``.lp``/``.mps`` for other solvers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ....exceptions import SolverError
+from ...base import SolutionStatus, Termination
+from ..formulations.model import LinearModel
+
+__all__ = [
+    "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
+    "PRESOLVE_MAX_NONZEROS_PER_COLUMN",
+    "HighsOutcome", "highs_version", "solve_highs", "write_model",
+]
+
+#: ``presolve="auto"`` switches HiGHS's presolve off above this many
+#: nonzeros. Measured (clique model, one thread): synthetic 1200-target day
+#: (0.6 M) proven optimal in 29 s with presolve, not in 120 s without;
+#: engine-made 600-target day (3.5 M) stuck in presolve for 3 minutes, and
+#: without it proven optimal in 91 s.
+PRESOLVE_MAX_NONZEROS = 2_000_000
+#: ... and above this many nonzeros per column, whatever the size: on the
+#: dense engine-made days presolve's clique merging does not stop at the
+#: time limit. Measured: a 1,952-collect block of the engine's 5,000-target
+#: day (204 per column, 398 k nonzeros) spent 30.6 s in presolve for a
+#: 2.6-s limit; the synthetic 1200-target day, where presolve pays, has 23.
+PRESOLVE_MAX_NONZEROS_PER_COLUMN = 50
+#: Feasibility jump is skipped when the time limit is below this many
+#: seconds per nonzero (measured, one thread, clique model: 13-16 s for
+#: 3.5 M nonzeros, 82 s for 14.4 M, 92 s for 10.5 M; with margin).
+FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
+#: HiGHS checks its ``time_limit`` between phases only: one root cut round
+#: on the engine-made 600-target day (5000 m) ran 22 s past a 60-s limit.
+#: Its interrupt callbacks fire inside the simplex, IPM and MIP loops, so a
+#: wall-clock guard stops it there.
+#: Seconds HiGHS takes to return after an interrupt (freeing a 14 M-nonzero
+#: model): both its limit and the guard fire this much before the deadline
+#: (at most 5 % of the limit). Measured on the engine-made 1200-target day,
+#: 60 s: with the guard 0.5 s *after* the deadline the solve ended at 61.1 s.
+EXIT_S = 1.0
+
+
+@dataclass
+class HighsOutcome:
+    """What one HiGHS run returned, in our terms."""
+
+    termination: Termination
+    status: SolutionStatus
+    values: NDArray[np.float64] | None
+    objective: float | None
+    bound: float | None
+    runtime: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def highs_version() -> str:
+    """``"HiGHS x.y.z"`` of the installed highspy."""
+    h = new_highs()
+    return (
+        f"HiGHS {h.versionMajor()}.{h.versionMinor()}.{h.versionPatch()}"
+    )
+
+
+_BANNER_SHOWN = False
+_BANNER_LOCK = threading.Lock()
+
+
+def new_highs() -> Any:
+    """A ``highspy.Highs`` without the copyright banner on stdout.
+
+    HiGHS prints it from C on the first construction in a process, before
+    ``output_flag`` can be set, so stdout is pointed at /dev/null at the
+    file-descriptor level for that one call. A lock holds other threads
+    (components solved side by side) until it is done.
+    """
+    import highspy
+
+    global _BANNER_SHOWN
+    if _BANNER_SHOWN:
+        return highspy.Highs()
+    with _BANNER_LOCK:
+        if _BANNER_SHOWN:
+            return highspy.Highs()
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _BANNER_SHOWN = True
+    return h
+
+
+def _highs(model: LinearModel, relax: bool = False) -> Any:
+    import highspy
+
+    h = new_highs()
+    h.setOptionValue("output_flag", False)
+    a = model.matrix().tocsc()
+    integ = model.integrality
+    h.passModel(
+        model.num_cols, model.num_rows, int(a.nnz),
+        int(highspy.MatrixFormat.kColwise),
+        int(highspy.ObjSense.kMaximize), float(model.offset),
+        model.objective(), model.col_lower, model.col_upper,
+        model.row_lower, model.row_upper,
+        a.indptr.astype(np.int32), a.indices.astype(np.int32),
+        a.data.astype(np.float64),
+        (np.zeros(model.num_cols) if relax else integ).astype(np.int32),
+    )
+    return h
+
+
+def write_model(model: LinearModel, path: str | Path) -> Path:
+    """Write ``model`` as ``.lp`` or ``.mps`` (by suffix) via HiGHS.
+
+    Raises
+    ------
+    SolverError
+        Unknown suffix or a write failure.
+    """
+    import highspy
+
+    path = Path(path)
+    if path.suffix.lower() not in (".lp", ".mps"):
+        raise SolverError(
+            f"export path must end in .lp or .mps, got {str(path)!r}"
+        )
+    h = _highs(model)
+    # names make the file readable: x_12, enter_window_40, one_per_target_3
+    for blk in model.columns:
+        for i in range(blk.size):
+            h.passColName(blk.offset + i, f"{blk.name}_{i}")
+    for rb in model.rows:
+        for i in range(rb.size):
+            h.passRowName(rb.offset + i, f"{rb.name}_{i}")
+    ok = (highspy.HighsStatus.kOk, highspy.HighsStatus.kWarning)
+    if h.writeModel(str(path)) not in ok:
+        raise SolverError(f"HiGHS could not write {str(path)!r}")
+    return path
+
+
+def _guard_clock(h: Any, deadline: float) -> None:
+    """Interrupt ``h`` from its simplex/IPM/MIP loops after ``deadline``.
+
+    ``deadline`` is a :func:`time.monotonic` value. The check is one clock
+    read per callback; HiGHS ends with ``kInterrupt`` and keeps its
+    incumbent and dual bound.
+    """
+    def check(event: Any) -> None:
+        if time.monotonic() > deadline:
+            event.interrupt()
+
+    h.cbSimplexInterrupt += check
+    h.cbIpmInterrupt += check
+    h.cbMipInterrupt += check
+
+
+def solve_highs(
+    model: LinearModel,
+    *,
+    time_limit: float = math.inf,
+    gap: float = 1e-4,
+    threads: int | None = None,
+    seed: int = 0,
+    verbose: bool = False,
+    warm_start: NDArray[np.float64] | None = None,
+    relax: bool = False,
+    lp_solver: str | None = None,
+    presolve: str = "auto",
+) -> HighsOutcome:
+    """Solve ``model`` (maximise) with HiGHS.
+
+    Parameters
+    ----------
+    model
+        The model.
+    time_limit, gap, threads, seed, verbose
+        Passed to HiGHS (``gap`` is ``mip_rel_gap``).
+    warm_start
+        A full feasible column vector, handed to HiGHS as its first
+        incumbent.
+    relax
+        Solve the LP relaxation instead.
+    lp_solver
+        HiGHS ``solver`` for the relaxation: ``"ipm"`` runs the interior
+        point method without crossover (much faster than dual simplex on
+        the flow model; the value is then optimal to IPM tolerance).
+    presolve
+        ``"on"``, ``"off"`` or ``"auto"``: off for MILPs with more than
+        :data:`PRESOLVE_MAX_NONZEROS` nonzeros or more than
+        :data:`PRESOLVE_MAX_NONZEROS_PER_COLUMN` per column, where HiGHS's
+        presolve (probing, clique merging) takes minutes and finds little.
+
+    Returns
+    -------
+    HighsOutcome
+        Status mapped to :class:`Termination` / :class:`SolutionStatus`; the
+        bound is HiGHS's dual bound (the LP value when ``relax``).
+    """
+    import highspy
+
+    # the limit counts from here: passing a 14 M-nonzero model to HiGHS
+    # takes seconds that HiGHS's own clock does not see
+    deadline = time.monotonic() + time_limit
+    h = _highs(model, relax=relax)
+    h.setOptionValue("output_flag", bool(verbose))
+    if not relax:
+        # measured on the engine-made 600-target day (clique model, 3.5 M
+        # nonzeros): symmetry detection took 84 s of a 180-s solve and
+        # its orbitopes did not shorten it; presolve did not finish in
+        # 3 minutes, while without it the root is reached in 20 s
+        h.setOptionValue("mip_detect_symmetry", False)
+        nnz = model.matrix().nnz
+        if presolve == "off" or (
+            presolve == "auto" and (
+                nnz > PRESOLVE_MAX_NONZEROS
+                or nnz > PRESOLVE_MAX_NONZEROS_PER_COLUMN * model.num_cols)
+        ):
+            h.setOptionValue("presolve", "off")
+            presolve_used = "off"
+            # the root reduced-cost heuristic solves a sub-MIP whose
+            # presolve calls no interrupt callback: on the engine-made
+            # 600-target day at 5000 m (3.5 M nonzeros) it spent 29.5 s
+            # there and a 60-s run ended at 84 s; without it 62 s, with
+            # the same plan and bound on all five engine days measured
+            h.setOptionValue("mip_heuristic_run_root_reduced_cost", False)
+            reduced_cost_used = "off"
+        else:
+            presolve_used = "on"
+            reduced_cost_used = "on"
+        if math.isfinite(time_limit) and (
+            time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
+        ):
+            # HiGHS's feasibility jump does not watch the clock (82 s on
+            # the 14 M-nonzero engine-made 1200-target day): run it only
+            # when it can finish inside the limit
+            h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
+    h.setOptionValue("mip_rel_gap", float(gap))
+    h.setOptionValue("random_seed", int(seed))
+    if threads is not None:
+        h.setOptionValue("threads", int(threads))
+    if relax and lp_solver is not None:
+        h.setOptionValue("solver", lp_solver)
+        if lp_solver == "ipm":
+            h.setOptionValue("run_crossover", "off")
+    if warm_start is not None and not relax:
+        sol = highspy.HighsSolution()
+        sol.col_value = np.asarray(warm_start, dtype=np.float64)
+        sol.value_valid = True
+        h.setSolution(sol)
+    if math.isfinite(time_limit):
+        stop = deadline - min(EXIT_S, 0.05 * time_limit)
+        left = max(stop - time.monotonic(), 0.01)
+        h.setOptionValue("time_limit", left)
+        _guard_clock(h, time.monotonic() + left)
+    h.run()
+    ms = h.getModelStatus()
+    info = h.getInfo()
+    K = highspy.HighsModelStatus
+    has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+    values = np.asarray(h.getSolution().col_value) if has else None
+    obj = float(info.objective_function_value) if has else None
+    if (has and warm_start is not None and not relax and abs(
+            float(model.objective() @ values) + model.offset - obj
+    ) > 1e-6 * max(1.0, abs(obj))):
+        # HiGHS 1.16 can improve a MIP start inside presolve and report
+        # the better objective while handing back the start vector
+        # (measured: 60 targets, 59.2 reported, the start's 59.1 returned).
+        # Solve again without the start so value and vector agree.
+        return solve_highs(
+            model, time_limit=max(deadline - time.monotonic(), 0.5),
+            gap=gap, threads=threads, seed=seed, verbose=verbose,
+            warm_start=None, relax=relax, lp_solver=lp_solver,
+            presolve=presolve,
+        )
+    if relax:
+        bound = obj if ms == K.kOptimal else None
+    else:
+        bound = float(info.mip_dual_bound)
+        if not math.isfinite(bound):
+            bound = None
+    if ms == K.kOptimal:
+        # HiGHS reports Optimal once the gap is within mip_rel_gap
+        rel = float(info.mip_gap) if not relax else 0.0
+        term = Termination.OPTIMAL if rel <= 1e-9 or gap <= 1e-9 or (
+            bound is not None and obj is not None
+            and bound - obj <= 1e-6 * max(1.0, abs(bound))
+        ) else Termination.GAP
+    elif ms == K.kTimeLimit:
+        term = Termination.TIME_LIMIT
+    elif ms in (K.kIterationLimit, K.kSolutionLimit):
+        term = Termination.ITERATION_LIMIT
+    elif ms in (K.kInfeasible, K.kUnboundedOrInfeasible):
+        term = Termination.INFEASIBLE
+    elif ms == K.kInterrupt:
+        term = Termination.TIME_LIMIT
+    else:
+        term = Termination.UNKNOWN
+    if not has:
+        status = SolutionStatus.NONE
+    elif term == Termination.OPTIMAL:
+        status = SolutionStatus.OPTIMAL
+    else:
+        status = SolutionStatus.FEASIBLE
+    details: dict[str, Any] = {
+        "highs_status": h.modelStatusToString(ms),
+        "rows": model.num_rows, "cols": model.num_cols,
+        "nonzeros": int(model.matrix().nnz),
+        "simplex_iterations": int(info.simplex_iteration_count),
+    }
+    if not relax:
+        details["presolve"] = presolve_used
+        details["root_reduced_cost_heuristic"] = reduced_cost_used
+        details["nodes"] = int(info.mip_node_count)
+        details["mip_gap"] = float(info.mip_gap)
+    return HighsOutcome(
+        term, status, values, obj, bound, float(h.getRunTime()), details
+    )

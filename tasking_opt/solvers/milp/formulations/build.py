@@ -1,0 +1,109 @@
+"""Wire a formulation and an objective into one model, and back.
+
+:func:`build` returns a :class:`Built`: the model plus what is needed to turn
+a plan into a warm-start vector and a solution vector into a plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ....exceptions import SolverError
+from ....instance import Instance
+from ....plan import Plan
+from .clique import CliqueFormulation
+from .flow import FlowFormulation
+from .model import LinearModel
+from .objective import ScenarioColumns, set_objective
+from .pairwise import PairwiseFormulation
+from .restricted import LocalStructure, local_structure
+
+__all__ = ["ALIASES", "FORMULATIONS", "Built", "build"]
+
+FORMULATIONS = ("strong", "pairwise", "clique", "flow")
+#: ``strong`` names the tight formulation to use: the clique model (its LP
+#: solves in seconds, HiGHS proves the synthetic 1200-target day with it);
+#: ``flow`` has the tightest LP (the Lagrangian dual) but solves slowly.
+ALIASES = {"strong": "clique"}
+
+
+@dataclass
+class Built:
+    """A model over the collects ``ls.idx`` and its helpers."""
+
+    instance: Instance
+    ls: LocalStructure
+    model: LinearModel
+    formulation: Any
+    scenario: ScenarioColumns | None
+
+    def warm_start(self, plan: Plan) -> NDArray[np.float64] | None:
+        """Column vector of ``plan``, or None if it uses other collects."""
+        g = plan.collects
+        loc = np.searchsorted(self.ls.idx, g)
+        if g.size and (
+            (loc >= self.ls.size).any()
+            or (self.ls.idx[np.minimum(loc, self.ls.size - 1)] != g).any()
+        ):
+            return None
+        try:
+            v = self.formulation.complete(loc, self.model.num_cols)
+        except SolverError:
+            return None
+        if self.scenario is not None:
+            self.scenario.complete(self.instance, self.ls, loc, v)
+        return v
+
+    def plan(self, values: NDArray[np.float64]) -> Plan:
+        """The plan of a solution vector (collects with ``x > 1/2``)."""
+        x = values[: self.ls.size] > 0.5
+        g = self.ls.idx[np.flatnonzero(x)]
+        return Plan.from_indices(g, self.instance.collects.start)
+
+
+def build(
+    instance: Instance,
+    formulation: str,
+    objective: str,
+    idx: NDArray[np.int64] | None = None,
+) -> Built:
+    """Build ``formulation`` with ``objective`` over collects ``idx``.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    formulation
+        ``"pairwise"`` (the paper's baseline), ``"clique"`` (window-pair
+        cliques, :mod:`.clique`), ``"flow"`` (unit flow on the compact
+        network, :mod:`.flow`) or ``"strong"`` (= ``"clique"``).
+    objective
+        ``"nominal"``, ``"expected"`` or ``"scenario"``.
+    idx
+        Sorted global collect indices to model (default: all).
+
+    Raises
+    ------
+    SolverError
+        Unknown formulation.
+    """
+    if formulation not in FORMULATIONS:
+        raise SolverError(
+            f"unknown formulation {formulation!r} "
+            f"(known: {', '.join(FORMULATIONS)})"
+        )
+    formulation = ALIASES.get(formulation, formulation)
+    ls = local_structure(instance, idx)
+    model = LinearModel()
+    form: Any = (
+        FlowFormulation(ls) if formulation == "flow"
+        else CliqueFormulation(instance, ls) if formulation == "clique"
+        else PairwiseFormulation(instance, ls)
+    )
+    form.build(model)
+    scen = set_objective(model, instance, ls, objective)
+    return Built(instance, ls, model, form, scen)

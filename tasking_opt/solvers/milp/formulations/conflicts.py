@@ -1,0 +1,79 @@
+"""Pairwise conflicts from the compact structure, without listing all pairs.
+
+Two collects conflict when neither may follow the other. For ``b`` starting
+no earlier than ``a`` only ``b`` after ``a`` is possible, and it is certain
+once ``b`` starts ``H = settle + 180 / rate`` after ``a`` ends. So only the
+pairs that start within ``end[a] + H`` need a test; each test is one
+vectorised :meth:`~tasking_opt.engine.agility.Transitions.may_follow` call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ....instance import Instance
+from ....transitions import ranges
+
+__all__ = ["conflict_pairs"]
+
+_CHUNK = 2_000_000  # candidate pairs per vectorised test
+
+
+def conflict_pairs(
+    instance: Instance,
+    idx: NDArray[np.int64] | None = None,
+    same_target: bool = False,
+) -> NDArray[np.int64]:
+    """Local pairs ``(a, b)`` of ``idx`` that cannot both be in a plan.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    idx
+        Sorted global collect indices (default: all).
+    same_target
+        Also list pairs of the same target (the target rows already forbid
+        them, so by default they are left out).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(P, 2)`` local indices, ``a`` the one starting first.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> conflict_pairs(chain_instance(3)).shape
+    (0, 2)
+    """
+    c = instance.collects
+    if idx is None:
+        idx = np.arange(instance.num_collects, dtype=np.int64)
+    start, end = c.start[idx], c.end[idx]
+    order = np.lexsort((idx, start))  # time order, ties by index
+    s_sorted = start[order]
+    hi = np.searchsorted(
+        s_sorted, end[order] + instance.slew.horizon, side="left"
+    )
+    pos = np.arange(order.shape[0])
+    counts = np.maximum(hi - pos - 1, 0)
+    out: list[NDArray] = []
+    cum = np.concatenate([[0], np.cumsum(counts)])
+    i0 = 0
+    m = order.shape[0]
+    while i0 < m:
+        i1 = int(np.searchsorted(cum, cum[i0] + _CHUNK, side="right")) - 1
+        i1 = min(max(i1, i0 + 1), m)
+        pa = np.repeat(pos[i0:i1], counts[i0:i1])
+        pb = ranges(pos[i0:i1] + 1, counts[i0:i1])
+        a, b = order[pa], order[pb]
+        bad = ~instance.may_follow(idx[a], idx[b])
+        if not same_target:
+            bad &= c.target[idx[a]] != c.target[idx[b]]
+        out.append(np.stack([a[bad], b[bad]], axis=1))
+        i0 = i1
+    if not out:
+        return np.zeros((0, 2), dtype=np.int64)
+    return np.concatenate(out).astype(np.int64)

@@ -1,0 +1,398 @@
+"""Exact split of a day into independent conflict components.
+
+Two collects of different targets *conflict* when neither may follow the
+other (:func:`~.conflicts.conflict_pairs`). Join two targets when any of
+their collects conflict: the connected components of that target graph are
+independent subproblems. A plan is feasible iff it has at most one collect
+per target and no conflicting pair (the pairwise model is exact), so the
+union of feasible plans of different components is feasible, and the
+optimum of the day is the sum of the components' optima. Every bound adds
+up the same way.
+
+Engine-made days split well: the 1200-target paper day at 1000 m is two
+components of 476 and 559 targets, 132 lone targets and a few small
+groups. One clique MILP over the whole day had not finished its root after
+340 s (one thread, 14.4 M nonzeros); the 559-target component alone is
+proven optimal in 52 s, the 476-target one in ~60 s. Synthetic days with
+uniformly random targets are one component, and nothing changes there.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ....instance import Instance
+from ....plan import Plan
+from ...base import SolutionStatus, SolveParams, Termination, Timer
+from ..backends.highs import EXIT_S, solve_highs
+from ..formulations.build import Built, build
+from ..formulations.conflicts import conflict_pairs
+
+__all__ = [
+    "ComponentOutcome", "solve_components", "target_components",
+    "unfit_targets",
+]
+
+# Clique-model nonzeros per conflict pair, to size a model before building
+# it: 1.50 and 1.57 on the two big components of the engine-made
+# 1200-target day (12.5 M and 1.9 M nonzeros).
+NONZEROS_PER_PAIR = 1.6
+# A component that ran out of time runs again only with this many times
+# the time of its last run (engine-made 600-target day at 5000 m: a second
+# 15-s run of its 273-target component repeated the first).
+RERUN_FACTOR = 2.0
+
+
+def target_components(
+    instance: Instance,
+) -> tuple[int, NDArray[np.int64], NDArray[np.int64]]:
+    """Connected components of the target conflict graph.
+
+    Returns
+    -------
+    count, label, pairs
+        Number of components, ``(num_targets,)`` component of every
+        target (a target without collects is a component of its own) and
+        ``(count,)`` conflict pairs inside each component (what its model's
+        size grows with).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> n, lab, pairs = target_components(chain_instance(3))
+    >>> int(n), lab.tolist(), pairs.tolist()   # no conflict at all
+    (3, [0, 1, 2], [0, 0, 0])
+    """
+    c = instance.collects
+    pairs = conflict_pairs(instance)
+    nt = instance.num_targets
+    ta = c.target[pairs[:, 0]].astype(np.int64)
+    tb = c.target[pairs[:, 1]].astype(np.int64)
+    graph = coo_matrix((np.ones(ta.shape[0], dtype=np.int8), (ta, tb)),
+                       shape=(nt, nt))
+    n, label = connected_components(graph, directed=False)
+    label = label.astype(np.int64)
+    return int(n), label, np.bincount(label[ta], minlength=n)
+
+
+def unfit_targets(
+    instance: Instance, label: NDArray[np.int64], n: int,
+    pairs: NDArray[np.int64], s_per_nonzero: float, budget: float,
+) -> NDArray[np.bool_] | None:
+    """Targets of the components whose MILP cannot fit in ``budget`` s.
+
+    A component needs ``s_per_nonzero`` x its estimated nonzeros
+    (:data:`NONZEROS_PER_PAIR` a conflict pair, one a collect). None when
+    every component fits. The warm start's polish works on these only:
+    the others go to HiGHS, which starts them cold.
+    """
+    collects = np.bincount(label[instance.collects.target], minlength=n)
+    need = s_per_nonzero * (NONZEROS_PER_PAIR * pairs + collects)
+    big = need > budget
+    if not big.any():
+        return None
+    return big[label]
+
+
+@dataclass
+class ComponentOutcome:
+    """The union of the components' plans and their summed bound."""
+
+    plan: Plan
+    termination: Termination
+    status: SolutionStatus
+    bound: float
+    details: dict[str, Any] = field(default_factory=dict)
+    #: ``(num_targets,)`` targets of the components not proven optimal
+    open_targets: NDArray[np.bool_] | None = None
+
+
+def _component_order(
+    label: NDArray[np.int64], tgt: NDArray[np.int64], n: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """Collects grouped by component, smallest component first."""
+    clab = label[tgt]
+    size = np.bincount(clab, minlength=n)
+    order = np.lexsort((np.arange(clab.shape[0]), clab))
+    ptr = np.concatenate([[0], np.cumsum(size)])
+    comps = np.flatnonzero(size > 0)
+    comps = comps[np.argsort(size[comps], kind="stable")]
+    return order, ptr, comps
+
+
+@dataclass
+class _Part:
+    """One component with more than one target, and where it stands."""
+
+    idx: NDArray[np.int64]  # its collects, sorted
+    targets: int
+    pairs: int  # conflict pairs inside it
+    trivial: float  # every target at its best collect
+    plan: NDArray[np.int64]  # its part of the best plan
+    value: float
+    bound: float
+    optimal: bool = False
+    final: bool = False  # no more runs (proven, within the gap, or spent)
+    within_gap: bool = False  # HiGHS stopped at the relative gap
+    built: Built | None = None
+    runs: list[dict[str, Any]] = field(default_factory=list)
+
+    def seconds(self) -> list[float]:
+        """Durations of its HiGHS runs so far (skips left out)."""
+        return [r["seconds"] for r in self.runs if "seconds" in r]
+
+    def skip(self, nonzeros: float) -> None:
+        """Log a turn without HiGHS: no time for its root."""
+        self.runs.append({"targets": self.targets, "nonzeros": int(nonzeros),
+                          "start": round(self.value, 6),
+                          "termination": "skipped"})
+
+
+def _solve_part(
+    part: _Part, instance: Instance, formulation: str, objective: str,
+    w: NDArray[np.float64], params: SolveParams, budget: float,
+    root_s_per_nonzero: float, warm: bool, cold_first: bool = True,
+    threads: int | None = None,
+) -> None:
+    """One HiGHS run on ``part`` within ``budget`` s (updates it)."""
+    t0 = time.monotonic()
+    est = NONZEROS_PER_PAIR * part.pairs + part.idx.shape[0]
+    if part.built is None and warm and budget < root_s_per_nonzero * est:
+        part.skip(est)
+        return
+    if part.built is None:
+        part.built = build(instance, formulation, objective, part.idx)
+    b = part.built
+    nnz = int(b.model.matrix().nnz)
+    budget -= time.monotonic() - t0
+    if warm and budget < root_s_per_nonzero * nnz:
+        # no time for its root: it keeps its warm-start part
+        part.skip(nnz)
+        return
+    # the first run starts cold: on the 559-target component of the
+    # engine-made 1200-target day HiGHS's own feasibility jump and sub-MIP
+    # reach the optimum in 52 s from nothing, and not in 100 s from the
+    # ejection search's 546.6; our part stays the floor
+    start = (b.warm_start(Plan.from_indices(part.plan,
+                                            instance.collects.start))
+             if part.plan.size and (part.seconds() or not cold_first)
+             else None)
+    run: dict[str, Any] = {"targets": part.targets, "nonzeros": nnz,
+                           "start": round(part.value, 6)}
+    part.runs.append(run)
+    out = solve_highs(
+        b.model, time_limit=max(budget, 0.01), gap=params.gap,
+        threads=threads, seed=params.seed, verbose=params.verbose,
+        warm_start=start, presolve=params.options.get("presolve", "auto"))
+    if out.values is not None:
+        got = b.plan(out.values).collects
+        if float(w[got].sum()) > part.value:
+            part.plan, part.value = got, float(w[got].sum())
+    if out.bound is not None and math.isfinite(out.bound):
+        part.bound = min(part.bound, float(out.bound))
+    part.optimal = out.termination == Termination.OPTIMAL or (
+        part.bound - part.value <= 1e-9 * max(1.0, part.bound))
+    part.within_gap = out.termination == Termination.GAP
+    part.final = part.optimal or part.within_gap
+    if part.final:
+        part.built = None  # its model is not needed again
+    run.update({"termination": out.termination.value,
+                "objective": round(part.value, 6),
+                "bound": round(part.bound, 6),
+                "seconds": round(time.monotonic() - t0, 3)})
+
+
+def solve_components(
+    instance: Instance,
+    label: NDArray[np.int64],
+    n: int,
+    pairs: NDArray[np.int64],
+    weights: NDArray[np.float64],
+    formulation: str,
+    objective: str,
+    init: Plan | None,
+    params: SolveParams,
+    timer: Timer,
+    root_s_per_nonzero: float,
+    cold_first: bool = True,
+    reserve: float = 0.0,
+) -> ComponentOutcome:
+    """One MILP per component with more than one target.
+
+    A lone target takes its best collect; a component whose warm-start
+    part already reaches its trivial bound (every target at its best
+    collect) needs no model. The others get HiGHS, smallest first, as many
+    as fit: a component needs ``root_s_per_nonzero`` x its (estimated)
+    nonzeros for HiGHS's root and feasibility jump; with a warm start, the
+    ones that do not fit in the time left keep their warm-start parts for
+    now. Those that fit split the time equally, each at least its need,
+    so that a small component that ends early leaves its time to the
+    next. The first run of a component starts cold (HiGHS's own
+    heuristics did better than the ejection search's plan there); what
+    is left after a pass goes to the components not yet proven, from
+    their best plans, when that is at least :data:`RERUN_FACTOR` times
+    their last run. With ``params.threads`` >= 2 the components that fit
+    run side by side (one HiGHS thread each), each with all the time left
+    when it starts.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    n, label, pairs
+        :func:`target_components`.
+    weights
+        ``(num_collects,)`` objective weight of each collect.
+    formulation, objective
+        As for :func:`~.build.build`.
+    init
+        Warm-start plan of the whole day (or None).
+    params
+        Gap, threads, seed, verbosity.
+    timer
+        The solve's clock.
+    root_s_per_nonzero
+        Seconds a nonzero needs for HiGHS's root and first heuristics (see
+        the solver); a component whose share is shorter is not built.
+    cold_first
+        Start each component's first run without its warm-start part
+        (the part stays the floor); False hands it to HiGHS.
+    reserve
+        Seconds of the clock kept back from the MILPs (for the caller's
+        moves after them).
+
+    Returns
+    -------
+    ComponentOutcome
+        Optimal when every component is; the bound is the sum of the
+        components' bounds.
+    """
+    c = instance.collects
+    tgt = c.target.astype(np.int64)
+    w = np.asarray(weights, dtype=np.float64)
+    order, ptr, comps = _component_order(label, tgt, n)
+    in_init = np.zeros(instance.num_collects, dtype=bool)
+    if init is not None:
+        in_init[np.asarray(init.collects, dtype=np.int64)] = True
+    best_w = np.zeros(instance.num_targets)
+    np.maximum.at(best_w, tgt, w)
+    lone: list[int] = []
+    parts: list[_Part] = []
+    for k in comps:
+        idx = np.sort(order[ptr[k]:ptr[k + 1]])
+        ts = np.unique(tgt[idx])
+        if ts.shape[0] == 1:
+            best = int(idx[np.argmax(w[idx])])
+            if w[best] > 0:
+                lone.append(best)
+            continue
+        mine = idx[in_init[idx]]
+        trivial = float(best_w[ts].sum())
+        value = float(w[mine].sum())
+        parts.append(_Part(idx, int(ts.shape[0]), int(pairs[k]), trivial,
+                           mine, value, trivial))
+    for p in parts:
+        p.optimal = p.final = (
+            p.value >= p.trivial - 1e-9 * max(1.0, p.trivial))
+    from_warm = sum(p.optimal for p in parts)
+    # time shares follow the model sizes (HiGHS's root and feasibility
+    # jump grow with the nonzeros)
+    sizes = np.array([NONZEROS_PER_PAIR * p.pairs + p.idx.shape[0]
+                      for p in parts], dtype=float)
+    need = root_s_per_nonzero * sizes
+    warm = init is not None
+    # components run side by side when threads allow (highspy releases
+    # the GIL; each HiGHS then gets one thread)
+    workers = max(1, int(params.threads or 1))
+
+    def run(j: int, budget: float, threads: int | None) -> bool:
+        """One HiGHS run of part ``j``; whether it ran (not skipped)."""
+        p = parts[j]
+        last = p.seconds()
+        if last and budget < RERUN_FACTOR * last[-1]:
+            # HiGHS starts again from its root: with less than twice the
+            # time of the last run it would end where that did
+            p.final = True
+            return False
+        _solve_part(p, instance, formulation, objective, w, params, budget,
+                    root_s_per_nonzero, warm=warm, cold_first=cold_first,
+                    threads=threads)
+        return p.runs[-1]["termination"] != "skipped"
+
+    def remaining() -> float:
+        return timer.remaining - reserve
+
+    while remaining() > 2 * EXIT_S:
+        # the components whose root fits, smallest first (one after the
+        # other: their needs add up; side by side: each on its own); the
+        # others wait (with a warm start) for time left over
+        todo, cum = [], 0.0
+        for j, p in enumerate(parts):
+            if p.final:
+                continue
+            if warm and (need[j] if workers > 1 else cum + need[j]) > (
+                    remaining()):
+                p.skip(sizes[j])
+                continue
+            todo.append(j)
+            cum += need[j]
+        ran = False
+        if workers > 1 and len(todo) > 1:
+            with ThreadPoolExecutor(min(workers, len(todo))) as pool:
+                # each starts with all the time left when a worker frees
+                ran = any(pool.map(
+                    lambda j: run(j, remaining(), 1), todo))
+            if not ran:
+                break
+            continue
+        for pos, j in enumerate(todo):
+            left = remaining()
+            if left <= 2 * EXIT_S:
+                break
+            rest = todo[pos + 1:]
+            # an equal split, at least its own need, and the others' needs
+            # kept back (a small component ends early and gives time back)
+            budget = left if not rest else min(
+                max(need[j], left / (len(rest) + 1)),
+                left - float(need[rest].sum()))
+            ran |= run(j, budget, params.threads)
+        if not ran:
+            break  # every component left is too big for the time left
+    chosen = [np.asarray(lone, dtype=np.int64)] + [p.plan for p in parts]
+    plan = Plan.from_indices(np.concatenate(chosen), c.start)
+    all_optimal = all(p.optimal for p in parts)
+    bound = float(w[lone].sum()) + sum(p.bound for p in parts)
+    within_gap = all(p.optimal or p.within_gap for p in parts)
+    term = (Termination.OPTIMAL if all_optimal
+            else Termination.GAP if within_gap
+            else Termination.TIME_LIMIT)
+    status = (SolutionStatus.OPTIMAL if all_optimal
+              else SolutionStatus.FEASIBLE)
+    runs = [r for p in parts for r in p.runs]
+    details = {
+        "components": len(comps),
+        "largest_component_targets": max((p.targets for p in parts),
+                                         default=1),
+        "components_by_milp": sum(1 for p in parts if p.runs),
+        "components_from_warm_start": from_warm,
+        "components_skipped": sum(
+            1 for p in parts if p.runs and not p.optimal
+            and all(r["termination"] == "skipped" for r in p.runs)),
+        "lone_targets": len(lone),
+        "bound_source": "components",
+        "component_runs": runs,
+    }
+    open_t = np.zeros(instance.num_targets, dtype=bool)
+    for p in parts:
+        if not p.optimal:
+            open_t[tgt[p.idx]] = True
+    return ComponentOutcome(plan, term, status, bound, details, open_t)

@@ -1,0 +1,8 @@
+"""Studies built on the engine, the solvers and the scorer.
+
+* :mod:`.spread`: window start-time spread against time (the paper's
+  Figures 1-2).
+* :mod:`.experiments`: solver x instance x seed grids, resumable.
+* :mod:`.reproduce`: the paper's whole study (Tables 3-4, Figures 1-2).
+* :mod:`.paper`: the paper's published numbers.
+"""
