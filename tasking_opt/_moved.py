@@ -51,7 +51,7 @@ MOVED: dict[str, str] = {
     "tasking_opt.solvers.milp.pairwise":
         "tasking_opt.solvers.milp.formulations.pairwise",
     "tasking_opt.solvers.milp.subset":
-        "tasking_opt.solvers.milp.formulations.restricted",
+        "tasking_opt.solvers.paths.restricted",
     "tasking_opt.solvers.milp.matrix": "tasking_opt.solvers.milp.backends.highs",
     "tasking_opt.solvers.milp.pyomo_model":
         "tasking_opt.solvers.milp.backends.pyomo",

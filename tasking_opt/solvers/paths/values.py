@@ -22,13 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...instance import Instance
-from ..milp.formulations.restricted import LocalStructure, local_structure
 from .chains import (
     ChainStructure,
     chain_values,
     longest_chain,
     longest_chain_no_return,
 )
+from .restricted import LocalStructure, local_structure
 
 __all__ = ["VALUE_TOL", "PathValues", "meets"]
 

@@ -1,7 +1,6 @@
 """MILP formulations as a :class:`~.model.LinearModel` (matrix form).
 
 * :mod:`.model`: the column/row blocks every backend reads.
-* :mod:`.restricted`: the transitions restricted to a subset of collects.
 * :mod:`.pairwise`: one row per conflicting pair (the paper's model).
 * :mod:`.clique`: window-pair clique rows (the default, a tight LP).
 * :mod:`.flow`: unit flow on the compact network (the tightest LP).

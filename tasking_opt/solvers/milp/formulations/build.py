@@ -15,12 +15,12 @@ from numpy.typing import NDArray
 from ....exceptions import SolverError
 from ....instance import Instance
 from ....plan import Plan
+from ...paths.restricted import LocalStructure, local_structure
 from .clique import CliqueFormulation
 from .flow import FlowFormulation
 from .model import LinearModel
 from .objective import ScenarioColumns, set_objective
 from .pairwise import PairwiseFormulation
-from .restricted import LocalStructure, local_structure
 
 __all__ = ["ALIASES", "FORMULATIONS", "Built", "build"]
 

@@ -28,9 +28,9 @@ from numpy.typing import NDArray
 
 from ....instance import Instance
 from ....transitions import ranges
+from ...paths.restricted import LocalStructure
 from .model import LinearModel
 from .pairwise import PairwiseFormulation
-from .restricted import LocalStructure
 
 __all__ = ["CliqueFormulation", "window_cliques"]
 

@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ....exceptions import SolverError
+from ...paths.restricted import LocalStructure
 from .model import LinearModel
 from .pairwise import add_target_rows
-from .restricted import LocalStructure
 
 __all__ = ["FlowFormulation"]
 

@@ -20,8 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ....instance import Instance
+from ...paths.restricted import LocalStructure
 from .model import LinearModel
-from .restricted import LocalStructure
 
 __all__ = ["ScenarioColumns", "set_objective"]
 

@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ....instance import Instance
+from ...paths.restricted import LocalStructure
 from .conflicts import conflict_pairs
 from .model import LinearModel
-from .restricted import LocalStructure
 
 __all__ = ["PairwiseFormulation", "add_target_rows"]
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ....instance import Instance
-from ....transitions import ranges
+from ...instance import Instance
+from ...transitions import ranges
 
 __all__ = ["LocalStructure", "local_structure", "ranges"]
 
