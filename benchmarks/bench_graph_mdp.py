@@ -13,7 +13,7 @@ Usage::
         --configs graph-lagrangian mdp-depth3 --time-limit 600
     python benchmarks/bench_graph_mdp.py --instance instances/x.npz
 
-Timings are wall-clock on whatever machine runs it; note how loaded it is.
+Timings are wall-clock on whatever machine runs it; run it on an idle machine.
 """
 
 from __future__ import annotations

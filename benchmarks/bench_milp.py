@@ -16,7 +16,7 @@ Usage::
         --instance /work/runs/paper/instances/paper-600t-sigma-1000m.npz
 
 Timings are wall-clock, model building included, on whatever machine runs
-it; note how loaded it is (``uptime`` is printed).
+it; run it on an idle machine (``uptime`` is printed).
 """
 
 from __future__ import annotations
