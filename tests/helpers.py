@@ -1,15 +1,31 @@
-"""Test helpers: cached reading of files in tests/data, and the tiny
-synthetic days the exact solvers are checked on by brute force."""
+"""Test helpers: cached reading of files in tests/data, and the one registry
+of small instances the solver tests run on.
+
+Each registry entry says what the instance holds and which sets it belongs
+to; a test picks a set by name (:func:`names`) and builds an instance once
+per process (:func:`instance`).
+"""
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache, partial
 from pathlib import Path
 
 from tasking_opt import io
 from tasking_opt.engine.synthetic import chain_instance, random_instance
+from tasking_opt.instance import Instance
 
 DATA = Path(__file__).parent / "data"
+
+#: the exact-solver tests (milp, fixing, local search) compare against
+#: brute force or against each other on these
+EXACT = "exact"
+#: every registered solver's plan is checked against brute force on these
+BRUTE_FORCE = "brute-force"
+#: too large for brute force: feasibility, rescoring and determinism only
+SMALL = "small"
 
 
 @lru_cache
@@ -18,7 +34,7 @@ def read(name: str):
     return io.read(DATA / name)
 
 
-def tiny_instance(k: int, seed: int):
+def tiny_instance(k: int, seed: int) -> Instance:
     """A ``k``-target, 15-minute synthetic day small enough for brute force."""
     inst, _ = random_instance(
         k, horizon=900, seed=seed, window_duration=(30, 80),
@@ -27,11 +43,70 @@ def tiny_instance(k: int, seed: int):
     return inst
 
 
+def _tiny_random(seed: int) -> Instance:
+    return random_instance(
+        4, horizon=900.0, seed=seed, window_duration=(30.0, 90.0),
+        timing_sigma=(3.0, 10.0))[0]
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One registered test instance."""
+
+    name: str
+    holds: str
+    make: Callable[[], Instance]
+    sets: tuple[str, ...]
+
+
+_SAMPLES = [
+    Sample("chain5", "five targets in a row, one collect each, every "
+           "collect may follow the earlier ones; p = 0.7",
+           lambda: chain_instance(5, p=0.7), (EXACT,)),
+    Sample("rand4s0", "4 random targets in 15 min, windows 30-80 s, a "
+           "collect every 15 s, strongly uncertain timing (seed 0)",
+           partial(tiny_instance, 4, 0), (EXACT,)),
+    Sample("rand5s1", "as rand4s0 with 5 targets (seed 1)",
+           partial(tiny_instance, 5, 1), (EXACT,)),
+    Sample("rand6s2", "as rand4s0 with 6 targets (seed 2)",
+           partial(tiny_instance, 6, 2), (EXACT,)),
+    Sample("rand8s0", "as rand4s0 with 8 targets (seed 0)",
+           partial(tiny_instance, 8, 0), (EXACT,)),
+    Sample("chain3", "tests/data: three targets, one collect each, 10 s "
+           "apart, all compatible",
+           partial(read, "chain3.npz"), (BRUTE_FORCE,)),
+    Sample("two_targets_overlapping", "tests/data: two targets whose only "
+           "collects overlap in time, so a plan takes one of them",
+           partial(read, "two_targets_overlapping.npz"), (BRUTE_FORCE,)),
+    Sample("one_target_two_windows", "tests/data: target X on two passes "
+           "(two collects each), target Y once between them",
+           partial(read, "one_target_two_windows.npz"), (BRUTE_FORCE,)),
+    *(Sample(f"tiny_random_{s}", "4 random targets in 15 min, windows "
+             f"30-90 s, mildly uncertain timing (seed {s})",
+             partial(_tiny_random, s), (BRUTE_FORCE,)) for s in range(3)),
+    Sample("random8", "tests/data: 8 random targets in 3 h (seed 3), "
+           "with an evaluation set beside it",
+           partial(read, "random8.npz"), (SMALL,)),
+    Sample("random60", "60 random targets in 6 h (seed 7)",
+           lambda: random_instance(60, horizon=6 * 3600.0, seed=7)[0],
+           (SMALL,)),
+]
+#: name -> entry, for every registered test instance
+SAMPLES: dict[str, Sample] = {s.name: s for s in _SAMPLES}
+
+
+def names(group: str) -> list[str]:
+    """Sorted names of the registered instances in set ``group``."""
+    return sorted(s.name for s in _SAMPLES if group in s.sets)
+
+
+@lru_cache
+def instance(name: str) -> Instance:
+    """The registered instance ``name``, made once per process."""
+    return SAMPLES[name].make()
+
+
 #: name -> maker of the tiny instances the exact-solver tests run on
-TINY = {
-    "chain5": lambda: chain_instance(5, p=0.7),
-    "rand4s0": lambda: tiny_instance(4, 0),
-    "rand5s1": lambda: tiny_instance(5, 1),
-    "rand6s2": lambda: tiny_instance(6, 2),
-    "rand8s0": lambda: tiny_instance(8, 0),
+TINY: dict[str, Callable[[], Instance]] = {
+    n: SAMPLES[n].make for n in names(EXACT)
 }

@@ -1,7 +1,7 @@
 """One suite, every solver: feasibility, scoring, exactness, determinism.
 
-Every registered solver (or those named with ``--solvers a,b``) runs on every
-small test instance. Its plan must pass the shared scorer; a solver that
+Every registered solver (or those named with ``--solvers a,b``) runs on the
+brute-force and small instances of the registry in tests/helpers.py. Its plan must pass the shared scorer; a solver that
 claims optimality must match brute-force enumeration; a bound must never be
 below the true optimum; and the same seed must give the same plan.
 """
@@ -11,35 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible, score
 from tasking_opt.solvers import get_solver, solve, solver_names
 from tasking_opt.solvers.base import SolutionStatus, objective_of
 
-from ..helpers import read
-
-TINY = {
-    "chain3": lambda: read("chain3.npz"),
-    "two_targets_overlapping": lambda: read("two_targets_overlapping.npz"),
-    "one_target_two_windows": lambda: read("one_target_two_windows.npz"),
-    **{
-        f"tiny_random_{s}": (lambda s=s: random_instance(
-            4, horizon=900.0, seed=s, window_duration=(30.0, 90.0),
-            timing_sigma=(3.0, 10.0))[0])
-        for s in range(3)
-    },
-}
-SMALL = {
-    "random8": lambda: read("random8.npz"),
-    "random60": lambda: random_instance(60, horizon=6 * 3600.0, seed=7)[0],
-}
-_CACHE: dict[str, object] = {}
-
-
-def instance(name: str):
-    if name not in _CACHE:
-        _CACHE[name] = {**TINY, **SMALL}[name]()
-    return _CACHE[name]
+from ..helpers import BRUTE_FORCE, SMALL, instance, names
 
 
 def _cases() -> list[tuple[str, dict]]:
@@ -110,7 +86,7 @@ def _solve(inst, case, **kw):
                  **opts, **kw)
 
 
-@pytest.mark.parametrize("inst_name", sorted(TINY) + sorted(SMALL))
+@pytest.mark.parametrize("inst_name", names(BRUTE_FORCE) + names(SMALL))
 def test_plan_is_feasible_and_rescored(case, inst_name):
     inst = instance(inst_name)
     res = _solve(inst, case)
@@ -123,7 +99,7 @@ def test_plan_is_feasible_and_rescored(case, inst_name):
     assert res.plan.instance_fingerprint == inst.fingerprint
 
 
-@pytest.mark.parametrize("inst_name", sorted(TINY))
+@pytest.mark.parametrize("inst_name", names(BRUTE_FORCE))
 def test_optimal_claims_and_bounds(case, inst_name):
     inst = instance(inst_name)
     res = _solve(inst, case)
