@@ -13,7 +13,10 @@ from dataclasses import dataclass
 from functools import lru_cache, partial
 from pathlib import Path
 
+import numpy as np
+
 from tasking_opt import io
+from tasking_opt.engine.agility import physical_may_follow
 from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.instance import Instance
 
@@ -32,6 +35,16 @@ SMALL = "small"
 def read(name: str):
     """Read tests/data/<name> (cached: instances are immutable)."""
     return io.read(DATA / name)
+
+
+def may_follow_matrix(inst: Instance) -> np.ndarray:
+    """``(n, n)`` bool: collect b may follow collect a by the pairwise
+    physical rule, evaluated for every pair."""
+    c = inst.collects
+    a, b = np.meshgrid(np.arange(inst.num_collects),
+                       np.arange(inst.num_collects), indexing="ij")
+    return physical_may_follow(inst.slew, c.end[a], c.los_end[a],
+                               c.start[b], c.los_start[b])
 
 
 def tiny_instance(k: int, seed: int) -> Instance:

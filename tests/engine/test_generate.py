@@ -1,13 +1,10 @@
-"""generate(): determinism, consistency, the CLI's generate and run."""
+"""generate(): determinism, consistency, linear against nonlinear windows."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tasking_opt.cli import main
 from tasking_opt.engine.access import find_windows
 from tasking_opt.engine.collects import feasibility
 from tasking_opt.engine.generate import (
@@ -18,8 +15,6 @@ from tasking_opt.engine.generate import (
 from tasking_opt.engine.scenario import default_scenario_path, load_scenario
 from tasking_opt.io import read_evaluation, read_instance, write
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "scenarios"
-ROOT = Path(__file__).resolve().parents[2]
 SMALL = {"horizon": 3600.0, "planning_scenarios": 3,
          "evaluation_scenarios": 4,
          "targets": {"source": "random", "count": 300}}
@@ -82,40 +77,6 @@ def test_linear_generate_runs_and_agrees(made):
     # 1000 m over 1 h: linear and nonlinear feasibility nearly identical
     assert (lin.feasible != inst.feasible).mean() < 0.01
     assert lin.meta.scenario["ensemble"] == "linear"
-
-
-def test_cli_generate_writes_both_files(tmp_path, capsys):
-    scen = tmp_path / "s.toml"
-    scen.write_text(
-        (DATA / "Ok.toml").read_text().replace(
-            'horizon = 3600.0', 'horizon = 1800.0\nplanning_scenarios = 2\n'
-            'evaluation_scenarios = 2'))
-    out = tmp_path / "out" / "x"
-    rc = main(["generate", str(scen), "--targets", "50", "--seed", "3",
-               "--workers", "1", "-q", "-o", str(out)])
-    assert rc == 0
-    inst = read_instance(tmp_path / "out" / "x.npz")
-    ev = read_evaluation(tmp_path / "out" / "x.eval.npz")
-    ev.check_matches(inst)
-    assert inst.num_targets == 50 and inst.meta.seed == 3
-    assert "wrote" in capsys.readouterr().out
-
-
-@pytest.mark.parametrize("defect", ["NegativeSigma", "NotToml",
-                                    "UnknownTopKey"])
-def test_cli_bad_scenario_one_error_no_file(defect, tmp_path, capsys):
-    out = tmp_path / "out" / "x"
-    rc = main(["generate", str(DATA / f"{defect}.toml"), "-o", str(out)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 1 and len(err) == 1 and err[0].startswith("error: ")
-    assert str(DATA / f"{defect}.toml") in err[0]
-    assert not (tmp_path / "out").exists()
-
-
-def test_cli_unknown_case(tmp_path, capsys):
-    rc = main(["generate", str(ROOT / "models" / "paper.toml"), "--case", "nope", "-o",
-               str(tmp_path / "x")])
-    assert rc == 1 and "no case 'nope'" in capsys.readouterr().err
 
 
 def _matched_starts(ws, ref):
@@ -182,31 +143,3 @@ def test_linear_window_starts_24h_report(sigma, degree):
           f"{np.abs(err).max():.4f} s; nonlinear start sd median "
           f"{np.nanmedian(spread):.2f} s")
     assert np.quantile(np.abs(err), 0.95) < 0.01 * sigma
-
-
-def test_cli_targets_file(tmp_path):
-    # a ring of equator targets 9 deg apart: every pass sees one
-    csv = tmp_path / "t.csv"
-    rows = [f"e{i:02d},0.0,{-180 + 9 * i},{1 + i % 2}" for i in range(40)]
-    csv.write_text("id,lat,lon,reward\n" + "\n".join(rows) + "\n")
-    scen = tmp_path / "s.toml"
-    scen.write_text((DATA / "Ok.toml").read_text().replace(
-        "horizon = 3600.0", "horizon = 3600.0\nplanning_scenarios = 2\n"
-        "evaluation_scenarios = 2"))
-    out = tmp_path / "x"
-    rc = main(["generate", str(scen), "--targets-file",
-               str(csv), "--workers", "1", "-q", "-o", str(out)])
-    assert rc == 0
-    inst = read_instance(tmp_path / "x.npz")
-    assert inst.targets.id[:2] == ("e00", "e01")
-    assert inst.targets.reward[:2].tolist() == [1.0, 2.0]
-    assert inst.num_collects > 0
-
-
-def test_cli_bad_targets_file_no_output(tmp_path, capsys):
-    csv = tmp_path / "t.csv"
-    csv.write_text("id,lat,lon\na,100.0,20.0\n")
-    rc = main(["generate", str(DATA / "Ok.toml"), "--targets-file",
-               str(csv), "-o", str(tmp_path / "o" / "x")])
-    assert rc == 1 and "error:" in capsys.readouterr().err
-    assert not (tmp_path / "o").exists()

@@ -1,9 +1,10 @@
 """One suite, every solver: feasibility, scoring, exactness, determinism.
 
 Every registered solver (or those named with ``--solvers a,b``) runs on the
-brute-force and small instances of the registry in tests/helpers.py. Its plan must pass the shared scorer; a solver that
-claims optimality must match brute-force enumeration; a bound must never be
-below the true optimum; and the same seed must give the same plan.
+brute-force and small instances of the registry in tests/helpers.py. Its
+plan must pass the shared scorer; a solver that claims optimality must match
+brute-force enumeration; a bound must never be below the true optimum; and
+the same seed must give the same plan.
 """
 
 from __future__ import annotations

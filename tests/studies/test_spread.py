@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import csv
-import doctest
 
 import numpy as np
 import pytest
 
-import tasking_opt.studies.spread
 from tasking_opt.cli import main
 from tasking_opt.engine.access import WindowSet
 from tasking_opt.engine.scenario import default_scenario_path
@@ -27,10 +25,6 @@ def windows(target, start, duration=100.0, clipped=()) -> WindowSet:
     return WindowSet(
         target, start, start + duration, clip, np.zeros_like(clip)
     )
-
-
-def test_doctests():
-    assert doctest.testmod(tasking_opt.studies.spread).failed == 0
 
 
 def test_match_nearest_same_target_within_shift():

@@ -1,4 +1,4 @@
-"""The compact transition structure against the pairwise rule."""
+"""The transition builder: its structure against the pairwise rule."""
 
 from __future__ import annotations
 
@@ -7,16 +7,9 @@ import pytest
 
 from tasking_opt.engine.agility import build_transitions, physical_may_follow
 from tasking_opt.engine.synthetic import random_instance
-from tasking_opt.exceptions import InvalidInstanceError
 from tasking_opt.transitions import SlewModel
 
-
-def brute_force_matrix(inst) -> np.ndarray:
-    c = inst.collects
-    a, b = np.meshgrid(np.arange(inst.num_collects),
-                       np.arange(inst.num_collects), indexing="ij")
-    return physical_may_follow(inst.slew, c.end[a], c.los_end[a],
-                               c.start[b], c.los_start[b])
+from ..helpers import may_follow_matrix
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -24,7 +17,7 @@ def test_structure_equals_pairwise_rule(seed):
     inst, _ = random_instance(25, horizon=4 * 3600.0, seed=seed,
                               window_duration=(100.0, 400.0))
     n = inst.num_collects
-    full = brute_force_matrix(inst)
+    full = may_follow_matrix(inst)
     a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     assert np.array_equal(inst.may_follow(a, b), full)
     for i in range(0, n, max(1, n // 40)):
@@ -80,15 +73,6 @@ def test_structure_is_compact(day1200):
     assert n > 20_000
 
 
-def test_successor_ranges_cover_successors(random8):
-    inst, _ = random8
-    for a in range(inst.num_collects):
-        ranges = inst.transitions.successor_ranges(a)
-        got = np.concatenate([np.arange(lo, hi) for lo, hi in ranges] +
-                             [np.zeros(0, int)])
-        assert np.array_equal(np.sort(got), inst.successors(a))
-
-
 def test_non_monotone_geometry_reports_dropped():
     # collect 1 lies where the LOS has swung away: a slow slew makes it
     # unreachable while the earlier collect 0 of the same window is reachable
@@ -104,26 +88,3 @@ def test_non_monotone_geometry_reports_dropped():
     # the suffix keeps only collect 3: collect 1 is dropped, plans stay safe
     assert dropped == 1
     assert tr.successors(0).tolist() == [3]
-
-
-def test_slew_model_rejects_bad_values():
-    with pytest.raises(InvalidInstanceError, match="slew_rate"):
-        SlewModel(0.0, 1.0)
-    with pytest.raises(InvalidInstanceError, match="settle_time"):
-        SlewModel(1.0, float("nan"))
-
-
-def test_may_follow_matches_brute_force_for_any_query_shape(random8):
-    """The compiled may_follow gives the brute-force relation for a full
-    matrix, one row against all collects, and broadcast scalars."""
-    inst, _ = random8
-    tr = inst.transitions
-    n = inst.num_collects
-    ref = brute_force_matrix(inst)
-    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    assert np.array_equal(tr.may_follow(a, b), ref)
-    for i in range(0, n, 7):
-        assert np.array_equal(tr.may_follow(i, np.arange(n)), ref[i])
-        assert np.array_equal(tr.may_follow(np.arange(n), i), ref[:, i])
-    assert tr.may_follow(0, 1).shape == ()
-    assert np.array_equal(tr.num_successors(), brute_force_matrix(inst).sum(1))

@@ -16,7 +16,7 @@ from tasking_opt.studies.experiments import (
     run_grid,
 )
 
-from .helpers import DATA
+from ..helpers import DATA
 
 
 def _specs():

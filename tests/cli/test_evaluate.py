@@ -1,0 +1,47 @@
+"""CLI evaluate: the scorer's figures in a table; infeasible plans and
+mismatched evaluation sets exit 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tasking_opt import io
+from tasking_opt.cli import main
+from tasking_opt.evaluate import score
+from tasking_opt.plan import Plan
+
+from ..helpers import DATA
+
+
+def test_evaluate(tmp_path: Path, capsys):
+    """The table row carries the shared scorer's figures for the plan."""
+    inst = io.read_instance(DATA / "random8.npz")
+    ev = io.read_evaluation(DATA / "random8.eval.npz")
+    io.write(Plan([0], solver="hand"), tmp_path / "p.json")
+    assert main(["evaluate", str(DATA / "random8.npz"),
+                 str(DATA / "random8.eval.npz"), str(tmp_path / "p.json")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    s = score(Plan([0]), inst, ev)
+    row = next(ln.split() for ln in lines if ln.startswith("p.json"))
+    assert row[:4] == ["p.json", "hand", "yes", "1"]
+    assert [float(x) for x in row[4:]] == pytest.approx(
+        [s.nominal, s.expected, s.realised_mean, s.realised_sd,
+         s.realised_q05, s.realised_q95], abs=0.005)
+    assert f"({s.num_evaluation} evaluation scenarios)" in lines
+
+
+def test_evaluate_infeasible_plan_exits_1(tmp_path: Path, capsys):
+    io.write(Plan([0, 0]), tmp_path / "p.json")
+    assert main(["evaluate", str(DATA / "random8.npz"),
+                 str(DATA / "random8.eval.npz"), str(tmp_path / "p.json")]) == 1
+    assert "taken twice" in capsys.readouterr().out
+
+
+def test_evaluate_mismatched_eval(tmp_path: Path, capsys):
+    io.write(Plan([0]), tmp_path / "p.json")
+    code = main(["evaluate", str(DATA / "chain3.npz"),
+                 str(DATA / "random8.eval.npz"), str(tmp_path / "p.json")])
+    assert code == 1
+    assert "another instance" in capsys.readouterr().err

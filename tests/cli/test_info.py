@@ -1,0 +1,34 @@
+"""CLI info: instance, evaluation set and plan summaries; one-line errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from tasking_opt.cli import main
+
+from ..helpers import DATA
+
+
+def test_info_instance(capsys):
+    assert main(["info", str(DATA / "random8.npz")]) == 0
+    out = capsys.readouterr().out
+    assert "collects" in out and "p(collect) mean" in out
+
+
+def test_info_eval_and_plan(capsys):
+    assert main(["info", str(DATA / "random8.eval.npz"),
+                 str(DATA / "chain3.plan.json")]) == 0
+    out = capsys.readouterr().out
+    assert "evaluation scenarios (M)" in out and "plan" in out
+
+
+def test_console_error_has_no_traceback():
+    proc = subprocess.run(
+        [sys.executable, "-m", "tasking_opt", "info",
+         str(DATA / "bad" / "not_a_zip.npz")],
+        capture_output=True, text=True, check=False,
+    )
+    assert proc.returncode == 1
+    assert proc.stderr.startswith("error: ")
+    assert "Traceback" not in proc.stderr
