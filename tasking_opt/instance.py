@@ -611,14 +611,15 @@ _ENTRY_CHUNK = 1 << 20
 
 
 def _check_entries(ptr: NDArray, far: NDArray, win: NDArray,
-                   first: NDArray, wptr: NDArray) -> None:
+                   first: NDArray, wptr: NDArray,
+                   chunk: int = _ENTRY_CHUNK) -> None:
     """Windows increase within a row, and each first follower lies in its
     window and below the row's ``far``; in batches, so that the check of a
     10^8-entry day costs no more than a batch of temporaries."""
     w32 = wptr.astype(np.int32) if wptr[-1] < 2**31 else wptr
     e = win.shape[0]
-    for lo_e in range(0, e, _ENTRY_CHUNK):
-        hi_e = min(lo_e + _ENTRY_CHUNK, e)
+    for lo_e in range(0, e, chunk):
+        hi_e = min(lo_e + chunk, e)
         # a decrease may only happen where a new row starts
         drops = np.flatnonzero(np.diff(win[max(lo_e - 1, 0):hi_e]) <= 0)
         drops += max(lo_e - 1, 0) + 1
@@ -629,8 +630,8 @@ def _check_entries(ptr: NDArray, far: NDArray, win: NDArray,
             if not starts[drops - lo_e].all():
                 _fail("transitions.window",
                       "windows must increase within a row")
-    for lo_e in range(0, e, _ENTRY_CHUNK):
-        hi_e = min(lo_e + _ENTRY_CHUNK, e)
+    for lo_e in range(0, e, chunk):
+        hi_e = min(lo_e + chunk, e)
         w = win[lo_e:hi_e]
         r0 = int(np.searchsorted(ptr, lo_e, side="right")) - 1
         r1 = int(np.searchsorted(ptr, hi_e, side="left"))

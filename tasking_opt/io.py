@@ -98,7 +98,7 @@ _V1_INSTANCE_ARRAYS = {
 #: a 17,000-target day would be gigabytes stored. Smaller ones stay stored,
 #: so their bytes do not depend on the zlib build.
 DEFLATE_MIN_BYTES = 1 << 26
-_CHUNK = 1 << 20  # entries per batch (cache-sized: 1.7x faster than 2^24)
+_CHUNK = 1 << 20  # entries per batch: cache-sized, and bounds temporaries
 EVALUATION_ARRAYS: dict[str, tuple[str, int]] = {
     "scenarios.feasible": ("b", 2),
 }
@@ -173,12 +173,13 @@ def _smallest_int(lo: int, hi: int) -> np.dtype:
     raise ValueError(f"no integer dtype holds [{lo}, {hi}]")
 
 
-def _batches(n: int) -> Iterator[tuple[int, int]]:
-    for lo in range(0, n, _CHUNK):
-        yield lo, min(lo + _CHUNK, n)
+def _batches(n: int, size: int) -> Iterator[tuple[int, int]]:
+    for lo in range(0, n, size):
+        yield lo, min(lo + size, n)
 
 
-def _encode_transitions(tr: Transitions) -> dict[str, _Stream]:
+def _encode_transitions(tr: Transitions, chunk: int = _CHUNK
+                        ) -> dict[str, _Stream]:
     """``window_step`` (differences of consecutive windows, the first from
     0) and ``first_offset`` (position of the first follower in its window),
     each in the narrowest integer dtype: 2-3 bytes an entry instead of 8,
@@ -200,17 +201,18 @@ def _encode_transitions(tr: Transitions) -> dict[str, _Stream]:
     for name, fn in (("transitions.window_step", steps),
                      ("transitions.first_offset", offsets)):
         lo_v, hi_v = 0, 0
-        for lo, hi in _batches(e):
+        for lo, hi in _batches(e, chunk):
             x = fn(lo, hi)
             lo_v, hi_v = min(lo_v, int(x.min())), max(hi_v, int(x.max()))
         dt = _smallest_int(lo_v, hi_v)
         out[name] = _Stream(
             dt, e, lambda fn=fn, dt=dt: (fn(lo, hi).astype(dt)
-                                         for lo, hi in _batches(e)))
+                                         for lo, hi in _batches(e, chunk)))
     return out
 
 
-def _decode_transitions(a: dict[str, np.ndarray], wptr: np.ndarray
+def _decode_transitions(a: dict[str, np.ndarray], wptr: np.ndarray,
+                        chunk: int = _CHUNK
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of :func:`_encode_transitions`: int32 windows and firsts."""
     step = a["transitions.window_step"]
@@ -224,7 +226,7 @@ def _decode_transitions(a: dict[str, np.ndarray], wptr: np.ndarray
     first = np.empty(e, dtype=np.int32)
     nw = wptr.shape[0] - 1
     acc = 0
-    for lo, hi in _batches(e):
+    for lo, hi in _batches(e, chunk):
         # widen first: cumsum with a dtype argument is several times slower
         w = np.cumsum(step[lo:hi].astype(np.int64)) + acc
         acc = int(w[-1])

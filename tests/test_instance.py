@@ -57,31 +57,45 @@ def test_bad_values_name_the_field(build, field):
 
 
 @pytest.mark.parametrize("chunk", [1, 3, 7, 1 << 24])
-def test_entry_checks_do_not_depend_on_the_batch(monkeypatch, random8, chunk):
+def test_entry_checks_do_not_depend_on_the_batch(random8, chunk):
     """The transition checks run in batches of entries; a defect is found,
     and named the same, whatever the batch boundaries."""
-    import dataclasses
+    from tasking_opt.instance import _check_entries
 
-    from tasking_opt import instance as mod
-
-    monkeypatch.setattr(mod, "_ENTRY_CHUNK", chunk)
     inst, _ = random8
     tr = inst.transitions
     assert tr.num_entries > 10
-    inst.replace(transitions=dataclasses.replace(tr))  # valid: passes
+
+    def check(window, first):
+        _check_entries(tr.ptr, tr.far, window, first, tr.window_ptr, chunk)
+
+    check(tr.window, tr.first)  # valid: passes
     for i in (0, tr.num_entries // 2, tr.num_entries - 1):
         first = tr.first.copy()
         first[i] = tr.window_ptr[tr.window[i] + 1]  # one past its window
         with pytest.raises(InvalidInstanceError,
                            match=rf"transitions\.first: entry {i} "):
-            inst.replace(transitions=dataclasses.replace(tr, first=first))
+            check(tr.window, first)
     row = int(np.flatnonzero(np.diff(tr.ptr) >= 2)[0])
     win = tr.window.copy()
     j = int(tr.ptr[row])
     win[j], win[j + 1] = win[j + 1], win[j]
     with pytest.raises(InvalidInstanceError,
                        match=r"windows must increase within a row"):
-        inst.replace(transitions=dataclasses.replace(tr, window=win))
+        check(win, tr.first)
+
+
+def test_replace_runs_the_entry_checks(random8):
+    import dataclasses
+
+    inst, _ = random8
+    tr = inst.transitions
+    inst.replace(transitions=dataclasses.replace(tr))  # valid: passes
+    first = tr.first.copy()
+    first[0] = tr.window_ptr[tr.window[0] + 1]
+    with pytest.raises(InvalidInstanceError,
+                       match=r"transitions\.first: entry 0 "):
+        inst.replace(transitions=dataclasses.replace(tr, first=first))
 
 
 def test_by_start_is_the_stable_start_order_and_read_only():

@@ -3,6 +3,7 @@ bad files."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import zipfile
@@ -44,21 +45,53 @@ def test_version_1_files_still_read(name: str):
     assert "transitions.window.npy" not in names
 
 
-def test_dense_members_are_deflated_and_read_back(tmp_path: Path,
-                                                  monkeypatch):
-    inst, _ = random_instance(60, horizon=6 * 3600.0, seed=2)
-    plain = io.write(inst, tmp_path / "plain.npz")
-    monkeypatch.setattr(io, "DEFLATE_MIN_BYTES", 1000)
-    monkeypatch.setattr(io, "_CHUNK", 777)  # several encode/decode batches
-    packed = io.write(inst, tmp_path / "packed.npz")
-    with zipfile.ZipFile(packed) as zf:
+def test_members_over_the_threshold_are_deflated(tmp_path: Path, random8):
+    """A member larger than DEFLATE_MIN_BYTES is deflated and read back;
+    the file stays a plain npz."""
+    _, ev = random8
+    m = io.DEFLATE_MIN_BYTES // ev.feasible.shape[0] + 1
+    feas = np.tile(ev.feasible, (1, m // ev.feasible.shape[1] + 1))[:, :m]
+    big = dataclasses.replace(ev, feasible=feas)
+    path = io.write(big, tmp_path / "big.eval.npz")
+    with zipfile.ZipFile(path) as zf:
         kinds = {i.filename: i.compress_type for i in zf.infolist()}
-    assert kinds["transitions.window_step.npy"] == zipfile.ZIP_DEFLATED
-    assert kinds["header.json"] == zipfile.ZIP_STORED
-    assert packed.stat().st_size < plain.stat().st_size
-    assert io.read(packed) == inst == io.read(plain)
-    with np.load(packed) as z:  # still a plain npz
-        assert np.array_equal(z["collects.start"], inst.collects.start)
+    assert kinds == {"header.json": zipfile.ZIP_STORED,
+                     "scenarios.feasible.npy": zipfile.ZIP_DEFLATED}
+    assert path.stat().st_size < feas.nbytes // 10
+    assert io.read(path) == big
+    with np.load(path) as z:
+        assert np.array_equal(z["scenarios.feasible"], feas)
+
+
+def test_small_members_are_stored(tmp_path: Path):
+    inst, _ = random_instance(60, horizon=6 * 3600.0, seed=2)
+    path = io.write(inst, tmp_path / "plain.npz")
+    with zipfile.ZipFile(path) as zf:
+        kinds = {i.compress_type for i in zf.infolist()}
+    assert kinds == {zipfile.ZIP_STORED}
+
+
+@pytest.mark.parametrize("chunk", [1, 500, 1 << 20])
+def test_transition_encoding_does_not_depend_on_the_batch(chunk):
+    """The transition arrays are encoded and decoded in batches of entries;
+    the bytes and the decoded arrays are the same whatever the batch."""
+    inst, _ = random_instance(60, horizon=6 * 3600.0, seed=2)
+    tr = inst.transitions
+    assert tr.num_entries > 3 * 500
+
+    def encoded(size):
+        return {k: np.concatenate(list(v.chunks())) for k, v in
+                io._encode_transitions(tr, size).items()}
+
+    enc = encoded(chunk)
+    ref = encoded(tr.num_entries)
+    assert enc.keys() == ref.keys()
+    for k in enc:
+        assert enc[k].dtype == ref[k].dtype
+        assert np.array_equal(enc[k], ref[k])
+    win, first = io._decode_transitions(enc, tr.window_ptr, chunk)
+    assert np.array_equal(win, tr.window)
+    assert np.array_equal(first, tr.first)
 
 
 def test_same_data_same_bytes(tmp_path: Path):

@@ -5,12 +5,14 @@ The notebooks read ``TASKING_OPT_NB_SMALL=1`` and shrink their problems.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
 import pytest
 
-NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
+NOTEBOOK_DIR = Path(__file__).parents[1] / "notebooks"
+NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
@@ -34,5 +36,25 @@ def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch):
     assert os.listdir(tmp_path), "the notebook wrote no figure or file"
 
 
-def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 3
+#: notebook -> its cell list in notebooks/build_notebooks.py
+BUILT = {"01_quickstart": "QUICKSTART",
+         "02_orbit_uncertainty": "UNCERTAINTY",
+         "03_solver_comparison": "COMPARISON"}
+
+
+def test_notebooks_are_the_built_ones():
+    """Each committed notebook holds the cells build_notebooks.py writes
+    (so the reviewed source is what runs), and its setup reads the
+    small-run switch that test_notebook_runs sets."""
+    nbformat = pytest.importorskip("nbformat")
+    spec = importlib.util.spec_from_file_location(
+        "build_notebooks", NOTEBOOK_DIR / "build_notebooks.py")
+    build = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build)
+    assert sorted(p.stem for p in NOTEBOOKS) == sorted(BUILT)
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        cells = getattr(build, BUILT[path.stem])
+        assert [(c.cell_type, c.source) for c in nb.cells] == [
+            (c.cell_type, c.source) for c in cells], path.name
+        assert 'os.environ.get("TASKING_OPT_NB_SMALL")' in nb.cells[1].source

@@ -160,7 +160,7 @@ def test_certified_horizon_keeps_the_relation_exact(nominal_case):
     tight, d1 = build_transitions(*args, horizon=h)
     n = len(c)
     a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    assert np.array_equal(plain.may_follow(a, b), tight.may_follow(a, b))
-    assert np.array_equal(tight.may_follow(a, b), ok) or d0 > 0
     assert (d0, d1) == (0, 0)
+    assert np.array_equal(plain.may_follow(a, b), tight.may_follow(a, b))
+    assert np.array_equal(tight.may_follow(a, b), ok)
     assert tight.num_entries < plain.num_entries
