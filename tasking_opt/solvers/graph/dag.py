@@ -1,7 +1,7 @@
 """The reduced transition DAG of collects.
 
-The full transition relation of a 24 h day holds ~10^8 pairs (380 million
-on a synthetic 1200-target day). The compact structure of
+The full transition relation of a 24 h day holds ~10^8 pairs. The
+compact structure of
 :mod:`tasking_opt.engine.agility` allows an equivalent DAG with O(n + nnz) edges,
 where ``nnz`` is the number of CSR entries (about 7 per collect):
 

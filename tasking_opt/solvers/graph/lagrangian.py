@@ -1,4 +1,4 @@
-"""Lagrangian relaxation of "each target at most once" on the DAG.
+"""The graph solver's Lagrangian method: its relaxations of the path.
 
 The problem is a longest path in the transition DAG with the side
 constraints ``sum_{c of target t} x_c <= 1``. Relaxing them with
@@ -7,7 +7,9 @@ multipliers ``lambda_t >= 0`` gives
     L(lambda) = max over paths of sum_c (w_c - lambda_{t(c)}) x_c
                 + sum_t lambda_t  >=  optimum,
 
-one longest path per evaluation. Three relaxations of the path:
+one longest path per evaluation, minimised by the shared subgradient loop
+:func:`~tasking_opt.solvers.paths.lagrangian.run_subgradient`. This module
+picks the path (the relaxation):
 
 * ``"plain"`` -- any chain of collects (the paper's DAG). A collect whose
   modified weight is negative is never worth taking: skipping a collect
@@ -18,17 +20,11 @@ one longest path per evaluation. Three relaxations of the path:
   :func:`~tasking_opt.solvers.paths.chains.longest_chain_no_return`: no entry
   into a window of the collect's own target, and no return into the
   window just left (X, Y, X in one pass). No feasible plan does either,
-  so ``L`` is still an upper bound, and a much lower one (synthetic
-  5,000-target day: 3786.6 against 4975.6 for the plain path). Weights
-  are not clipped there (dropping a negative collect can make a return).
-
-The multipliers follow the subgradient ``g_t = 1 - (times t is on the
-path)`` with Polyak's step ``theta (L - LB) / ||g||^2`` (``theta`` halved
-after ``patience`` iterations without a better bound). Every iteration's
-path is repaired into a plan by keeping, for each target, its best collect
-(dropping collects keeps feasibility by transitivity), then a greedy pass
-inserts collects of untaken targets into the gaps. The best plan and the
-lowest ``L`` are kept, so the gap between them is proven.
+  so ``L`` is still an upper bound, and a much lower one than the plain
+  path's. Weights are not clipped there (dropping a negative collect can
+  make a return);
+* ``"ng"`` -- chains that remember every window still open
+  (:class:`~tasking_opt.solvers.paths.ngchains.NgChains`): tighter, slower.
 
 Starting from ``lambda_t = max_c w_c`` over the target's collects makes the
 first bound the trivial one (every target at its best collect, agility
@@ -40,7 +36,6 @@ a window), so the bound improves slowly from there; a warm-start plan
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -51,6 +46,7 @@ from ...instance import Instance
 from ..base import Timer
 from ..heuristics.local_search import fill_gaps
 from ..paths.chains import ChainStructure, longest_chain_no_return, repair
+from ..paths.lagrangian import StepRule, run_subgradient
 from ..paths.ngchains import NgChains
 from .longest import DagArrays, longest_path
 
@@ -58,21 +54,23 @@ PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]
 
 __all__ = [
     "RELAXATIONS", "LagrangianTrace", "fill_gaps", "lagrangian",
-    "no_return_paths", "repair",
+    "no_return_paths", "relaxed_paths", "repair",
 ]
 
 RELAXATIONS = ("no-return", "plain", "ng")
-# stop once this many times ``patience`` iterations in a row gave no
-# better bound (theta has then been halved that often: converged)
-STALL_STOP = 5
 
 
 def no_return_paths(instance: Instance) -> PathSolver:
     """Longest target-aware no-return chains for any collect weights.
 
     The structure (entries into a window of the collect's own target
-    dropped) is built once, by one compiled filter: 2.0 s and 1.6 GB on the
-    engine's 16,868-target day (403 M entries).
+    dropped) is built once, by one compiled filter.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> no_return_paths(chain_instance(3))(np.ones(3))
+    (3.0, [0, 1, 2])
     """
     c = instance.collects
     cs = ChainStructure.from_transitions(instance.transitions, c.start,
@@ -83,6 +81,49 @@ def no_return_paths(instance: Instance) -> PathSolver:
         return val, path.tolist()
 
     return path_solver
+
+
+def _check(relaxation: str) -> None:
+    if relaxation not in RELAXATIONS:
+        raise ValueError(f"relaxation must be one of {RELAXATIONS}, "
+                         f"got {relaxation!r}")
+
+
+def _clipped(path_solver: PathSolver) -> PathSolver:
+    """The plain path for weights clipped at 0 (the clip keeps ``L``)."""
+
+    def clipped(x: NDArray[np.float64]) -> tuple[float, list[int]]:
+        return path_solver(np.maximum(x, 0.0))
+
+    return clipped
+
+
+def relaxed_paths(instance: Instance, relaxation: str) -> PathSolver:
+    """The longest path of a relaxation (:data:`RELAXATIONS`).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> relaxed_paths(chain_instance(3), "plain")(np.array([1.0, -1.0, 1.0]))
+    (2.0, [0, 2])
+    """
+    _check(relaxation)
+    if relaxation == "plain":
+        arrays = DagArrays(instance.transitions, instance.collects.start)
+
+        def plain(x: NDArray[np.float64]) -> tuple[float, list[int]]:
+            return longest_path(arrays, x)
+
+        return _clipped(plain)
+    if relaxation == "ng":
+        ng = NgChains.of_instance(instance)
+
+        def ng_path(x: NDArray[np.float64]) -> tuple[float, list[int]]:
+            val, path = ng.best_path(x)
+            return val, path.tolist()
+
+        return ng_path
+    return no_return_paths(instance)
 
 
 @dataclass
@@ -111,6 +152,11 @@ def lagrangian(
 ) -> tuple[NDArray[np.int64], float, float, LagrangianTrace]:
     """Subgradient optimisation of the Lagrangian dual with plan repair.
 
+    Every step's path is repaired into a plan (each target's best collect)
+    and, when near the best plan, gap-filled with collects of untaken
+    targets; the best plan and the lowest ``L`` are kept, so the gap
+    between them is proven.
+
     Parameters
     ----------
     instance
@@ -120,111 +166,52 @@ def lagrangian(
     iterations
         Maximum number of longest-path solves.
     step
-        Initial Polyak factor ``theta`` (0 < theta <= 2 is the classic
-        range).
+        Initial Polyak factor ``theta`` (classically in (0, 2]).
     patience
-        Iterations without a better bound before ``theta`` is halved.
+        Iterations without a better bound before ``theta`` is halved; the
+        loop ends after
+        :data:`~tasking_opt.solvers.paths.lagrangian.STALL_STOP` x
+        ``patience`` iterations without one.
     gap
         Stop once ``(UB - LB) / UB <= gap``.
     timer
-        Stop when it expires.
+        Stop when it expires (checked before each path).
     path_solver
-        Longest plain path ``weights -> (value, path)`` (weights clipped at
-        0); default the own DP (:func:`~.longest.longest_path`). Given, it
-        is the relaxation.
+        Longest plain path ``weights -> (value, path)``, run on weights
+        clipped at 0; given, it is the relaxation.
     initial
         A feasible plan to start the lower bound from.
     multipliers
         ``(num_targets,)`` starting multipliers (default 0).
     relaxation
         ``"no-return"``, ``"ng"`` or ``"plain"`` (see the module text),
-        when no ``path_solver`` is given. The loop also ends after
-        :data:`STALL_STOP` x ``patience`` iterations without a better
-        bound.
+        when no ``path_solver`` is given.
 
     Returns
     -------
     plan, lower, upper, trace
         Best plan, its weight, the best (lowest) dual bound and the log.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> plan, lb, ub, trace = lagrangian(chain_instance(3), np.ones(3))
+    >>> plan.tolist(), lb, ub, trace.stopped
+    ([0, 1, 2], 3.0, 3.0, 'gap')
     """
-    c = instance.collects
-    tgt = c.target.astype(np.int64)
-    nt = instance.num_targets
-    w0 = np.asarray(weights, dtype=float)
-    if relaxation not in RELAXATIONS:
-        raise ValueError(f"relaxation must be one of {RELAXATIONS}, "
-                         f"got {relaxation!r}")
-    clip = path_solver is not None or relaxation == "plain"
-    if path_solver is None and relaxation == "plain":
-        arrays = DagArrays(instance.transitions, c.start)
-
-        def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
-            return longest_path(arrays, x)
-    elif path_solver is None and relaxation == "ng":
-        ng = NgChains.of_instance(instance)
-
-        def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
-            val, path = ng.best_path(x)
-            return val, path.tolist()
-    elif path_solver is None:
-        path_solver = no_return_paths(instance)
-    timer = timer or Timer()
-    lam = (np.zeros(nt) if multipliers is None
-           else np.array(multipliers, dtype=float))
-    best_plan = (
-        np.zeros(0, dtype=np.int64) if initial is None
-        else np.asarray(initial, dtype=np.int64)
+    _check(relaxation)
+    paths = (relaxed_paths(instance, relaxation) if path_solver is None
+             else _clipped(path_solver))
+    w0, nt = np.asarray(weights, dtype=float), instance.num_targets
+    plan0 = np.asarray([] if initial is None else initial, dtype=np.int64)
+    lb0 = float(w0[plan0].sum()) if plan0.size else 0.0
+    rule = StepRule(theta=step, patience=patience, gap=gap, gap_floor=0.0,
+                    relative_gain=False, stall_first=False, time_first=True)
+    run = run_subgradient(
+        paths, w0, instance.collects.target.astype(np.int64), nt,
+        np.zeros(nt) if multipliers is None else multipliers,
+        rule=rule, iterations=iterations, timer=timer or Timer(),
+        lower=lb0, plan0=plan0, plan_value0=lb0, fill=instance, record=True,
     )
-    lb = float(w0[best_plan].sum()) if best_plan.size else 0.0
-    ub = math.inf
-    theta = step
-    stall = since_gain = 0
-    trace = LagrangianTrace()
-    for it in range(iterations):
-        if timer.expired():
-            trace.stopped = "time_limit"
-            break
-        wl = w0 - lam[tgt]
-        if clip:
-            wl = np.maximum(wl, 0.0)
-        val, path = path_solver(wl)
-        bound = val + float(lam.sum())
-        trace.iterations = it + 1
-        if bound < ub - 1e-12:
-            ub, stall, since_gain = bound, 0, 0
-        else:
-            stall += 1
-            since_gain += 1
-            if stall >= patience:
-                theta, stall = theta / 2, 0
-        plan = repair(path, tgt, w0)
-        value = float(w0[plan].sum())
-        # filling gaps costs several longest paths; only try it on repaired
-        # paths that come close to the best plan
-        if value > lb - 0.05 * abs(lb):
-            plan = fill_gaps(instance, plan, w0)
-            value = float(w0[plan].sum())
-        if value > lb:
-            lb, best_plan = value, plan
-        trace.lower.append(lb)
-        trace.upper.append(ub)
-        if ub <= 0 or (ub - lb) <= gap * abs(ub):
-            trace.stopped = "gap"
-            break
-        if since_gain >= STALL_STOP * patience:
-            trace.stopped = "converged"
-            break
-        counts = np.bincount(tgt[path], minlength=nt) if path else (
-            np.zeros(nt, dtype=np.int64))
-        g = 1.0 - counts
-        # multipliers at 0 with g > 0 cannot move: leave them out of the norm
-        g[(lam <= 0) & (g > 0)] = 0.0
-        norm = float(g @ g)
-        if norm == 0:
-            # the path is feasible and the multipliers complementary: no
-            # subgradient direction is left
-            trace.stopped = "stationary"
-            break
-        s = theta * (bound - lb) / norm
-        lam = np.maximum(lam - s * g, 0.0)
-    return best_plan, lb, ub, trace
+    trace = LagrangianTrace(run.solves, run.lower, run.upper, run.stopped)
+    return run.plan, run.plan_value, run.bound, trace

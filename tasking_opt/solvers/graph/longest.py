@@ -10,8 +10,8 @@ where ``SW(i)`` is the best value of a collect of ``i``'s window at index
 ``>= i`` (the window chain node ``w_i``) and ``SG(i)`` the best value at any
 index ``>= i`` (the global chain node ``g_i``), in decreasing start time.
 It reads the instance's own arrays: about 60 bytes a collect and nothing
-per entry (session 3's Python-list DP took 36 bytes an entry, ~15 GB on the
-engine's 16,868-target day). :func:`longest_path_nx` solves the same
+per entry (a per-entry list would need tens of GB on the largest days).
+:func:`longest_path_nx` solves the same
 problem with :func:`networkx.dag_longest_path` on the explicit reduced DAG,
 for verification and timing.
 """

@@ -8,11 +8,8 @@ best first: the contiguous run of plan collects that keeps ``c`` out (found
 by walking outwards from ``c``'s place in time) is ejected, ``c`` goes in,
 and every ejected target is put back at the best of its collects that fits
 straight into the new plan. The move is kept when the plan's weight grows.
-
-Measured on the engine-made 1200-target paper day (1000 m, expected
-weights): from the best heuristic plan (the paper's graph, 1031.1) to
-1054.7 in 1.7 s, where HiGHS's root and 40 s of branching found nothing
-better than its start.
+On paper-sized days it lifts the best heuristic plan by a few percent in
+seconds, which a MILP's root and early branching often do not match.
 """
 
 from __future__ import annotations
@@ -193,9 +190,8 @@ def eject_and_insert(
         Largest run of plan collects ejected on either side of a new one.
     depth
         How many levels deep an ejected target that fits nowhere may eject
-        one collect on each side in turn (0: put back where it fits only).
-        On the engine 1200-target day depth 1 gave 1056.4 in 10.8 s,
-        depth 0 1054.7 in 1.3 s.
+        one collect on each side in turn (0: put back where it fits only);
+        each level gains a little at several times the cost.
     passes
         Passes over the under-served targets; stops early when a pass
         moves nothing.
@@ -297,10 +293,6 @@ def iterated_ejection(
     higher. The number of kicks, not the clock, ends the search, so the
     result depends on ``seed`` only (``time_limit`` is a safety cap).
 
-    Measured on the engine-made 1200-target day (expected weights): from
-    greedy's 1012.8 the polish gives 1055.0, and 168 kicks of 15 raise it
-    to 1064.0 in 40 s.
-
     Parameters
     ----------
     instance, plan, weights
@@ -347,22 +339,33 @@ def iterated_ejection(
         k = int(rng.integers(0, max(pos.size - kick_size, 1)))
         sel = pos[k:k + kick_size]
         kicked = np.delete(best, sel)
-        # refill around the kick only: the freed targets and those with a
-        # collect between the kicked run's plan neighbours (a whole-plan
-        # pass costs ~1 min on the 5,000-target day)
-        i, j = int(sel[0]), int(sel[-1]) + 1
-        t0 = ch.start[best[i - 1]] if i > 0 else -math.inf
-        t1 = ch.start[best[j]] if j < best.size else math.inf
-        only = np.zeros(ch.wmax.shape[0], dtype=bool)
-        only[ch.targets_between(t0 - margin, t1 + margin)] = True
-        only[ch.target[best[sel]]] = True
-        if focus is not None:
-            only &= focus
+        only = _around_kick(ch, best, sel, margin, focus)
         cand = _polish(ch, kicked, 6, 0, 3, left, only)
         v = float(w[cand].sum())
         if v > value + 1e-9:
             best, value = cand, v
     return Plan(best)
+
+
+def _around_kick(
+    ch: _Chain,
+    best: NDArray[np.int64],
+    sel: NDArray[np.int64],
+    margin: float,
+    focus: NDArray[np.bool_] | None,
+) -> NDArray[np.bool_]:
+    """Targets the polish may change after kicking ``best[sel]``: the freed
+    ones and those with a collect between the kicked run's plan neighbours
+    (a whole-plan pass would cost far more than the kick gains)."""
+    i, j = int(sel[0]), int(sel[-1]) + 1
+    t0 = ch.start[best[i - 1]] if i > 0 else -math.inf
+    t1 = ch.start[best[j]] if j < best.size else math.inf
+    only = np.zeros(ch.wmax.shape[0], dtype=bool)
+    only[ch.targets_between(t0 - margin, t1 + margin)] = True
+    only[ch.target[best[sel]]] = True
+    if focus is not None:
+        only &= focus
+    return only
 
 
 def fill_gaps(

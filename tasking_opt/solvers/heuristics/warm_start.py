@@ -34,12 +34,18 @@ def heuristic_plan(
     memory) and the longest no-return chain with repeated targets dropped;
     the best of them is polished for at most ``polish_time``
     seconds by the ejection local search with ``kicks`` kicks
-    (:func:`~tasking_opt.solvers.heuristics.local_search.iterated_ejection`): a few
-    seconds on a 1200-target day, and on dense engine-made days within a
-    few percent of the optimum, where HiGHS alone can spend its whole
-    budget in presolve or the root LP. ``paper_graph=False`` leaves the
-    paper's graph out (it takes seconds on a dense 1200-target day);
-    ``focus`` (per target) limits the polish to those targets.
+    (:func:`~tasking_opt.solvers.heuristics.local_search.iterated_ejection`):
+    on dense days this lands within a few percent of the optimum, where
+    HiGHS alone can spend its whole budget in presolve or the root LP.
+    ``paper_graph=False`` leaves the paper's graph out (its label matrices
+    take seconds on dense days); ``focus`` (per target) limits the polish
+    to those targets.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> heuristic_plan(chain_instance(3), "nominal").collects.tolist()
+    [0, 1, 2]
     """
     w = collect_weights(instance, kind)
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]

@@ -34,7 +34,7 @@ class IndexCache:
 
     The lists are pure functions of their key, so clearing the cache when
     it is full changes no decision; it bounds the memory on dense days
-    (~6,600 candidates a collect on the engine's 16,868-target day).
+    (thousands of candidates a collect).
 
     Parameters
     ----------
@@ -186,8 +186,8 @@ class ActionModel:
 @numba.njit(cache=True, nogil=True)
 def _candidates(last, t_max, ptr, first, window, far, wptr, wstart,
                 start):  # pragma: no cover
-    # compiled: one call was ~1 ms of Python over ~430 window tails on the
-    # engine's 16,868-target day (up to 6,600 candidates a collect)
+    # compiled: a dense day has hundreds of window tails and thousands of
+    # candidates a collect, too many for a Python loop per call
     n = start.shape[0]
     f = far[last]
     out = np.empty(64, dtype=np.int64)

@@ -187,8 +187,7 @@ class ForwardSearch:
         e = np.maximum(rows, 0)
         t0 = e * self.tspan + self.model.end[coll][:, None]
         # compiled: one binary search per entry and a small sort per row
-        # (the numpy searchsorted and sort took ~40 % of a depth-3 search
-        # on the engine-made 1200-target day)
+        # (in numpy these dominate a depth-3 search)
         rows = _relevant_sorted(rows, t0, self.tkeys, span)
         key = coll.copy()
         for j in range(rows.shape[1]):
@@ -202,9 +201,9 @@ class ForwardSearch:
 
         ``breadth`` if set; else all, unless the level would hold more
         than :data:`LEVEL_ELEMENTS` actions: then the best
-        ``LEVEL_ELEMENTS // states`` (at least 8) of each. On the engine's
-        16,868-target day a collect has up to ~6,600 candidates within
-        120 s, and a full depth-3 level would hold ~10^8.
+        ``LEVEL_ELEMENTS // states`` (at least 8) of each: on dense days a
+        collect has thousands of candidates, and a full depth-3 level
+        would hold ~10^8.
         """
         if self.breadth:
             return self.breadth
@@ -339,8 +338,8 @@ class ForwardSearch:
             last = a
             steps += 1
             # the caches are pure (same decisions without them); on a dense
-            # day a step caches ~10^3 lists of ~10^3 collects, so forgetting
-            # every 256 steps let them grow past 8 GB on 17,000 targets
+            # day a step caches ~10^3 lists of ~10^3 collects, so they are
+            # forgotten often to bound the memory
             if steps % _FORGET_EVERY == 0:
                 t = float(self.model.start[a])
                 self.model.forget_before(t)

@@ -20,14 +20,12 @@ to the queried index (it only ever touches successors), so one pass is
 run in increasing start order, with a Fenwick tree of prefix maxima keyed
 by ``far`` and the entries grouped by the window they enter.
 
-The DP is sequential in time (a numpy batch of independent collects holds
-about one collect on a paper day), so it is compiled with numba: 0.13 s a
-pass on the engine-made 5,000-target day (278,810 collects, 37 M entries),
-against 3-5 s for ``scipy.sparse.csgraph.dijkstra`` on the equivalent flow
-network and several seconds for the numpy batch DP it replaces. It reads
-the instance's own arrays, so it needs no per-entry copies (the Python-list
-DP it also replaces took 36 bytes an entry, ~15 GB on a 17,000-target day).
-Values are exact sums (no potentials), ties go to the lowest index.
+The DP is sequential in time (a batch of mutually independent collects
+holds about one collect on a paper day), so it is compiled with numba; a
+pass is a fraction of a second even on days of 10^5 collects. It reads the
+instance's own arrays, so it needs no per-entry copies (a per-entry list
+would need tens of GB on the largest days). Values are exact sums (no
+potentials), ties go to the lowest index.
 """
 
 from __future__ import annotations
@@ -172,8 +170,7 @@ class ChainStructure:
 @numba.njit(cache=True, nogil=True)
 def _drop_own_windows(ptr, first, far, target):  # pragma: no cover
     # two passes (count, fill) so that the only large allocation is the
-    # kept entries: 403 M on the engine's 16,868-target day, where the
-    # numpy version's int64 temporaries needed more than 15 GB
+    # kept entries (10^8 and more on the largest days)
     n = far.shape[0]
     out_ptr = np.zeros(n + 1, dtype=np.int64)
     k = 0
@@ -467,9 +464,8 @@ def longest_chain_no_return(
     Jumps through the far suffix keep the plain values (an over-estimate,
     so the value is still an upper bound on every feasible plan).
 
-    At the best multipliers on the synthetic 5,000-target day the plain
-    chain held 954 repeated targets, 769 of them such returns; the
-    Lagrangian bound falls from 3956.8 to 3786.5 (plan 3509.2).
+    At good multipliers most of the plain chain's repeated targets are
+    such returns, so excluding them lowers the Lagrangian bound markedly.
 
     Parameters
     ----------

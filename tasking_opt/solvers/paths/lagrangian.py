@@ -11,25 +11,25 @@ of the flow formulation (the path polytope is integral). Projected
 subgradient steps with Polyak's rule drive ``L`` down; each path, with
 repeated targets dropped, is also a feasible plan.
 
-The paths are *target-aware*: the structure of :mod:`.paths` drops entries
-into a window of the collect's own target, which no feasible plan uses, so
-the weights are not clipped at 0 (clipping would weaken ``L``). Each step
-is one pass of the compiled chain DP (:mod:`tasking_opt.solvers.paths.chains`):
-0.13 s on the engine-made 5,000-target day, where the numpy batch DP this
-module used before took ~2 s.
-
-:func:`subgradient` is the one loop; :func:`lagrangian_bound` runs it from
-``lam = 0`` for the decompositions, and :mod:`.fixing` from the trivial
-bound's multipliers.
+:func:`run_subgradient` is the one loop, used by the graph solver's
+``lagrangian`` method and by the milp. Its :class:`StepRule` holds what the
+two callers tune differently (step factor, stopping tests, where the stall
+and time tests sit in a step). :func:`subgradient` runs it on
+:class:`~.values.PathValues` (the target-aware no-return chains: entries
+into a window of the collect's own target are dropped, so the weights are
+not clipped at 0, which would weaken ``L``); :func:`lagrangian_bound` runs
+that from ``lam = 0`` for the decompositions and :func:`ng_subgradient` on
+the tighter ng relaxation.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ...instance import Instance
 from ..base import Timer, target_best
@@ -39,13 +39,290 @@ from .ngchains import NgChains
 from .values import PathValues
 
 __all__ = [
-    "FILL_WITHIN", "Multipliers", "lagrangian_bound", "merged",
-    "ng_subgradient", "subgradient",
+    "FILL_WITHIN", "MILP_RULE", "STALL_STOP", "Multipliers", "PathFn",
+    "StepRule", "SubgradientRun", "lagrangian_bound", "merged",
+    "ng_subgradient", "run_subgradient", "subgradient",
 ]
 
-# Repaired paths within this share of the best plan get their gaps filled
-# (as in the graph solver's loop): filling is a few path passes' work.
+#: longest path for collect weights: ``weights -> (value, collects)``
+PathFn = Callable[[NDArray[np.float64]], tuple[float, ArrayLike]]
+
+# Repaired paths within this share of the best plan get their gaps filled:
+# filling costs a few path passes, so only near-best paths are worth it.
 FILL_WITHIN = 0.05
+# Stop once STALL_STOP x patience steps in a row gave no better bound
+# (theta has been halved that often: on degenerate days, where most
+# collects have p = 1, the dual sits at the trivial bound).
+STALL_STOP = 5
+# A bound counts as better when it beats the best by this much (times
+# max(1, |L|) for a relative rule): rounding noise is no progress.
+GAIN_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class StepRule:
+    """Polyak step and stopping tests of :func:`run_subgradient`.
+
+    Attributes
+    ----------
+    theta
+        Initial Polyak factor; the step is ``theta (L - lower) / ||g||^2``.
+    patience
+        Steps without a better bound before ``theta`` is halved.
+    min_theta
+        Stop once ``theta`` falls below this.
+    gap, gap_floor
+        Stop once ``L - lower <= gap * max(gap_floor, L)``.
+    relative_gain
+        A better bound must beat the best by :data:`GAIN_TOL` times
+        ``max(1, |L|)`` (else by :data:`GAIN_TOL`).
+    stall_first
+        Run the stall test (:data:`STALL_STOP`) at the start of a step,
+        which then counts in ``iterations`` without a path; else at the
+        end of the step that stalled.
+    time_first
+        Read the clock before each step (no step runs on an expired
+        clock); else after each step (at least one step runs).
+
+    Examples
+    --------
+    >>> StepRule(theta=0.5).patience
+    10
+    """
+
+    theta: float = 1.0
+    patience: int = 10
+    min_theta: float = 0.0
+    gap: float = 1e-9
+    gap_floor: float = 1.0
+    relative_gain: bool = True
+    stall_first: bool = True
+    time_first: bool = False
+
+    def closed(self, bound: float, lower: float) -> bool:
+        """The bound is within the gap of the plan value ``lower``.
+
+        Examples
+        --------
+        >>> StepRule(gap=0.01).closed(100.0, 99.5), StepRule().closed(2, 1)
+        (True, False)
+        """
+        return bound - lower <= self.gap * max(self.gap_floor, bound)
+
+    def gained(self, bound: float, best: float) -> bool:
+        """``bound`` improves on ``best`` by more than rounding."""
+        scale = max(1.0, abs(bound)) if self.relative_gain else 1.0
+        return best - GAIN_TOL * scale > bound
+
+
+#: the milp's rule: halve theta after 10 stalls, stop below 1e-6 or once
+#: the bound meets the plan value up to rounding
+MILP_RULE = StepRule(min_theta=1e-6)
+
+
+@dataclass
+class SubgradientRun:
+    """What :func:`run_subgradient` found and why it stopped.
+
+    Attributes
+    ----------
+    lam, bound
+        The multipliers with the smallest ``L`` seen, and that ``L``
+        (``inf`` if no step ran).
+    plan, plan_value
+        The best repaired plan and its weight.
+    iterations
+        Steps begun, including one the stall test ended before its path.
+    solves
+        Longest paths computed.
+    stopped
+        ``"iterations"``, ``"time_limit"``, ``"gap"``, ``"converged"``
+        (stalled), ``"stationary"`` (zero subgradient) or ``"theta"``.
+    lower, upper
+        Per path, the best plan value and bound so far (when recorded).
+    """
+
+    lam: NDArray[np.float64]
+    bound: float
+    plan: NDArray[np.int64]
+    plan_value: float
+    iterations: int = 0
+    solves: int = 0
+    stopped: str = "iterations"
+    lower: list[float] = field(default_factory=list)
+    upper: list[float] = field(default_factory=list)
+
+
+@dataclass
+class _State:
+    """The loop's moving parts between steps."""
+
+    lam: NDArray[np.float64]
+    lower: float
+    run: SubgradientRun
+    theta: float
+    #: ``L`` at ``lam``, the last step's bound
+    bound: float = math.inf
+    stall: int = 0
+    since_gain: int = 0
+
+
+def run_subgradient(
+    best_path: PathFn,
+    w: NDArray[np.float64],
+    tgt: NDArray[np.int64],
+    num_targets: int,
+    lam0: ArrayLike,
+    *,
+    rule: StepRule = MILP_RULE,
+    iterations: int = 200,
+    timer: Timer | None = None,
+    lower: float = -math.inf,
+    plan0: NDArray[np.int64] | None = None,
+    plan_value0: float = -math.inf,
+    fill: Instance | None = None,
+    record: bool = False,
+) -> SubgradientRun:
+    """Projected subgradient on ``L(lam)`` with Polyak steps and repair.
+
+    Each step takes the longest path for weights ``w - lam[tgt]``, keeps
+    each target's best collect of it (a feasible plan, by transitivity)
+    and moves ``lam`` along ``g_t = 1 - (times t is on the path)``.
+
+    Parameters
+    ----------
+    best_path
+        The relaxation: longest path ``weights -> (value, collects)``.
+    w, tgt, num_targets
+        ``(m,)`` collect weights and targets (``0..num_targets-1``).
+    lam0, rule
+        ``(num_targets,)`` starting multipliers; step and stop tests.
+    iterations, timer
+        Stop after this many steps, or when the timer expires.
+    lower
+        Value of a known plan: Polyak's target (raised by each plan found).
+    plan0, plan_value0
+        The plan to improve on and its value.
+    fill
+        The instance, when ``w`` covers all its collects: a repaired path
+        within :data:`FILL_WITHIN` of the best plan is then completed by
+        :func:`~tasking_opt.solvers.heuristics.local_search.fill_gaps`.
+    record
+        Keep the per-step ``lower`` and ``upper`` lists.
+
+    Returns
+    -------
+    SubgradientRun
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> pv = PathValues(inst)
+    >>> tgt = inst.collects.target.astype(np.int64)
+    >>> r = run_subgradient(pv.best_path, np.ones(3), tgt, inst.num_targets,
+    ...                     np.zeros(inst.num_targets))
+    >>> r.bound, r.plan.tolist(), r.stopped
+    (3.0, [0, 1, 2], 'gap')
+    """
+    timer = timer or Timer()
+    plan = np.asarray([] if plan0 is None else plan0, dtype=np.int64)
+    lam = np.array(lam0, dtype=float)
+    st = _State(lam, lower, SubgradientRun(lam.copy(), math.inf, plan,
+                                           plan_value0), rule.theta)
+    run = st.run
+    stall_stop = STALL_STOP * rule.patience
+    while run.iterations < iterations:
+        run.stopped = _stop_before(st, rule, timer, stall_stop) or ""
+        if run.stopped:
+            return run
+        path = _step_path(st, rule, best_path, w, tgt)
+        _keep_plan(st, path, w, tgt, fill)
+        if record:
+            run.lower.append(run.plan_value)
+            run.upper.append(run.bound)
+        run.stopped = (_stop_after(st, rule, timer, stall_stop)
+                       or _move(st, rule, path, tgt, num_targets) or "")
+        if run.stopped:
+            return run
+    run.stopped = "iterations"
+    return run
+
+
+def _stop_before(st: _State, rule: StepRule, timer: Timer,
+                 stall_stop: int) -> str | None:
+    """Begin a step (counted), unless it stops first and why."""
+    st.run.iterations += 1
+    if rule.stall_first and st.since_gain >= stall_stop:
+        return "converged"
+    if rule.time_first and timer.expired():
+        st.run.iterations -= 1  # the step never began
+        return "time_limit"
+    return None
+
+
+def _step_path(st: _State, rule: StepRule, best_path: PathFn,
+               w: NDArray[np.float64],
+               tgt: NDArray[np.int64]) -> NDArray[np.int64]:
+    """One longest path at ``st.lam``; keeps the best bound, halves theta
+    after ``patience`` steps without one."""
+    run = st.run
+    val, path = best_path(w - st.lam[tgt])
+    run.solves += 1
+    bound = st.bound = val + float(st.lam.sum())
+    if rule.gained(bound, run.bound):
+        run.bound, run.lam = bound, st.lam.copy()
+        st.stall = st.since_gain = 0
+    else:
+        st.stall += 1
+        st.since_gain += 1
+        if st.stall >= rule.patience:
+            st.theta, st.stall = st.theta * 0.5, 0
+    return np.asarray(path, dtype=np.int64)
+
+
+def _keep_plan(st: _State, path: NDArray[np.int64], w: NDArray[np.float64],
+               tgt: NDArray[np.int64], fill: Instance | None) -> None:
+    """Repair the path into a plan (gap-filled when near the best) and keep
+    the better plan; the plan's value raises Polyak's target."""
+    run = st.run
+    rep = repair(path, tgt, w)
+    rv = float(w[rep].sum())
+    if fill is not None and rv > run.plan_value - FILL_WITHIN * abs(
+            run.plan_value):
+        rep = fill_gaps(fill, rep, w)
+        rv = float(w[rep].sum())
+    if rv > run.plan_value:
+        run.plan, run.plan_value = rep, rv
+    st.lower = max(st.lower, rv)
+
+
+def _stop_after(st: _State, rule: StepRule, timer: Timer,
+                stall_stop: int) -> str | None:
+    """Why the loop stops after this step's plan, if it does."""
+    if rule.closed(st.run.bound, st.lower):
+        return "gap"
+    if not rule.stall_first and st.since_gain >= stall_stop:
+        return "converged"
+    if not rule.time_first and timer.expired():
+        return "time_limit"
+    return None
+
+
+def _move(st: _State, rule: StepRule, path: NDArray[np.int64],
+          tgt: NDArray[np.int64], num_targets: int) -> str | None:
+    """The projected Polyak step from the last bound; why not, if none."""
+    g = 1.0 - np.bincount(tgt[path], minlength=num_targets)
+    g[(st.lam <= 0) & (g > 0)] = 0.0  # lam = 0 cannot go lower
+    norm = float(g @ g)
+    if norm == 0:
+        # the path is feasible and the multipliers complementary
+        return "stationary"
+    if st.theta < rule.min_theta:
+        return "theta"
+    st.lam = np.maximum(0.0, st.lam - st.theta * (st.bound - st.lower)
+                        / norm * g)
+    return None
 
 
 @dataclass
@@ -75,12 +352,14 @@ def subgradient(
     patience: int = 10,
     instance: Instance | None = None,
 ) -> Multipliers:
-    """Projected subgradient on ``L(lam)`` with Polyak steps.
+    """Projected subgradient on ``L(lam)`` with Polyak steps
+    (:func:`run_subgradient` with :data:`MILP_RULE`).
 
     Parameters
     ----------
     pv
-        Path values over the collects of ``w``.
+        Path values over the collects of ``w`` (or any relaxation with a
+        ``best_path`` method, e.g. :class:`~.ngchains.NgChains`).
     w
         ``(m,)`` weights of the collects of ``pv``.
     tgt
@@ -100,59 +379,38 @@ def subgradient(
     instance
         The instance, when ``pv`` covers all its collects: a repaired path
         within :data:`FILL_WITHIN` of the best plan is then completed by
-        :func:`~tasking_opt.solvers.heuristics.local_search.fill_gaps` (0.07 s on the
-        synthetic 5,000-target day). On the engine's 16,868-target day
-        the graph solver's filled paths reach 4596.0, where the repaired
-        ones seeded the milp at ~4200.
+        :func:`~tasking_opt.solvers.heuristics.local_search.fill_gaps`,
+        which lifts the plans well above the repaired paths.
 
     Returns
     -------
     Multipliers
         The multipliers with the smallest ``L`` seen.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> tgt = inst.collects.target.astype(np.int64)
+    >>> m = subgradient(PathValues(inst), np.ones(3), tgt,
+    ...                 inst.num_targets, 0.0)
+    >>> m.bound, m.plan.tolist(), m.iterations
+    (3.0, [0, 1, 2], 2)
     """
     if instance is not None and pv.m != instance.num_collects:
         raise ValueError(
             f"subgradient: gap filling needs whole-day path values "
             f"({instance.num_collects} collects), got {pv.m}")
-    timer = Timer(time_limit)
-    wmax = target_best(tgt, w, num_targets)
-    lam = wmax.copy() if lam0 is None else np.asarray(lam0, float).copy()
-    best, best_lam = math.inf, lam.copy()
-    plan, plan_val = np.zeros(0, dtype=np.int64), -math.inf
-    stall = 0
-    it = last_gain = 0
-    for it in range(1, iterations + 1):
-        if it - last_gain > 5 * patience:
-            # no better bound in 50 steps: on degenerate days (engine-made,
-            # p = 1 for most collects) the dual sits at the trivial bound
-            break
-        val, path = pv.best_path(w - lam[tgt])
-        L = val + float(lam.sum())
-        if best - 1e-12 * max(1.0, abs(L)) > L:
-            best, best_lam, stall = L, lam.copy(), 0
-            last_gain = it
-        else:
-            stall += 1
-            if stall >= patience:
-                theta, stall = theta * 0.5, 0
-        rep = repair(path, tgt, w)
-        rv = float(w[rep].sum())
-        if instance is not None and rv > plan_val - FILL_WITHIN * abs(
-                plan_val):
-            rep = fill_gaps(instance, rep, w)
-            rv = float(w[rep].sum())
-        if rv > plan_val:
-            plan, plan_val = rep, rv
-        lower = max(lower, rv)
-        g = np.ones(num_targets)
-        np.subtract.at(g, tgt[path], 1.0)
-        g[(lam <= 0) & (g > 0)] = 0.0  # projected: lam = 0 cannot go lower
-        norm = float(g @ g)
-        if (norm == 0 or theta < 1e-6 or timer.expired()
-                or best - lower <= 1e-9 * max(1.0, best)):
-            break
-        lam = np.maximum(0.0, lam - theta * (L - lower) / norm * g)
-    return Multipliers(best_lam, best, plan, plan_val, it)
+    if lam0 is None:
+        lam0 = target_best(tgt, w, num_targets)
+    run = run_subgradient(
+        pv.best_path, w, tgt, num_targets, lam0,
+        rule=replace(MILP_RULE, theta=theta, patience=patience),
+        iterations=iterations, timer=Timer(time_limit), lower=lower,
+        fill=instance,
+    )
+    return Multipliers(run.lam, run.bound, run.plan, run.plan_value,
+                       run.iterations)
 
 
 def lagrangian_bound(
@@ -234,10 +492,8 @@ def ng_subgradient(
     NgChains`) from ``lam0``, the converged no-return multipliers.
 
     Small steps (``theta = 0.1``): the no-return multipliers are already
-    close. Synthetic 5,000-target day, 300 s from them: bound 3745.4
-    against 3786.8 (114 steps of ~2.6 s); on a 625-target 3-h day of the
-    same density 474.4 against 478.9, and its repaired paths gave 453.5,
-    where a 300-s clique MILP stopped at 442.1.
+    close. Each step costs several no-return passes, so this pays where
+    time is left after the no-return steps converged.
 
     Parameters
     ----------

@@ -2,10 +2,10 @@
 
 The no-return chain of :func:`~tasking_opt.solvers.paths.chains.
 longest_chain_no_return` forbids ``X, Y, X`` in one window; a relaxed chain
-may still take ``X, Y, Z, X`` there, and at the multipliers that bound the
-synthetic 5,000-target day about half of its repeated targets are such
-returns. Here every partial chain carries a small *memory*, as the
-ng-route relaxations of vehicle routing do: the windows of its collects
+may still take ``X, Y, Z, X`` there, and at good multipliers many of its
+repeated targets are such returns. Here every partial chain carries a
+small *memory*, as the ng-route relaxations of vehicle routing do: the
+windows of its collects
 that are still open, and a collect may not extend a chain whose memory
 holds its own target. No feasible plan takes a target twice, so each
 feasible plan is still a chain of the relaxation and the value an upper

@@ -71,86 +71,122 @@ def paper_longest_path(
     >>> paper_longest_path(inst, np.ones(3))
     (3.0, [0, 1, 2])
     """
-    c = instance.collects
     n, nt = instance.num_collects, instance.num_targets
     if n == 0:
         return 0.0, []
-    row_bytes = (nt + 7) // 8
-    need = n * row_bytes + n * nt
+    need = n * ((nt + 7) // 8) + n * nt
     if need > max_memory:
         raise SolverError(
             f"graph method 'paper' needs {need / 1e9:.1f} GB for "
             f"the visited-target sets of {n} collects x {nt} targets "
             f"(limit {max_memory / 1e9:.1f} GB); use method='lagrangian'"
         )
-    bits = np.zeros((n, row_bytes), dtype=np.uint8)
-    # released labels by target, in release order: has_t[t, k] says the
-    # path of the k-th released label holds t (a contiguous row per target
-    # makes "best released label lacking t" one masked argmax)
-    has_t = np.zeros((nt, n), dtype=bool)
-    tgt = c.target.astype(np.int64)
-    byte = (tgt >> 3).tolist()
-    mask_l = np.left_shift(1, tgt & 7).astype(np.uint8).tolist()
-    tgt_l = tgt.tolist()
-    w_l = np.asarray(weights, dtype=float).tolist()
-    start, end = c.start, c.end
-    horizon = instance.slew.horizon
-    far = instance.transitions.far
-    may_follow = instance.transitions.may_follow
+    lab = _Labels(instance, weights)
+    for j in np.argsort(instance.collects.start, kind="stable").tolist():
+        lab.release(int(lab.release_at[j]))
+        best, arg = lab.best_released(j)
+        best, arg = lab.best_in_band(j, best, arg)
+        lab.set(j, best, arg)
+    return lab.best_path()
 
-    order = np.argsort(start, kind="stable")
-    by_end = np.argsort(end, kind="stable")
-    end_sorted = end[by_end]
-    release_at = np.searchsorted(  # how many labels are released before j
-        end_sorted + horizon, start, side="right")
 
-    val = np.zeros(n)
-    pred = np.full(n, -1, dtype=np.int64)
-    rel_val = np.full(n, -np.inf)  # values in release order
-    rel = 0
-    for j in order.tolist():
-        sj, tj, bj, mj = float(start[j]), tgt_l[j], byte[j], mask_l[j]
-        hi = int(release_at[j])
-        if hi > rel:
-            ids = by_end[rel:hi]
-            rel_val[rel:hi] = val[ids]
-            for k, i in enumerate(ids.tolist(), start=rel):
-                has_t[_targets(bits[i], nt), k] = True
-            rel = hi
-        best, arg = 0.0, -1
-        if rel:
-            masked = np.where(has_t[tj, :rel], -np.inf, rel_val[:rel])
-            k = int(np.argmax(masked))
-            i = int(by_end[k])
-            # after the slew horizon every transition is possible, so this
-            # check only guards against a structure that dropped some
-            if masked[k] > 0 and (j >= far[i] or bool(may_follow(i, j))):
-                best, arg = float(masked[k]), i
-        # the band: ended within H before j starts, not yet released
-        lo_b = int(np.searchsorted(end_sorted, sj - horizon, side="right"))
-        hi_b = int(np.searchsorted(end_sorted, sj, side="right"))
-        if hi_b > lo_b:
-            cand = by_end[lo_b:hi_b]
-            cand = cand[(bits[cand, bj] & mj) == 0]
+class _Labels:
+    """One label per collect: value, predecessor and the path's targets.
+
+    Path target sets are rows of a packed bit matrix ``bits``; the
+    released labels' sets are also columns of ``has_t`` (target x release
+    order), a contiguous row per target, so that "best released label
+    lacking t" is one masked argmax.
+    """
+
+    def __init__(self, instance: Instance, weights: NDArray[np.float64]):
+        c = instance.collects
+        n, nt = instance.num_collects, instance.num_targets
+        self.nt = nt
+        self.bits = np.zeros((n, (nt + 7) // 8), dtype=np.uint8)
+        self.has_t = np.zeros((nt, n), dtype=bool)
+        tgt = c.target.astype(np.int64)
+        self.byte = (tgt >> 3).tolist()
+        self.mask = np.left_shift(1, tgt & 7).astype(np.uint8).tolist()
+        self.tgt = tgt.tolist()
+        self.w = np.asarray(weights, dtype=float).tolist()
+        self.start = c.start
+        self.horizon = instance.slew.horizon
+        self.far = instance.transitions.far
+        self.may_follow = instance.transitions.may_follow
+        self.by_end = np.argsort(c.end, kind="stable")
+        self.end_sorted = c.end[self.by_end]
+        # how many labels are released before each collect starts
+        self.release_at = np.searchsorted(
+            self.end_sorted + self.horizon, c.start, side="right")
+        self.val = np.zeros(n)
+        self.pred = np.full(n, -1, dtype=np.int64)
+        self.rel_val = np.full(n, -np.inf)  # values in release order
+        self.rel = 0
+
+    def release(self, hi: int) -> None:
+        """Release the labels of the first ``hi`` collects by end."""
+        rel = self.rel
+        if hi <= rel:
+            return
+        ids = self.by_end[rel:hi]
+        self.rel_val[rel:hi] = self.val[ids]
+        for k, i in enumerate(ids.tolist(), start=rel):
+            self.has_t[_targets(self.bits[i], self.nt), k] = True
+        self.rel = hi
+
+    def best_released(self, j: int) -> tuple[float, int]:
+        """The best released label whose path lacks ``j``'s target."""
+        rel = self.rel
+        if not rel:
+            return 0.0, -1
+        masked = np.where(self.has_t[self.tgt[j], :rel], -np.inf,
+                          self.rel_val[:rel])
+        k = int(np.argmax(masked))
+        i = int(self.by_end[k])
+        # after the slew horizon every transition is possible, so this
+        # check only guards against a structure that dropped some
+        if masked[k] > 0 and (j >= self.far[i] or bool(self.may_follow(i, j))):
+            return float(masked[k]), i
+        return 0.0, -1
+
+    def best_in_band(self, j: int, best: float, arg: int) -> tuple[float, int]:
+        """Better of ``(best, arg)`` and the labels that ended within the
+        slew horizon before ``j`` starts (checked with the structure)."""
+        sj = float(self.start[j])
+        lo = int(np.searchsorted(self.end_sorted, sj - self.horizon,
+                                 side="right"))
+        hi = int(np.searchsorted(self.end_sorted, sj, side="right"))
+        if hi <= lo:
+            return best, arg
+        cand = self.by_end[lo:hi]
+        cand = cand[(self.bits[cand, self.byte[j]] & self.mask[j]) == 0]
+        if cand.size:
+            cand = cand[self.may_follow(cand, j)]
             if cand.size:
-                cand = cand[may_follow(cand, j)]
-                if cand.size:
-                    k = int(np.argmax(val[cand]))
-                    if val[cand[k]] > best:
-                        best, arg = float(val[cand[k]]), int(cand[k])
-        val[j] = w_l[j] + best
-        pred[j] = arg
+                k = int(np.argmax(self.val[cand]))
+                if self.val[cand[k]] > best:
+                    return float(self.val[cand[k]]), int(cand[k])
+        return best, arg
+
+    def set(self, j: int, best: float, arg: int) -> None:
+        """Label ``j``: its value, predecessor and path targets."""
+        self.val[j] = self.w[j] + best
+        self.pred[j] = arg
         if arg >= 0:
-            bits[j] = bits[arg]
-        bits[j, bj] |= mj
-    end_node = int(np.argmax(val))
-    path = []
-    k = end_node
-    while k >= 0:
-        path.append(k)
-        k = int(pred[k])
-    path.reverse()
-    return float(val[end_node]), path
+            self.bits[j] = self.bits[arg]
+        self.bits[j, self.byte[j]] |= self.mask[j]
+
+    def best_path(self) -> tuple[float, list[int]]:
+        """The best label's value and its path in time order."""
+        end_node = int(np.argmax(self.val))
+        path = []
+        k = end_node
+        while k >= 0:
+            path.append(k)
+            k = int(self.pred[k])
+        path.reverse()
+        return float(self.val[end_node]), path
 
 
 def _targets(row: NDArray[np.uint8], nt: int) -> NDArray[np.int64]:

@@ -1,19 +1,17 @@
-"""Forward and backward longest-path values over a subset of collects.
+"""Longest-path values and best paths over all or part of a day's collects.
 
-For collect weights ``w`` (any sign) the Lagrangian fixing test needs, for every
-collect ``a``, the best value ``f(a)`` of a feasible sequence *ending* at
-``a`` and the best value ``g(a)`` of one *starting* at ``a`` (both count
-``w_a``), and the subgradient needs the best sequence itself. All three come
-from the compiled chain DP of :mod:`tasking_opt.solvers.paths.chains`, run on the
-local structure of :mod:`.subset`: entries into a window of the collect's own
-target are dropped there (no feasible plan uses them), which makes the
-relaxed paths *target-aware* and the bound as tight as the flow LP.
+For collect weights ``w`` (any sign) the Lagrangian fixing test needs,
+for every collect ``a``, the best value ``f(a)`` of a feasible sequence
+*ending* at ``a`` and the best value ``g(a)`` of one *starting* at ``a``
+(both count ``w_a``), and the subgradient needs the best sequence itself.
+All three come from the compiled chain DP of
+:mod:`tasking_opt.solvers.paths.chains`, run on the local structure of
+:mod:`.restricted`: entries into a window of the collect's own target are
+dropped there (no feasible plan uses them), which makes the relaxed paths
+*target-aware* and the bound as tight as the flow LP.
 
 The values are exact sums; callers still compare with a small tolerance
 (:data:`VALUE_TOL`) because different summation orders round differently.
-(Session 2 ran ``scipy.sparse.csgraph.dijkstra`` on the flow network with
-potentials ``M * time``: 3-5 s a pass on the engine-made 5,000-target day,
-against 0.13 s for the DP.)
 """
 
 from __future__ import annotations
@@ -73,7 +71,7 @@ class PathValues:
         if idx is None and ls is None:
             # the whole day: one compiled filter over the instance's own
             # entries (the local structure's int64 index arrays would need
-            # ~40 bytes an entry, >15 GB on the engine's 16,868-target day)
+            # ~40 bytes an entry, tens of GB on the largest days)
             self.idx = np.arange(instance.num_collects, dtype=np.int64)
             self.chains = ChainStructure.from_transitions(
                 instance.transitions, start, c.target
