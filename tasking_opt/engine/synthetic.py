@@ -11,6 +11,8 @@ instance with an obvious optimum.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -131,6 +133,57 @@ def random_instance(
     rng = np.random.default_rng(geo)
 
     nt = int(num_targets)
+    # the draws happen in this order: targets, windows, then geometry
+    lat, lon, rew = _random_targets(rng, nt, reward)
+    wt, ws, we = _random_windows(rng, nt, horizon, windows_per_target,
+                                 window_duration)
+    cw, cs, ce = _stepped_collects(ws, we, collect_duration, collect_step)
+    ls, le = _line_of_sight(rng, ws, we, cw, cs, ce, max_off_nadir,
+                            slew_rate)
+
+    slew = SlewModel(slew_rate, settle)
+    trans, dropped = build_transitions(cw, cs, ce, ls, le, slew, wt.size)
+    if dropped:  # pragma: no cover - sweep < slew rate keeps this exact
+        raise RuntimeError(f"synthetic geometry dropped {dropped} transitions")
+
+    shifts = _Shifts(ws, we, cw, cs, ce, horizon, timing_sigma)
+    scenario = {
+        "kind": "synthetic", "num_targets": nt,
+        "collect_duration": collect_duration,
+        "collect_step": collect_step, "timing_sigma": list(timing_sigma),
+    }
+    inst = Instance(
+        Targets(tuple(f"S{i:05d}" for i in range(nt)), lat, lon,
+                np.zeros(nt), rew),
+        Windows(wt, ws, we),
+        Collects(wt[cw], cw, cs, ce, ls, le),
+        slew,
+        trans,
+        shifts.feasible(plan_ss, num_scenarios),
+        _metadata(nt, seed, horizon, scenario),
+    )
+    ev = EvaluationSet(inst.fingerprint,
+                       shifts.feasible(eval_ss, num_evaluation),
+                       _metadata(nt, seed, horizon, scenario))
+    return inst, ev
+
+
+def _metadata(nt: int, seed: int, horizon: float, scenario: dict
+              ) -> Metadata:
+    return Metadata(
+        name=f"synthetic-{nt}-s{seed}",
+        epoch=_EPOCH,
+        horizon=float(horizon),
+        seed=int(seed),
+        generator={"package": "tasking_opt", "version": __version__,
+                   "module": "tasking_opt.engine.synthetic"},
+        scenario=scenario,
+    )
+
+
+def _random_targets(rng: np.random.Generator, nt: int, reward: str
+                    ) -> tuple[NDArray, NDArray, NDArray]:
+    """Latitudes uniform on the sphere, longitudes and rewards."""
     lat = np.degrees(np.arcsin(rng.uniform(-1, 1, nt)))
     lon = rng.uniform(-180, 180, nt)
     rew = (
@@ -138,6 +191,14 @@ def random_instance(
         if reward == "unit"
         else rng.integers(1, 11, nt).astype(float)
     )
+    return lat, lon, rew
+
+
+def _random_windows(rng: np.random.Generator, nt: int, horizon: float,
+                    windows_per_target: float,
+                    window_duration: tuple[float, float]
+                    ) -> tuple[NDArray, NDArray, NDArray]:
+    """Target, open and close of each window, sorted by open time (ms)."""
     per = np.maximum(1, rng.poisson(windows_per_target, nt))
     wt = np.repeat(np.arange(nt), per)
     dur = rng.uniform(*window_duration, wt.size)
@@ -146,81 +207,84 @@ def random_instance(
     wt, ws, dur = wt[order], ws[order], dur[order]
     ws = np.round(ws, 3)
     we = np.round(ws + dur, 3)
+    return wt, ws, we
 
-    # collects: start at window open, every collect_step, ending inside
+
+def _stepped_collects(ws: NDArray, we: NDArray, collect_duration: float,
+                      collect_step: float) -> tuple[NDArray, NDArray, NDArray]:
+    """Window, start and end of collects that start at window open, every
+    ``collect_step``, and end inside the window."""
     ncol = np.floor((we - ws - collect_duration) / collect_step).astype(int) + 1
     ncol = np.maximum(ncol, 0)
-    cw = np.repeat(np.arange(wt.size), ncol)
+    cw = np.repeat(np.arange(ws.size), ncol)
     k_in = ranges(0, ncol)
     cs = ws[cw] + k_in * collect_step
     ce = cs + collect_duration
+    return cw, cs, ce
 
-    # geometry: nadir turns at the orbital rate in the inertial frame; in each
-    # window the line of sight sweeps through the target's cone at a rate
-    # below the slew rate, about a per-window axis.
-    orbit_rate = np.radians(360.0 / 5700.0)
-    def nadir(t: NDArray) -> NDArray:
-        return np.stack(
-            [np.cos(orbit_rate * t), np.zeros_like(t), np.sin(orbit_rate * t)],
-            axis=-1,
-        )
+
+_ORBIT_RATE = np.radians(360.0 / 5700.0)  # rad/s, a 95-minute orbit
+
+
+def _nadir(t: NDArray) -> NDArray:
+    """Inertial nadir turning at the orbital rate."""
+    return np.stack(
+        [np.cos(_ORBIT_RATE * t), np.zeros_like(t), np.sin(_ORBIT_RATE * t)],
+        axis=-1,
+    )
+
+
+def _line_of_sight(rng: np.random.Generator, ws: NDArray, we: NDArray,
+                   cw: NDArray, cs: NDArray, ce: NDArray,
+                   max_off_nadir: float, slew_rate: float
+                   ) -> tuple[NDArray, NDArray]:
+    """Line of sight at collect start and end: in each window it sweeps
+    through the target's cone about a per-window axis, slower than the slew,
+    so the compact transition structure is exact."""
+    nw = ws.size
     mid = 0.5 * (ws + we)
-    off = np.radians(rng.uniform(0, max_off_nadir, wt.size))
-    az = rng.uniform(0, 2 * np.pi, wt.size)
-    n_mid = nadir(mid)
+    off = np.radians(rng.uniform(0, max_off_nadir, nw))
+    az = rng.uniform(0, 2 * np.pi, nw)
+    n_mid = _nadir(mid)
     side = _unit(np.cross(n_mid, [0.0, 1.0, 0.0]) + 1e-9)
     perp = np.cross(n_mid, side)
     tilt = np.cos(az)[:, None] * side + np.sin(az)[:, None] * perp
     base = _unit(np.cos(off)[:, None] * n_mid + np.sin(off)[:, None] * tilt)
-    axis = _unit(np.cross(base, rng.normal(size=(wt.size, 3))))
-    sweep = np.radians(rng.uniform(0.2, 0.7, wt.size) * slew_rate)  # rad/s
-    def los_at(t: NDArray) -> NDArray:
+    axis = _unit(np.cross(base, rng.normal(size=(nw, 3))))
+    sweep = np.radians(rng.uniform(0.2, 0.7, nw) * slew_rate)  # rad/s
+
+    def at(t: NDArray) -> NDArray:
         return _unit(_rotate(base[cw], axis[cw], sweep[cw] * (t - mid[cw])))
-    ls, le = los_at(cs), los_at(ce)
 
-    slew = SlewModel(slew_rate, settle)
-    trans, dropped = build_transitions(cw, cs, ce, ls, le, slew, wt.size)
-    if dropped:  # pragma: no cover - sweep < slew rate keeps this exact
-        raise RuntimeError(f"synthetic geometry dropped {dropped} transitions")
+    return at(cs), at(ce)
 
-    def scenarios(ss: np.random.SeedSequence, k: int) -> NDArray[np.bool_]:
+
+@dataclass(frozen=True)
+class _Shifts:
+    """Scenario feasibility from a timing error per trajectory that grows
+    with time since epoch, plus a small jitter of each window edge."""
+
+    ws: NDArray
+    we: NDArray
+    cw: NDArray
+    cs: NDArray
+    ce: NDArray
+    horizon: float
+    timing_sigma: tuple[float, float]
+
+    def feasible(self, ss: np.random.SeedSequence, k: int
+                 ) -> NDArray[np.bool_]:
+        """``(num_collects, k)``: the collect lies in its shifted window."""
         r = np.random.default_rng(ss)
         z = r.normal(size=k)  # one along-track error per trajectory
-        s0, s1 = timing_sigma
-        sig = s0 + (s1 - s0) * (mid / horizon)
+        s0, s1 = self.timing_sigma
+        mid = 0.5 * (self.ws + self.we)
+        sig = s0 + (s1 - s0) * (mid / self.horizon)
         shift = sig[:, None] * z[None, :]  # (nw, k), correlated
         # window edges also move a little on their own (cross-track error)
-        jit = r.normal(scale=0.1 * s0 + 0.05 * sig[:, None], size=(2, *shift.shape))
-        lo = ws[:, None] + shift + jit[0]
-        hi = we[:, None] + shift + jit[1]
-        return (cs[:, None] >= lo[cw]) & (ce[:, None] <= hi[cw])
-
-    meta_kw = dict(
-        epoch=_EPOCH,
-        horizon=float(horizon),
-        seed=int(seed),
-        generator={"package": "tasking_opt", "version": __version__,
-                   "module": "tasking_opt.engine.synthetic"},
-        scenario={
-            "kind": "synthetic", "num_targets": nt,
-            "collect_duration": collect_duration,
-            "collect_step": collect_step, "timing_sigma": list(timing_sigma),
-        },
-    )
-    name = f"synthetic-{nt}-s{seed}"
-    inst = Instance(
-        Targets(tuple(f"S{i:05d}" for i in range(nt)), lat, lon,
-                np.zeros(nt), rew),
-        Windows(wt, ws, we),
-        Collects(wt[cw], cw, cs, ce, ls, le),
-        slew,
-        trans,
-        scenarios(plan_ss, num_scenarios),
-        Metadata(name=name, **meta_kw),  # type: ignore[arg-type]
-    )
-    ev = EvaluationSet(
-        inst.fingerprint,
-        scenarios(eval_ss, num_evaluation),
-        Metadata(name=name, **meta_kw),  # type: ignore[arg-type]
-    )
-    return inst, ev
+        jit = r.normal(scale=0.1 * s0 + 0.05 * sig[:, None],
+                       size=(2, *shift.shape))
+        lo = self.ws[:, None] + shift + jit[0]
+        hi = self.we[:, None] + shift + jit[1]
+        cw = self.cw
+        return (self.cs[:, None] >= lo[cw]) & (self.ce[:, None] <= hi[cw])
