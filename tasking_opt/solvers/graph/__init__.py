@@ -4,14 +4,16 @@ Registered as ``graph``. Two ways to keep each target at most once:
 
 * ``method="paper"`` -- the paper's planner (SatelliteTasking.jl
   ``solve_graph``): one label per collect, a predecessor is used only if its
-  path does not hold the collect's target (:mod:`.paper`). A heuristic, no
-  bound.
+  path does not hold the collect's target
+  (:mod:`tasking_opt.solvers.paths.paper`). A heuristic, no bound.
 * ``method="lagrangian"`` -- a multiplier per target on "at most once",
   subgradient steps, each iteration one longest path, repaired and
-  gap-filled into a plan (:mod:`.lagrangian`). Returns the best plan and a
-  proven upper bound. The path is the target-aware no-return chain
-  (``relaxation="no-return"``, the default with the own DP) or any chain
-  of the reduced DAG (``"plain"``, :mod:`.dag`, :mod:`.longest`).
+  gap-filled into a plan (:mod:`.lagrangian` picks the path, the shared
+  loop of :mod:`tasking_opt.solvers.paths.lagrangian` runs the steps).
+  Returns the best plan and a proven upper bound. The path is the
+  target-aware no-return chain (``relaxation="no-return"``, the default
+  with the own DP), the ng chain (``"ng"``) or any chain of the reduced DAG
+  (``"plain"``, :mod:`.dag`, :mod:`.longest`).
 
 Edge weights are the reward (``weights="nominal"``) or reward x p
 (``"expected"``); the objective reported is the matching one.

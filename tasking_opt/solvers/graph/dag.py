@@ -156,6 +156,14 @@ def to_networkx(
     -------
     networkx.DiGraph
         Integer nodes as in :class:`ReducedDag`.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> g = to_networkx(reduced_dag(inst.transitions), np.ones(3))
+    >>> g.number_of_nodes(), g.number_of_edges()
+    (10, 12)
     """
     g = nx.DiGraph()
     g.add_nodes_from(range(dag.num_nodes))

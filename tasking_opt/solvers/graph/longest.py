@@ -29,7 +29,14 @@ __all__ = ["DagArrays", "available_memory", "longest_path", "longest_path_nx"]
 
 
 def available_memory() -> int | None:
-    """``MemAvailable`` of the machine, bytes (None where unknown)."""
+    """``MemAvailable`` of the machine, bytes (None where unknown).
+
+    Examples
+    --------
+    >>> m = available_memory()
+    >>> m is None or m > 0
+    True
+    """
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
@@ -127,6 +134,13 @@ def longest_path_nx(
     -------
     value, path
         Total weight and collect indices (take nodes) in time order.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> longest_path_nx(inst.transitions, np.ones(3))
+    (3.0, [0, 1, 2])
     """
     import networkx as nx
 

@@ -32,7 +32,15 @@ __all__ = ["GreedySolver", "greedy_plan"]
 def greedy_plan(
     instance: Instance, rule: str = "earliest", lookahead: float = 60.0
 ) -> Plan:
-    """A greedy plan (see the module docstring for the rules)."""
+    """A greedy plan (see the module docstring for the rules).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> greedy_plan(inst).collects.tolist()
+    [0, 1, 2]
+    """
     c = instance.collects
     n = instance.num_collects
     taken = np.zeros(instance.num_targets, dtype=bool)

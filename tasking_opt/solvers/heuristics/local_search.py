@@ -319,6 +319,14 @@ def iterated_ejection(
     -------
     Plan
         A feasible plan, never of lower total weight than ``plan``.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> from tasking_opt.plan import Plan
+    >>> iterated_ejection(inst, Plan([1]), np.ones(3), kicks=2).collects.tolist()
+    [0, 1, 2]
     """
     t_end = time.monotonic() + time_limit
     ch = _Chain(instance, weights)
@@ -390,6 +398,13 @@ def fill_gaps(
     -------
     numpy.ndarray
         The plan with insertions, still feasible.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> fill_gaps(inst, np.array([1]), np.ones(3)).tolist()
+    [0, 1, 2]
     """
     c = instance.collects
     taken = np.zeros(instance.num_targets, dtype=bool)

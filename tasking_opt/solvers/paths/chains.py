@@ -411,6 +411,16 @@ def longest_chain(
         (collects of weight 0 only pass through and are left out, which
         keeps the chain feasible by transitivity), and ``g[a]``, the best
         value of a chain starting at ``a`` (``w_a`` included).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> cs = ChainStructure.from_transitions(inst.transitions,
+    ...                                      inst.collects.start)
+    >>> best, path, g = longest_chain(cs, np.ones(3))
+    >>> best, path.tolist(), g.tolist()
+    (3.0, [0, 1, 2], [3.0, 2.0, 1.0])
     """
     w = np.ascontiguousarray(weights, dtype=np.float64)
     m = cs.size
@@ -440,6 +450,15 @@ def chain_values(
         The structure.
     weights
         ``(m,)`` collect weights (any sign).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> cs = ChainStructure.from_transitions(inst.transitions,
+    ...                                      inst.collects.start)
+    >>> chain_values(cs, np.ones(3)).tolist()
+    [1.0, 2.0, 3.0]
     """
     w = np.ascontiguousarray(weights, dtype=np.float64)
     if cs.size == 0:
@@ -479,6 +498,16 @@ def longest_chain_no_return(
     value, path
         The chain's value (``>= 0``) and its collects in time order
         (weight-0 collects left out); ``value`` is its exact weight.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> cs = ChainStructure.from_transitions(
+    ...     inst.transitions, inst.collects.start, inst.collects.target)
+    >>> val, path = longest_chain_no_return(cs, np.array([1.0, -1.0, 2.0]))
+    >>> val, path.tolist()
+    (3.0, [0, 2])
     """
     w = np.ascontiguousarray(weights, dtype=np.float64)
     if cs.size == 0:

@@ -459,6 +459,14 @@ def lagrangian_bound(
     Multipliers
         ``bound``: the smallest ``L(lam)`` seen, never above the trivial
         bound (every target at its best collect).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> m = lagrangian_bound(inst, np.ones(3))
+    >>> m.bound, m.plan.tolist(), m.iterations
+    (3.0, [0, 1, 2], 1)
     """
     timer = Timer(time_limit)
     tgt = instance.collects.target.astype(np.int64)
@@ -510,6 +518,15 @@ def ng_subgradient(
         Seconds.
     fill
         Gap-fill near-best repaired paths (:func:`subgradient`).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> pv = PathValues(inst)
+    >>> m = ng_subgradient(inst, pv, np.ones(3), np.zeros(3), 0.0, 5.0)
+    >>> m.bound, m.plan.tolist(), m.ng_iterations
+    (3.0, [0, 1, 2], 1)
     """
     tgt = instance.collects.target.astype(np.int64)
     out = subgradient(
@@ -524,7 +541,16 @@ def ng_subgradient(
 
 def merged(a: Multipliers, b: Multipliers) -> Multipliers:
     """The better bound (with its multipliers) and the better plan of two
-    subgradient runs; iterations add up."""
+    subgradient runs; iterations add up.
+
+    Examples
+    --------
+    >>> a = Multipliers(np.zeros(1), 5.0, np.array([0]), 3.0, 10)
+    >>> b = Multipliers(np.ones(1), 4.0, np.array([1]), 2.0, 7, 7)
+    >>> m = merged(a, b)
+    >>> m.bound, m.plan_value, m.iterations, m.ng_iterations
+    (4.0, 3.0, 17, 7)
+    """
     best = a if a.bound <= b.bound else b
     plan = a if a.plan_value >= b.plan_value else b
     return Multipliers(best.lam, best.bound, plan.plan, plan.plan_value,

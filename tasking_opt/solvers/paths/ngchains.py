@@ -5,11 +5,10 @@ longest_chain_no_return` forbids ``X, Y, X`` in one window; a relaxed chain
 may still take ``X, Y, Z, X`` there, and at good multipliers many of its
 repeated targets are such returns. Here every partial chain carries a
 small *memory*, as the ng-route relaxations of vehicle routing do: the
-windows of its collects
-that are still open, and a collect may not extend a chain whose memory
-holds its own target. No feasible plan takes a target twice, so each
-feasible plan is still a chain of the relaxation and the value an upper
-bound.
+windows of its collects that are still open, and a collect may not
+extend a chain whose memory holds its own target. No feasible plan takes
+a target twice, so each feasible plan is still a chain of the relaxation
+and the value an upper bound.
 
 The DP runs backwards in start order over the compact structure of
 :mod:`tasking_opt.solvers.paths.chains`. Each collect keeps up to ``labels``

@@ -70,6 +70,14 @@ def local_structure(
     LocalStructure
         Exact: local ``b`` may follow local ``a`` iff global ``idx[b]`` may
         follow global ``idx[a]``.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> ls = local_structure(inst, np.array([0, 2]))
+    >>> ls.size, ls.far.tolist(), ls.entry_to.tolist()
+    (2, [2, 2], [1])
     """
     tr = instance.transitions
     n = instance.num_collects
