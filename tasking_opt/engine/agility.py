@@ -183,26 +183,8 @@ def build_transitions(
             ),
             0,
         )
-
-    # far[a]: first index c with min(start[c:]) >= end[a] + H.
-    hz = slew.horizon if horizon is None else np.asarray(horizon, float)
-    if np.any(~np.isfinite(hz)) or np.any(hz < 0):
-        raise ValueError("horizon must be finite and >= 0")
-    sufmin = np.minimum.accumulate(g.start[::-1])[::-1]
-    far = np.searchsorted(sufmin, g.end + hz, side="left")
-
-    # lo[a]: first collect of the first window whose last collect starts
-    # at or after end[a]; earlier windows hold no possible successor.
-    nonempty = np.flatnonzero(np.diff(wptr) > 0)
-    last_start = g.start[wptr[nonempty + 1] - 1]
-    prefmax = np.maximum.accumulate(last_start)
-    wlo = np.searchsorted(prefmax, g.end, side="left")
-    lo = np.where(
-        wlo < nonempty.shape[0],
-        wptr[nonempty[np.minimum(wlo, nonempty.shape[0] - 1)]],
-        n,
-    )
-    lo = np.minimum(lo, far)
+    far = _far(g, slew.horizon if horizon is None else horizon)
+    lo = _first_candidate(g, wptr, far)
 
     wl, wh = _partner_range(cw, wptr, lo, far)
     walk = _walkable_windows(cw, wptr, g, wl, wh)
@@ -210,15 +192,9 @@ def build_transitions(
     counts, rw, rf = _walk_rows(np.flatnonzero(walk), wptr, g, far, wl, wh)
     dropped = 0
     if not by_walk.all():
-        rows = np.flatnonzero(~by_walk)
-        (ra, sw, sf), dropped = _scan_rows(rows, cw, wptr, g, lo, far)
-        # both parts are sorted by row, and their rows are disjoint
-        walk_row = np.repeat(np.arange(n), counts)
-        ra = np.concatenate([walk_row, ra.astype(np.int64)])
-        order = np.argsort(ra, kind="stable")
-        rw = np.concatenate([rw, sw])[order]
-        rf = np.concatenate([rf, sf])[order]
-        counts = np.bincount(ra, minlength=n)
+        scanned, dropped = _scan_rows(np.flatnonzero(~by_walk), cw, wptr, g,
+                                      lo, far)
+        counts, rw, rf = _merge_rows(counts, rw, rf, scanned)
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=ptr[1:])
     for arr in (rw, rf):
@@ -230,10 +206,51 @@ def build_transitions(
     return trans, dropped
 
 
+def _far(g: _Geometry, horizon: ArrayLike) -> NDArray[np.int64]:
+    """far[a]: first index c with min(start[c:]) >= end[a] + horizon."""
+    hz = np.asarray(horizon, float)
+    if np.any(~np.isfinite(hz)) or np.any(hz < 0):
+        raise ValueError("horizon must be finite and >= 0")
+    sufmin = np.minimum.accumulate(g.start[::-1])[::-1]
+    return np.searchsorted(sufmin, g.end + hz, side="left")
+
+
+def _first_candidate(g: _Geometry, wptr: NDArray, far: NDArray
+                     ) -> NDArray[np.int64]:
+    """lo[a]: first collect of the first window whose last collect starts
+    at or after end[a] (earlier windows hold no possible successor), and
+    at most far[a]."""
+    n = g.start.shape[0]
+    nonempty = np.flatnonzero(np.diff(wptr) > 0)
+    last_start = g.start[wptr[nonempty + 1] - 1]
+    prefmax = np.maximum.accumulate(last_start)
+    wlo = np.searchsorted(prefmax, g.end, side="left")
+    lo = np.where(
+        wlo < nonempty.shape[0],
+        wptr[nonempty[np.minimum(wlo, nonempty.shape[0] - 1)]],
+        n,
+    )
+    return np.minimum(lo, far)
+
+
+def _merge_rows(counts: NDArray, rw: NDArray, rf: NDArray,
+                scanned: _Entries) -> tuple[NDArray, NDArray, NDArray]:
+    """Entries of the walked rows and of the scanned rows, in row order
+    (both parts are sorted by row, and their rows are disjoint)."""
+    n = counts.shape[0]
+    ra, sw, sf = scanned
+    walk_row = np.repeat(np.arange(n), counts)
+    ra = np.concatenate([walk_row, ra.astype(np.int64)])
+    order = np.argsort(ra, kind="stable")
+    rw = np.concatenate([rw, sw])[order]
+    rf = np.concatenate([rf, sf])[order]
+    return np.bincount(ra, minlength=n), rw, rf
+
+
 _Entries = tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]
 
 #: Cells (collect x partner window) laid out per batch of the walk.
-_CELL_CHUNK = 1 << 20  # cache-sized batches: measured 1.3-1.6x faster than 2^23
+_CELL_CHUNK = 1 << 20  # cache-sized batches bound the temporaries
 
 
 @dataclass(frozen=True)
