@@ -591,17 +591,34 @@ def parse_scenario(
         case = data.get("default_case")
         if case is not None and not isinstance(case, str):
             raise w.fail("default_case", "must be a case name")
+    merged = _with_case(w, data, cases, case)
+    _override(w, merged, overrides)
+    s = _build(w, merged, file, case, tuple(cases))
+    _check_scenario(s, w)
+    return s
+
+
+def _with_case(w: _Where, data: Mapping[str, Any],
+               cases: Mapping[str, Any], case: str | None) -> dict[str, Any]:
+    """The base settings with the named case's tables merged over them."""
     merged = {k: v for k, v in data.items() if k not in ("cases",
                                                         "default_case")}
-    if case is not None:
-        if case not in cases:
-            known = ", ".join(cases) or "none"
-            raise w.fail("case", f"no case {case!r} (known: {known})")
-        ctab = cases[case]
-        for k in ctab:
-            if k in ("cases", "default_case") or k not in _TOP:
-                raise w.fail(f"cases.{case}.{k}", "unknown setting")
-        merged = _merge(merged, ctab)
+    if case is None:
+        return merged
+    if case not in cases:
+        known = ", ".join(cases) or "none"
+        raise w.fail("case", f"no case {case!r} (known: {known})")
+    ctab = cases[case]
+    for k in ctab:
+        if k in ("cases", "default_case") or k not in _TOP:
+            raise w.fail(f"cases.{case}.{k}", "unknown setting")
+    return _merge(merged, ctab)
+
+
+def _override(w: _Where, merged: dict[str, Any],
+              overrides: Mapping[str, Any]) -> None:
+    """Replace top-level settings in place (``None`` keeps the setting);
+    then every table must be a table."""
     for k, v in overrides.items():
         if v is None:
             continue
@@ -612,6 +629,10 @@ def parse_scenario(
         if t in merged and not isinstance(merged[t], Mapping):
             raise w.fail(t, "must be a table")
 
+
+def _build(w: _Where, merged: Mapping[str, Any], file: str | Path | None,
+           case: str | None, cases: tuple[str, ...]) -> Scenario:
+    """Check each table of the merged settings and build the Scenario."""
     if "orbit" not in merged:
         raise w.fail("orbit", "table is missing")
     orbit = _orbit(w, merged["orbit"])
@@ -621,7 +642,7 @@ def parse_scenario(
     name = merged.get("name", Path(str(file)).stem if file else "scenario")
     if not isinstance(name, str) or not name:
         raise w.fail("name", "must be a non-empty string")
-    s = Scenario(
+    return Scenario(
         name=name,
         orbit=orbit,
         spacecraft=_spacecraft(w, merged.get("spacecraft", {})),
@@ -638,11 +659,9 @@ def parse_scenario(
                                   "evaluation_scenarios", 100, lo=1),
         seed=_int(w, merged, "seed", "seed", 0, lo=0),
         case=case,
-        cases=tuple(cases),
+        cases=cases,
         file=w.file,
     )
-    _check_scenario(s, w)
-    return s
 
 
 def load_scenario(
