@@ -52,6 +52,7 @@ from .longest import DagArrays, available_memory, longest_path, longest_path_nx
 __all__ = [
     "DagArrays",
     "GraphSolver",
+    "check_memory",
     "ReducedDag",
     "collect_weights",
     "fill_gaps",
@@ -69,11 +70,23 @@ def _positive(v: float) -> bool:
     return v > 0
 
 
-def _check_memory(instance: Instance, relaxation: str) -> None:
+def check_memory(instance: Instance, relaxation: str,
+                 avail: float | None) -> None:
     """Refuse, with a clear message, a day whose DP work arrays would not
-    fit in memory, instead of being killed by the system part way."""
+    fit in ``avail`` bytes (None: unknown, no check), instead of being
+    killed by the system part way.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> check_memory(chain_instance(3), "no-return", None)
+    >>> try:
+    ...     check_memory(chain_instance(3), "no-return", 10)
+    ... except SolverError as e:
+    ...     print(str(e).split(" needs")[0])
+    graph: the longest-path DP over 3 collects
+    """
     need = DagArrays.memory_estimate(instance.transitions, relaxation)
-    avail = available_memory()
     if avail is not None and need > avail:
         raise SolverError(
             f"graph: the longest-path DP over "
@@ -151,7 +164,7 @@ class GraphSolver:
                     f"graph: relaxation {relaxation!r} needs backend 'dp' "
                     "(networkx runs the plain longest path)")
             details["relaxation"] = relaxation
-            _check_memory(instance, relaxation)
+            check_memory(instance, relaxation, available_memory())
             init = _warm_plan(instance, w, o, params, details)
             lam0 = None
             if o["init"] == "max":

@@ -30,7 +30,7 @@ CACHE_ELEMENTS = 20_000_000
 
 
 class IndexCache:
-    """Index lists keyed by collect, at most :data:`CACHE_ELEMENTS` in all.
+    """Index lists keyed by collect, at most ``capacity`` in all.
 
     The lists are pure functions of their key, so clearing the cache when
     it is full changes no decision; it bounds the memory on dense days
@@ -40,18 +40,29 @@ class IndexCache:
     ----------
     start
         ``(n,)`` start of each collect (for :meth:`forget_before`).
+    capacity
+        Most indices held; a list that would pass it clears the cache.
+
+    Examples
+    --------
+    >>> cache = IndexCache(np.array([0.0, 10.0]), capacity=3)
+    >>> cache.put(0, np.arange(2)); cache.put(1, np.arange(2))
+    >>> cache.get(0) is None, cache.get(1).tolist()
+    (True, [0, 1])
     """
 
-    def __init__(self, start: NDArray[np.float64]) -> None:
+    def __init__(self, start: NDArray[np.float64],
+                 capacity: int = CACHE_ELEMENTS) -> None:
         self._lists: dict[int, NDArray[np.int64]] = {}
         self._held = 0
         self._start = start
+        self.capacity = int(capacity)
 
     def get(self, key: int) -> NDArray[np.int64] | None:
         return self._lists.get(key)
 
     def put(self, key: int, value: NDArray[np.int64]) -> None:
-        if self._held + value.size > CACHE_ELEMENTS:
+        if self._held + value.size > self.capacity:
             self._lists.clear()
             self._held = 0
         self._lists[key] = value
@@ -73,6 +84,8 @@ class ActionModel:
     horizon
         Look-ahead ``h``, s: actions start at most ``h`` after the last
         collect ends.
+    cache_elements
+        Capacity of the candidate cache (:class:`IndexCache`).
 
     Examples
     --------
@@ -84,7 +97,8 @@ class ActionModel:
     [0, 1, 2]
     """
 
-    def __init__(self, instance: Instance, horizon: float) -> None:
+    def __init__(self, instance: Instance, horizon: float,
+                 cache_elements: int = CACHE_ELEMENTS) -> None:
         c = instance.collects
         self.instance = instance
         self.horizon = float(horizon)
@@ -96,7 +110,7 @@ class ActionModel:
         self.wptr = instance.transitions.window_ptr
         self.by_start = instance.by_start
         self.start_sorted = c.start[self.by_start]
-        self._cache = IndexCache(c.start)
+        self._cache = IndexCache(c.start, cache_elements)
 
     def _upto(self, lo: int, t_max: float) -> int:
         """End of the index range from ``lo`` whose windows open by t_max."""

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from ...transitions import ranges
 from ..base import Timer
-from .actions import ActionModel, IndexCache
+from .actions import CACHE_ELEMENTS, ActionModel, IndexCache
 
 __all__ = ["ForwardSearch"]
 
@@ -56,6 +56,12 @@ class ForwardSearch:
         of largest p x reward (ties: earliest). The root always keeps all.
         The paper's code had a breadth cap too, but took the first actions
         in time order; on dense days this is what keeps depth 3 fast.
+    level_elements
+        Most actions one level below the root holds when ``breadth = 0``
+        (:meth:`_level_breadth`).
+    cache_elements
+        Capacity of the cache of candidates by value
+        (:class:`~.actions.IndexCache`).
     """
 
     def __init__(
@@ -65,9 +71,13 @@ class ForwardSearch:
         discount: float,
         semi_markov: bool,
         breadth: int = 0,
+        level_elements: int | None = None,
+        cache_elements: int = CACHE_ELEMENTS,
     ) -> None:
         inst = model.instance
         self.breadth = int(breadth)
+        self.level_elements = int(LEVEL_ELEMENTS if level_elements is None
+                                  else level_elements)
         self.model = model
         self.depth = int(depth)
         self.discount = float(discount)
@@ -77,9 +87,9 @@ class ForwardSearch:
         self.target = model.target
         self.nt1 = inst.num_targets + 1
         self.nodes = 0  # tree states evaluated, for the details
-        self.capped_levels = 0  # levels cut to LEVEL_ELEMENTS
+        self.capped_levels = 0  # levels cut to level_elements
         self.fallback_steps = 0  # steps taken at depth 1 to keep the pace
-        self._value_cache = IndexCache(inst.collects.start)
+        self._value_cache = IndexCache(inst.collects.start, cache_elements)
         # collects keyed by (target, start), for "does target e have a
         # collect starting in [t, t + span]" as one searchsorted
         c = inst.collects
@@ -200,8 +210,8 @@ class ForwardSearch:
         """Actions kept per state of a level below the root (0: all).
 
         ``breadth`` if set; else all, unless the level would hold more
-        than :data:`LEVEL_ELEMENTS` actions: then the best
-        ``LEVEL_ELEMENTS // states`` (at least 8) of each: on dense days a
+        than ``level_elements`` actions: then the best
+        ``level_elements // states`` (at least 8) of each: on dense days a
         collect has thousands of candidates, and a full depth-3 level
         would hold ~10^8.
         """
@@ -211,10 +221,10 @@ class ForwardSearch:
         lens = np.array([self.model.candidates(int(b)).size for b in ub],
                         dtype=np.int64)
         total = int(lens @ cnt)
-        if total <= LEVEL_ELEMENTS:
+        if total <= self.level_elements:
             return 0
         self.capped_levels += 1
-        return max(8, LEVEL_ELEMENTS // max(cb.size, 1))
+        return max(8, self.level_elements // max(cb.size, 1))
 
     def _top(
         self, st: NDArray[np.int64], act: NDArray[np.int64], breadth: int
