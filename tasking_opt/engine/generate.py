@@ -28,8 +28,8 @@ import numpy as np
 
 from .._version import __version__
 from ..exceptions import InvalidScenarioError
-from ..instance import EvaluationSet, Instance, Metadata, Targets
-from ..transitions import SlewModel
+from ..instance import Collects, EvaluationSet, Instance, Metadata, Targets
+from ..transitions import SlewModel, Transitions
 from .access import find_windows
 from .agility import build_transitions, certified_horizon
 from .collects import (
@@ -200,33 +200,53 @@ def instance_from_trajectories(
             duration=sensor.collect_duration, step=sensor.collect_step,
         )
         slew = SlewModel(sensor.slew_rate, sensor.settle_time)
-        horizon = None
-        if len(collects):
-            # a horizon from the geometry (about half the angle-free one)
-            # halves the pairs to test and cuts a third of the entries
-            pts = target_points(collects.target, targets.lat, targets.lon,
-                                targets.alt)
-            horizon = certified_horizon(
-                slew, off_nadir_angle(traj, 0, collects.end, pts),
-                float(off_nadir_angle(traj, 0, collects.start, pts).max()),
-                traj.nadir_rate(0))
-            del pts
-        trans, dropped = build_transitions(
-            collects.window, collects.start, collects.end,
-            collects.los_start, collects.los_end, slew, len(windows),
-            horizon=horizon,
-        )
-        if dropped:
-            log.warning("agility: %d physically possible transitions "
-                        "dropped (slew rate below the line-of-sight rate)",
-                        dropped)
+        trans, dropped = _transitions(traj, targets, collects, len(windows),
+                                      slew)
         feas = feasibility(collects, window_sets[1:])
+    meta = _metadata(scenario, len(targets), linear, dropped)
+    inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
+                    meta)
+    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
+    return inst, ev
+
+
+def _transitions(traj: Trajectories, targets: Targets, collects: Collects,
+                 num_windows: int, slew: SlewModel) -> tuple[Transitions, int]:
+    """The transition structure of the nominal trajectory's collects, and
+    the number of physically possible transitions it drops."""
+    horizon = None
+    if len(collects):
+        # a horizon from the geometry (about half the angle-free one)
+        # halves the pairs to test and cuts a third of the entries
+        pts = target_points(collects.target, targets.lat, targets.lon,
+                            targets.alt)
+        horizon = certified_horizon(
+            slew, off_nadir_angle(traj, 0, collects.end, pts),
+            float(off_nadir_angle(traj, 0, collects.start, pts).max()),
+            traj.nadir_rate(0))
+        del pts
+    trans, dropped = build_transitions(
+        collects.window, collects.start, collects.end,
+        collects.los_start, collects.los_end, slew, num_windows,
+        horizon=horizon,
+    )
+    if dropped:
+        log.warning("agility: %d physically possible transitions "
+                    "dropped (slew rate below the line-of-sight rate)",
+                    dropped)
+    return trans, dropped
+
+
+def _metadata(scenario: Scenario, num_targets: int, linear: bool,
+              dropped: int) -> Metadata:
+    """The instance's metadata: the scenario's settings, the ensemble kind
+    and what the build dropped."""
     settings = scenario.to_dict()
     settings["ensemble"] = "linear" if linear else "nonlinear"
-    settings["num_targets"] = len(targets)
+    settings["num_targets"] = num_targets
     settings["dropped_transitions"] = int(dropped)
-    meta = Metadata(
-        name=instance_name(scenario, len(targets)),
+    return Metadata(
+        name=instance_name(scenario, num_targets),
         epoch=scenario.orbit.epoch,
         horizon=float(scenario.horizon),
         seed=int(scenario.seed),
@@ -234,10 +254,6 @@ def instance_from_trajectories(
                    "module": "tasking_opt.engine.generate"},
         scenario=settings,
     )
-    inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
-                    meta)
-    ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
-    return inst, ev
 
 
 def generate(
