@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from ..engine.access import WindowSet, find_windows
 from ..engine.scenario import Scenario, load_scenario
+from ..instance import Targets
 from ..io import atomic_write
 from .paper import FIGURE1_SD_24H, FIGURE2_RATIO_24H
 
@@ -283,21 +284,34 @@ def spread_study(
     list[CaseSpread]
         In the order of ``cases``.
     """
-    # late imports: the orbit engine pulls in brahe
-    from ..engine.generate import load_targets
-    from ..engine.orbit.frames import grid_rotations, time_grid
-    from ..engine.orbit.initial import (
-        initial_state,
-        sample_deviations,
-        scenario_streams,
-    )
-    from ..engine.orbit.linear import linear_ensemble
-    from ..engine.orbit.propagate import (
-        propagate,
-        propagate_eci,
-        to_trajectories,
-    )
+    from ..engine.orbit.initial import scenario_streams  # late: brahe
 
+    base, over = _study_scenario(scenario_path, targets, seed, overrides)
+    names = list(base.cases) if cases is None else list(cases)
+    if not names:
+        names = [base.case or base.name]
+    n = base.evaluation_scenarios if samples is None else int(samples)
+    _, eval_ss, target_ss = scenario_streams(base.seed)
+    nominal = _Nominal.of(base, target_ss)
+    results = []
+    for name in names:
+        sc = (load_scenario(scenario_path, case=name, **over)
+              if name in base.cases else base)
+        res = nominal.case_spread(
+            sc, name, sample_count=n, stream=eval_ss, linear=linear,
+            workers=workers, progress=progress, max_shift=max_shift)
+        log.info("%s: %d windows, %.1f%% complete, sd at end %.3g s", name,
+                 len(res.spread), 100 * res.spread.complete.mean(),
+                 _final_sd(res, base.horizon))
+        results.append(res)
+    return results
+
+
+def _study_scenario(scenario_path: str | Path, targets: int | None,
+                    seed: int | None, overrides: dict[str, object] | None
+                    ) -> tuple[Scenario, dict[str, object]]:
+    """The scenario with the study's seed and target count, and the
+    overrides that make it (applied again to each case)."""
     over: dict[str, object] = dict(overrides or {})
     if seed is not None:
         over["seed"] = seed
@@ -309,49 +323,72 @@ def spread_study(
             tab["path"] = str(Path(src.path).resolve())
         over["targets"] = tab
         base = load_scenario(scenario_path, **over)
-    names = list(base.cases) if cases is None else list(cases)
-    if not names:
-        names = [base.case or base.name]
-    n = base.evaluation_scenarios if samples is None else int(samples)
-    _, eval_ss, target_ss = scenario_streams(base.seed)
-    tg = load_targets(base, target_ss)
-    x0 = initial_state(base)
-    t = time_grid(base.horizon, base.grid_step)
-    rot = grid_rotations(base.orbit.epoch, t)
-    nominal_eci = propagate_eci(base, x0[None])
-    nominal = to_trajectories(base, nominal_eci, rot)
-    sensor = base.sensor
-    kw = dict(max_off_nadir=sensor.max_off_nadir,
-              min_elevation=sensor.min_elevation, tol=0.01)
-    nom_ws = find_windows(nominal, tg.lat, tg.lon, tg.alt, **kw)[0]
-    results = []
-    for name in names:
-        sc = (load_scenario(scenario_path, case=name, **over)
-              if name in base.cases else base)
-        dev = sample_deviations(sc.uncertainty, x0, n, eval_ss)
+    return base, over
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    """What every case shares: the targets, the initial state, the grid's
+    rotations, and the nominal trajectory with its windows."""
+
+    targets: Targets
+    x0: NDArray
+    rotations: NDArray
+    nominal_eci: NDArray
+    windows: WindowSet
+    find_kw: dict[str, float]
+
+    @classmethod
+    def of(cls, base: Scenario, target_ss: np.random.SeedSequence
+           ) -> _Nominal:
+        # late imports: the orbit engine pulls in brahe
+        from ..engine.generate import load_targets
+        from ..engine.orbit.frames import grid_rotations, time_grid
+        from ..engine.orbit.initial import initial_state
+        from ..engine.orbit.propagate import propagate_eci, to_trajectories
+
+        tg = load_targets(base, target_ss)
+        x0 = initial_state(base)
+        t = time_grid(base.horizon, base.grid_step)
+        rot = grid_rotations(base.orbit.epoch, t)
+        nominal_eci = propagate_eci(base, x0[None])
+        nominal = to_trajectories(base, nominal_eci, rot)
+        sensor = base.sensor
+        kw = dict(max_off_nadir=sensor.max_off_nadir,
+                  min_elevation=sensor.min_elevation, tol=0.01)
+        nom_ws = find_windows(nominal, tg.lat, tg.lon, tg.alt, **kw)[0]
+        return cls(tg, x0, rot, nominal_eci, nom_ws, kw)
+
+    def case_spread(self, sc: Scenario, name: str, *, sample_count: int,
+                    stream: np.random.SeedSequence, linear: bool,
+                    workers: int | None, progress: bool, max_shift: float
+                    ) -> CaseSpread:
+        """Sample ``sample_count`` orbits of case ``sc`` and match their
+        windows to the nominal ones."""
+        from ..engine.orbit.initial import sample_deviations
+        from ..engine.orbit.linear import linear_ensemble
+        from ..engine.orbit.propagate import propagate
+
+        tg, nom_ws = self.targets, self.windows
+        dev = sample_deviations(sc.uncertainty, self.x0, sample_count, stream)
         if linear:
-            traj = linear_ensemble(sc, x0, dev, nominal_eci=nominal_eci[0],
-                                   rotations=rot)
+            traj = linear_ensemble(sc, self.x0, dev,
+                                   nominal_eci=self.nominal_eci[0],
+                                   rotations=self.rotations)
         else:
-            traj = propagate(sc, x0 + dev, workers=workers,
-                             progress=progress, rotations=rot)
+            traj = propagate(sc, self.x0 + dev, workers=workers,
+                             progress=progress, rotations=self.rotations)
         ws = find_windows(traj, tg.lat, tg.lon, tg.alt, progress=progress,
-                          **kw)
-        spread = start_spread(nom_ws, ws, max_shift=max_shift)
-        res = CaseSpread(
+                          **self.find_kw)
+        return CaseSpread(
             case=name,
             sigma=case_sigma(sc),
-            spread=spread,
+            spread=start_spread(nom_ws, ws, max_shift=max_shift),
             mean_duration=float(nom_ws.duration.mean()) if len(nom_ws)
             else math.nan,
             num_targets=len(tg),
             targets_with_window=int(np.unique(nom_ws.target).size),
         )
-        log.info("%s: %d windows, %.1f%% complete, sd at end %.3g s", name,
-                 len(spread), 100 * spread.complete.mean(),
-                 _final_sd(res, base.horizon))
-        results.append(res)
-    return results
 
 
 def _final_sd(res: CaseSpread, horizon: float) -> float:
