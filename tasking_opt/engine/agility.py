@@ -177,12 +177,8 @@ def build_transitions(
     wptr = window_ptr(cw, nw)
     if n == 0:
         empty = np.zeros(0, dtype=np.int32)
-        return (
-            Transitions(
-                empty, np.zeros(1, np.int64), empty, empty.copy(), wptr
-            ),
-            0,
-        )
+        return _assemble(empty, np.zeros(0, np.int64), empty, empty.copy(),
+                         wptr), 0
     far = _far(g, slew.horizon if horizon is None else horizon)
     lo = _first_candidate(g, wptr, far)
 
@@ -195,15 +191,18 @@ def build_transitions(
         scanned, dropped = _scan_rows(np.flatnonzero(~by_walk), cw, wptr, g,
                                       lo, far)
         counts, rw, rf = _merge_rows(counts, rw, rf, scanned)
-    ptr = np.zeros(n + 1, dtype=np.int64)
+    return _assemble(far.astype(np.int32), counts, rw, rf, wptr), dropped
+
+
+def _assemble(far: NDArray, counts: NDArray, rw: NDArray, rf: NDArray,
+              wptr: NDArray) -> Transitions:
+    """The structure from its entries, ``counts`` of them per row."""
+    ptr = np.zeros(counts.shape[0] + 1, dtype=np.int64)
     np.cumsum(counts, out=ptr[1:])
     for arr in (rw, rf):
         arr.setflags(write=False)  # the instance may then keep them as is
-    trans = Transitions(
-        far=far.astype(np.int32), ptr=ptr, window=rw, first=rf,
-        window_ptr=wptr,
-    )
-    return trans, dropped
+    return Transitions(far=far, ptr=ptr, window=rw, first=rf,
+                       window_ptr=wptr)
 
 
 def _far(g: _Geometry, horizon: ArrayLike) -> NDArray[np.int64]:
