@@ -128,10 +128,8 @@ def random_instance(
     instance, evaluation
         The instance and its held-out scenarios.
     """
-    root = np.random.SeedSequence(seed)
-    geo, plan_ss, eval_ss = root.spawn(3)
+    geo, plan_ss, eval_ss = np.random.SeedSequence(seed).spawn(3)
     rng = np.random.default_rng(geo)
-
     nt = int(num_targets)
     # the draws happen in this order: targets, windows, then geometry
     lat, lon, rew = _random_targets(rng, nt, reward)
@@ -140,26 +138,20 @@ def random_instance(
     cw, cs, ce = _stepped_collects(ws, we, collect_duration, collect_step)
     ls, le = _line_of_sight(rng, ws, we, cw, cs, ce, max_off_nadir,
                             slew_rate)
-
     slew = SlewModel(slew_rate, settle)
     trans, dropped = build_transitions(cw, cs, ce, ls, le, slew, wt.size)
     if dropped:  # pragma: no cover - sweep < slew rate keeps this exact
         raise RuntimeError(f"synthetic geometry dropped {dropped} transitions")
-
     shifts = _Shifts(ws, we, cw, cs, ce, horizon, timing_sigma)
-    scenario = {
-        "kind": "synthetic", "num_targets": nt,
-        "collect_duration": collect_duration,
-        "collect_step": collect_step, "timing_sigma": list(timing_sigma),
-    }
+    scenario = {"kind": "synthetic", "num_targets": nt,
+                "collect_duration": collect_duration,
+                "collect_step": collect_step,
+                "timing_sigma": list(timing_sigma)}
     inst = Instance(
         Targets(tuple(f"S{i:05d}" for i in range(nt)), lat, lon,
                 np.zeros(nt), rew),
-        Windows(wt, ws, we),
-        Collects(wt[cw], cw, cs, ce, ls, le),
-        slew,
-        trans,
-        shifts.feasible(plan_ss, num_scenarios),
+        Windows(wt, ws, we), Collects(wt[cw], cw, cs, ce, ls, le), slew,
+        trans, shifts.feasible(plan_ss, num_scenarios),
         _metadata(nt, seed, horizon, scenario),
     )
     ev = EvaluationSet(inst.fingerprint,
