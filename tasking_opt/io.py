@@ -276,7 +276,7 @@ def _write_container(
             if arr.nbytes > DEFLATE_MIN_BYTES:
                 info.compress_type = zipfile.ZIP_DEFLATED
                 # level 1: most of the gain at a fraction of the time
-                # (the attribute was renamed in Python 3.13)
+                # (Python 3.13 renamed the attribute)
                 for attr in ("compress_level", "_compresslevel"):
                     try:
                         setattr(info, attr, 1)

@@ -45,7 +45,7 @@ def _may_follow(a, b, far, ptr, window, first, window_of):  # pragma: no cover
     """``b[i]`` may follow ``a[i]``: in the suffix ``>= far``, or at or past
     the first collect of its window in ``a``'s row (binary search there).
     Compiled: the planners ask millions of small questions, where numpy's
-    per-call overhead was ~36 us (70 % of the local search's time)."""
+    per-call overhead would dominate."""
     out = np.empty(a.shape[0], dtype=np.bool_)
     for i in range(a.shape[0]):
         x = a[i]

@@ -56,7 +56,7 @@ __all__ = [
 
 log = logging.getLogger("tasking_opt")
 
-#: Window edge accuracy, s (the issue asks for 0.1 s or better).
+#: Window edge accuracy, s (0.1 s or better is required).
 EDGE_TOLERANCE = 0.01
 
 

@@ -153,8 +153,8 @@ class Trajectories:
         The Earth's spin is applied exactly from both neighbouring grid
         rotations, and the two results are blended linearly: what is left,
         precession, nutation and polar motion, changes almost linearly over
-        a grid step (a one-sided estimate was 1.5e-9 rad off brahe at a
-        10 s grid; the blend is within 4e-11 rad).
+        a grid step (at a 10 s grid the blend is within 4e-11 rad of brahe,
+        a one-sided estimate 1.5e-9 rad).
         """
         times = np.asarray(times, dtype=np.float64)
         i, s, h = self._locate(times)
