@@ -311,9 +311,7 @@ def iterated_ejection(
     focus
         ``(num_targets,)`` targets the kicks remove and the polish tries
         to improve (default all). Other targets' collects move only when
-        they block one of these, which never happens across the conflict
-        components the milp solver uses this for (its proven components
-        keep their part).
+        they block one of these (never across conflict components).
 
     Returns
     -------

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from tasking_opt.engine.synthetic import chain_instance
+from tasking_opt.evaluate import is_feasible
 from tasking_opt.exceptions import SolverError
 from tasking_opt.solvers import solve
 
@@ -38,4 +39,5 @@ def test_refuses_a_day_whose_lists_do_not_fit(random8):
         check_memory(inst, "no-return", 1000)
     check_memory(inst, "no-return", None)  # unknown memory: no check
     check_memory(inst, "no-return", 1e12)
-    assert solve(inst, solver="graph").plan is not None
+    res = solve(inst, solver="graph")
+    assert is_feasible(res.plan, inst) and len(res.plan) > 0
