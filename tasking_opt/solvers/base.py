@@ -32,6 +32,7 @@ __all__ = [
     "SolutionStatus",
     "SolveParams",
     "Solver",
+    "SolverBase",
     "Termination",
     "Timer",
     "collect_weights",
@@ -258,6 +259,19 @@ class Solver(Protocol):  # pragma: no cover - protocol
     def available(self) -> bool: ...
 
     def solve(self, instance: Instance, params: SolveParams) -> Result: ...
+
+
+class SolverBase:
+    """What the registered solvers share: each sets ``name``,
+    ``description`` and ``options`` and writes ``solve``."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    options: ClassVar[Mapping[str, Option]] = {}
+
+    def available(self) -> bool:
+        """Whether the solver's backend is installed (pure Python: yes)."""
+        return True
 
 
 SOLVERS: dict[str, type] = {}

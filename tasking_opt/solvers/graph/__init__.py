@@ -24,8 +24,6 @@ own compiled DP (same result, slower).
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import networkx as nx
 import numpy as np
 
@@ -37,6 +35,7 @@ from ..base import (
     Result,
     SolutionStatus,
     SolveParams,
+    SolverBase,
     Termination,
     Timer,
     collect_weights,
@@ -97,15 +96,15 @@ def check_memory(instance: Instance, relaxation: str,
 
 
 @register
-class GraphSolver:
+class GraphSolver(SolverBase):
     """Longest path in the transition DAG, paper-style or Lagrangian."""
 
-    name: ClassVar[str] = "graph"
-    description: ClassVar[str] = (
+    name = "graph"
+    description = (
         "longest path in the reduced transition DAG; targets once per "
         "plan by the paper's visited check or a Lagrangian relaxation"
     )
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         "weights": Option(str, "expected", "edge weights: nominal | expected",
                           choices=("nominal", "expected")),
         "method": Option(str, "lagrangian", "paper | lagrangian",
@@ -139,8 +138,6 @@ class GraphSolver:
                              check_msg="must be > 0"),
     }
 
-    def available(self) -> bool:
-        return True
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)

@@ -9,8 +9,6 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import numpy as np
 
 from ...instance import Instance
@@ -20,6 +18,7 @@ from ..base import (
     Result,
     SolutionStatus,
     SolveParams,
+    SolverBase,
     Termination,
     Timer,
     make_result,
@@ -71,15 +70,15 @@ def greedy_plan(
 
 
 @register
-class GreedySolver:
+class GreedySolver(SolverBase):
     """Greedy plan by earliest end or by highest reward x p."""
 
-    name: ClassVar[str] = "greedy"
-    description: ClassVar[str] = (
+    name = "greedy"
+    description = (
         "greedy baseline: earliest-finishing feasible collect, or highest "
         "reward x p within a look-ahead"
     )
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         "rule": Option(str, "earliest", "earliest | probability",
                        choices=("earliest", "probability")),
         "lookahead": Option(float, 60.0, "look-ahead for rule=probability, s",
@@ -88,8 +87,6 @@ class GreedySolver:
                             choices=("nominal", "expected", "scenario")),
     }
 
-    def available(self) -> bool:
-        return True
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)

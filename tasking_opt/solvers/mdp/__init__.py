@@ -9,8 +9,6 @@ commit one action at a time, stepping as if it succeeded.
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import numpy as np
 
 from ...instance import Instance
@@ -20,6 +18,7 @@ from ..base import (
     Result,
     SolutionStatus,
     SolveParams,
+    SolverBase,
     Termination,
     Timer,
     make_result,
@@ -48,15 +47,15 @@ def _common_options() -> dict[str, Option]:
 
 
 @register
-class MdpSolver:
+class MdpSolver(SolverBase):
     """The paper's MDP solved by forward search of depth d."""
 
-    name: ClassVar[str] = "mdp"
-    description: ClassVar[str] = (
+    name = "mdp"
+    description = (
         "MDP forward search (the paper's planner): depth-d look-ahead "
         "over collects within a horizon, success probability p"
     )
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         "depth": Option(int, 3, "search depth, 1..4",
                         check=lambda v: 1 <= v <= 4,
                         check_msg="must be between 1 and 4"),
@@ -66,8 +65,6 @@ class MdpSolver:
         **_common_options(),
     }
 
-    def available(self) -> bool:
-        return True
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
@@ -92,15 +89,15 @@ class MdpSolver:
 
 
 @register
-class MctsSolver:
+class MctsSolver(SolverBase):
     """The paper's MDP solved by Monte Carlo tree search (UCT)."""
 
-    name: ClassVar[str] = "mcts"
-    description: ClassVar[str] = (
+    name = "mcts"
+    description = (
         "MDP Monte Carlo tree search (UCT, sampled outcomes, greedy or "
         "random rollouts), one committed action at a time"
     )
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         "iterations": Option(int, 64, "simulations per decision",
                              check=lambda v: v >= 1,
                              check_msg="must be >= 1"),
@@ -116,8 +113,6 @@ class MctsSolver:
         **_common_options(),
     }
 
-    def available(self) -> bool:
-        return True
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
