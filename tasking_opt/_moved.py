@@ -62,6 +62,7 @@ MOVED: dict[str, str] = {
     "tasking_opt.solvers.milp.fixing": "tasking_opt.solvers.milp.methods.fixing",
     "tasking_opt.solvers.milp.lagrangian": "tasking_opt.solvers.paths.lagrangian",
     "tasking_opt.solvers.milp.paths": "tasking_opt.solvers.paths.values",
+    "tasking_opt.solvers.milp.decompose": "tasking_opt.solvers.milp.methods.lns",
 }
 
 

@@ -4,6 +4,10 @@ Pyomo builds one Python object per variable and per constraint term, which
 is fine for a few thousand collects and far too slow for 10^5-10^6 columns;
 this path hands HiGHS the CSC arrays directly, so model build time is numpy
 time. It also writes the model as ``.lp``/``.mps`` for other solvers.
+
+HiGHS checks its own ``time_limit`` between phases only (a root cut round
+can run far past it); its interrupt callbacks fire inside the simplex, IPM
+and MIP loops, so a wall-clock guard (:func:`guard_clock`) stops it there.
 """
 
 from __future__ import annotations
@@ -25,35 +29,24 @@ from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
 
 __all__ = [
-    "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
-    "PRESOLVE_MAX_NONZEROS_PER_COLUMN",
-    "HighsOutcome", "highs_version", "solve_highs", "write_model",
+    "EXIT_S", "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
+    "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "HighsOutcome", "guard_clock",
+    "highs_version", "load_model", "new_highs", "solve_highs", "solve_status",
+    "write_model",
 ]
 
 #: ``presolve="auto"`` switches HiGHS's presolve off above this many
-#: nonzeros. Measured (clique model, one thread): synthetic 1200-target day
-#: (0.6 M) proven optimal in 29 s with presolve, not in 120 s without;
-#: engine-made 600-target day (3.5 M) stuck in presolve for 3 minutes, and
-#: without it proven optimal in 91 s.
+#: nonzeros: on big models it takes minutes and finds little ...
 PRESOLVE_MAX_NONZEROS = 2_000_000
-#: ... and above this many nonzeros per column, whatever the size: on the
-#: dense engine-made days presolve's clique merging does not stop at the
-#: time limit. Measured: a 1,952-collect block of the engine's 5,000-target
-#: day (204 per column, 398 k nonzeros) spent 30.6 s in presolve for a
-#: 2.6-s limit; the synthetic 1200-target day, where presolve pays, has 23.
+#: ... and above this many nonzeros per column, whatever the size: on
+#: dense models presolve's clique merging does not stop at the time limit.
 PRESOLVE_MAX_NONZEROS_PER_COLUMN = 50
-#: Feasibility jump is skipped when the time limit is below this many
-#: seconds per nonzero (measured, one thread, clique model: 13-16 s for
-#: 3.5 M nonzeros, 82 s for 14.4 M, 92 s for 10.5 M; with margin).
+#: Feasibility jump, which does not watch the clock, runs only when the
+#: time limit gives it this many seconds per nonzero.
 FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
-#: HiGHS checks its ``time_limit`` between phases only: one root cut round
-#: on the engine-made 600-target day (5000 m) ran 22 s past a 60-s limit.
-#: Its interrupt callbacks fire inside the simplex, IPM and MIP loops, so a
-#: wall-clock guard stops it there.
-#: Seconds HiGHS takes to return after an interrupt (freeing a 14 M-nonzero
-#: model): both its limit and the guard fire this much before the deadline
-#: (at most 5 % of the limit). Measured on the engine-made 1200-target day,
-#: 60 s: with the guard 0.5 s *after* the deadline the solve ended at 61.1 s.
+#: Seconds HiGHS takes to return after an interrupt (freeing a big model):
+#: its limit and the clock guard fire this much before the deadline (at
+#: most 5 % of the limit).
 EXIT_S = 1.0
 
 
@@ -111,7 +104,9 @@ def new_highs() -> Any:
     return h
 
 
-def _highs(model: LinearModel, relax: bool = False) -> Any:
+def load_model(model: LinearModel, relax: bool = False) -> Any:
+    """A quiet ``highspy.Highs`` holding ``model`` (its LP relaxation if
+    ``relax``), maximising."""
     import highspy
 
     h = new_highs()
@@ -146,7 +141,7 @@ def write_model(model: LinearModel, path: str | Path) -> Path:
         raise SolverError(
             f"export path must end in .lp or .mps, got {str(path)!r}"
         )
-    h = _highs(model)
+    h = load_model(model)
     # names make the file readable: x_12, enter_window_40, one_per_target_3
     for blk in model.columns:
         for i in range(blk.size):
@@ -160,7 +155,7 @@ def write_model(model: LinearModel, path: str | Path) -> Path:
     return path
 
 
-def _guard_clock(h: Any, deadline: float) -> None:
+def guard_clock(h: Any, deadline: float) -> None:
     """Interrupt ``h`` from its simplex/IPM/MIP loops after ``deadline``.
 
     ``deadline`` is a :func:`time.monotonic` value. The check is one clock
@@ -174,6 +169,98 @@ def _guard_clock(h: Any, deadline: float) -> None:
     h.cbSimplexInterrupt += check
     h.cbIpmInterrupt += check
     h.cbMipInterrupt += check
+
+
+def _mip_settings(h: Any, model: LinearModel, time_limit: float,
+                  presolve: str) -> str:
+    """MIP-only settings; returns the presolve used (``"on"``/``"off"``)."""
+    # symmetry detection took much of the time on dense models and its
+    # orbitopes did not shorten the solve
+    h.setOptionValue("mip_detect_symmetry", False)
+    nnz = model.matrix().nnz
+    used = "on"
+    if presolve == "off" or (
+        presolve == "auto" and (
+            nnz > PRESOLVE_MAX_NONZEROS
+            or nnz > PRESOLVE_MAX_NONZEROS_PER_COLUMN * model.num_cols)
+    ):
+        h.setOptionValue("presolve", "off")
+        # the root reduced-cost heuristic solves a sub-MIP whose presolve
+        # calls no interrupt callback
+        h.setOptionValue("mip_heuristic_run_root_reduced_cost", False)
+        used = "off"
+    if math.isfinite(time_limit) and (
+        time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
+    ):
+        # feasibility jump does not watch the clock: run it only when it
+        # can finish inside the limit
+        h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
+    return used
+
+
+def _set_start(h: Any, warm_start: NDArray[np.float64]) -> None:
+    import highspy
+
+    sol = highspy.HighsSolution()
+    sol.col_value = np.asarray(warm_start, dtype=np.float64)
+    sol.value_valid = True
+    h.setSolution(sol)
+
+
+def _set_clock(h: Any, deadline: float, time_limit: float) -> None:
+    """HiGHS's limit and the guard, both :data:`EXIT_S` before the
+    deadline (at most 5 % of the limit)."""
+    stop = deadline - min(EXIT_S, 0.05 * time_limit)
+    left = max(stop - time.monotonic(), 0.01)
+    h.setOptionValue("time_limit", left)
+    guard_clock(h, time.monotonic() + left)
+
+
+def solve_status(
+    model_status: Any, has_solution: bool, relax: bool, gap: float,
+    mip_gap: float, objective: float | None, bound: float | None,
+) -> tuple[Termination, SolutionStatus]:
+    """HiGHS's model status in our terms.
+
+    HiGHS reports Optimal once the gap is within ``mip_rel_gap``: that is
+    :attr:`Termination.OPTIMAL` only when the gap is closed (or none was
+    allowed), else :attr:`Termination.GAP`.
+
+    Examples
+    --------
+    >>> import highspy
+    >>> K = highspy.HighsModelStatus
+    >>> [s.value for s in solve_status(K.kOptimal, True, False, 1e-4,
+    ...                                 1e-5, 9.9, 10.0)]
+    ['gap', 'feasible']
+    >>> [s.value for s in solve_status(K.kInterrupt, False, False, 1e-4,
+    ...                                 1.0, None, None)]
+    ['time_limit', 'none']
+    """
+    import highspy
+
+    K = highspy.HighsModelStatus
+    if model_status == K.kOptimal:
+        rel = float(mip_gap) if not relax else 0.0
+        closed = bound is not None and objective is not None and (
+            bound - objective <= 1e-6 * max(1.0, abs(bound)))
+        term = (Termination.OPTIMAL if rel <= 1e-9 or gap <= 1e-9 or closed
+                else Termination.GAP)
+    elif model_status in (K.kTimeLimit, K.kInterrupt):
+        term = Termination.TIME_LIMIT
+    elif model_status in (K.kIterationLimit, K.kSolutionLimit):
+        term = Termination.ITERATION_LIMIT
+    elif model_status in (K.kInfeasible, K.kUnboundedOrInfeasible):
+        term = Termination.INFEASIBLE
+    else:
+        term = Termination.UNKNOWN
+    if not has_solution:
+        status = SolutionStatus.NONE
+    elif term == Termination.OPTIMAL:
+        status = SolutionStatus.OPTIMAL
+    else:
+        status = SolutionStatus.FEASIBLE
+    return term, status
 
 
 def solve_highs(
@@ -218,44 +305,13 @@ def solve_highs(
         Status mapped to :class:`Termination` / :class:`SolutionStatus`; the
         bound is HiGHS's dual bound (the LP value when ``relax``).
     """
-    import highspy
-
-    # the limit counts from here: passing a 14 M-nonzero model to HiGHS
-    # takes seconds that HiGHS's own clock does not see
+    # the limit counts from here: passing a big model to HiGHS takes
+    # seconds that HiGHS's own clock does not see
     deadline = time.monotonic() + time_limit
-    h = _highs(model, relax=relax)
+    h = load_model(model, relax=relax)
     h.setOptionValue("output_flag", bool(verbose))
-    if not relax:
-        # measured on the engine-made 600-target day (clique model, 3.5 M
-        # nonzeros): symmetry detection took 84 s of a 180-s solve and
-        # its orbitopes did not shorten it; presolve did not finish in
-        # 3 minutes, while without it the root is reached in 20 s
-        h.setOptionValue("mip_detect_symmetry", False)
-        nnz = model.matrix().nnz
-        if presolve == "off" or (
-            presolve == "auto" and (
-                nnz > PRESOLVE_MAX_NONZEROS
-                or nnz > PRESOLVE_MAX_NONZEROS_PER_COLUMN * model.num_cols)
-        ):
-            h.setOptionValue("presolve", "off")
-            presolve_used = "off"
-            # the root reduced-cost heuristic solves a sub-MIP whose
-            # presolve calls no interrupt callback: on the engine-made
-            # 600-target day at 5000 m (3.5 M nonzeros) it spent 29.5 s
-            # there and a 60-s run ended at 84 s; without it 62 s, with
-            # the same plan and bound on all five engine days measured
-            h.setOptionValue("mip_heuristic_run_root_reduced_cost", False)
-            reduced_cost_used = "off"
-        else:
-            presolve_used = "on"
-            reduced_cost_used = "on"
-        if math.isfinite(time_limit) and (
-            time_limit < FEASIBILITY_JUMP_S_PER_NONZERO * nnz
-        ):
-            # HiGHS's feasibility jump does not watch the clock (82 s on
-            # the 14 M-nonzero engine-made 1200-target day): run it only
-            # when it can finish inside the limit
-            h.setOptionValue("mip_heuristic_run_feasibility_jump", False)
+    presolve_used = (None if relax
+                     else _mip_settings(h, model, time_limit, presolve))
     h.setOptionValue("mip_rel_gap", float(gap))
     h.setOptionValue("random_seed", int(seed))
     if threads is not None:
@@ -265,64 +321,55 @@ def solve_highs(
         if lp_solver == "ipm":
             h.setOptionValue("run_crossover", "off")
     if warm_start is not None and not relax:
-        sol = highspy.HighsSolution()
-        sol.col_value = np.asarray(warm_start, dtype=np.float64)
-        sol.value_valid = True
-        h.setSolution(sol)
+        _set_start(h, warm_start)
     if math.isfinite(time_limit):
-        stop = deadline - min(EXIT_S, 0.05 * time_limit)
-        left = max(stop - time.monotonic(), 0.01)
-        h.setOptionValue("time_limit", left)
-        _guard_clock(h, time.monotonic() + left)
+        _set_clock(h, deadline, time_limit)
     h.run()
     ms = h.getModelStatus()
     info = h.getInfo()
-    K = highspy.HighsModelStatus
     has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
     values = np.asarray(h.getSolution().col_value) if has else None
     obj = float(info.objective_function_value) if has else None
-    if (has and warm_start is not None and not relax and abs(
-            float(model.objective() @ values) + model.offset - obj
-    ) > 1e-6 * max(1.0, abs(obj))):
-        # HiGHS 1.16 can improve a MIP start inside presolve and report
-        # the better objective while handing back the start vector
-        # (measured: 60 targets, 59.2 reported, the start's 59.1 returned).
-        # Solve again without the start so value and vector agree.
+    if warm_start is not None and not relax and _disagree(model, values,
+                                                          obj):
+        # HiGHS can improve a MIP start inside presolve and report the
+        # better objective while handing back the start vector: solve
+        # again without the start so that value and vector agree
         return solve_highs(
             model, time_limit=max(deadline - time.monotonic(), 0.5),
             gap=gap, threads=threads, seed=seed, verbose=verbose,
             warm_start=None, relax=relax, lp_solver=lp_solver,
             presolve=presolve,
         )
+    return _outcome(h, model, ms, info, values, obj, relax, gap,
+                    presolve_used)
+
+
+def _disagree(model: LinearModel, values: NDArray[np.float64] | None,
+              obj: float | None) -> bool:
+    """The reported objective is not the returned vector's value."""
+    if values is None or obj is None:
+        return False
+    val = float(model.objective() @ values) + model.offset
+    return abs(val - obj) > 1e-6 * max(1.0, abs(obj))
+
+
+def _outcome(
+    h: Any, model: LinearModel, ms: Any, info: Any,
+    values: NDArray[np.float64] | None, obj: float | None, relax: bool,
+    gap: float, presolve_used: str | None,
+) -> HighsOutcome:
+    """What a finished run returned: status, bound and details."""
+    import highspy
+
     if relax:
-        bound = obj if ms == K.kOptimal else None
+        bound = obj if ms == highspy.HighsModelStatus.kOptimal else None
     else:
         bound = float(info.mip_dual_bound)
         if not math.isfinite(bound):
             bound = None
-    if ms == K.kOptimal:
-        # HiGHS reports Optimal once the gap is within mip_rel_gap
-        rel = float(info.mip_gap) if not relax else 0.0
-        term = Termination.OPTIMAL if rel <= 1e-9 or gap <= 1e-9 or (
-            bound is not None and obj is not None
-            and bound - obj <= 1e-6 * max(1.0, abs(bound))
-        ) else Termination.GAP
-    elif ms == K.kTimeLimit:
-        term = Termination.TIME_LIMIT
-    elif ms in (K.kIterationLimit, K.kSolutionLimit):
-        term = Termination.ITERATION_LIMIT
-    elif ms in (K.kInfeasible, K.kUnboundedOrInfeasible):
-        term = Termination.INFEASIBLE
-    elif ms == K.kInterrupt:
-        term = Termination.TIME_LIMIT
-    else:
-        term = Termination.UNKNOWN
-    if not has:
-        status = SolutionStatus.NONE
-    elif term == Termination.OPTIMAL:
-        status = SolutionStatus.OPTIMAL
-    else:
-        status = SolutionStatus.FEASIBLE
+    term, status = solve_status(ms, values is not None, relax, gap,
+                                info.mip_gap, obj, bound)
     details: dict[str, Any] = {
         "highs_status": h.modelStatusToString(ms),
         "rows": model.num_rows, "cols": model.num_cols,
@@ -331,7 +378,7 @@ def solve_highs(
     }
     if not relax:
         details["presolve"] = presolve_used
-        details["root_reduced_cost_heuristic"] = reduced_cost_used
+        details["root_reduced_cost_heuristic"] = presolve_used
         details["nodes"] = int(info.mip_node_count)
         details["mip_gap"] = float(info.mip_gap)
     return HighsOutcome(

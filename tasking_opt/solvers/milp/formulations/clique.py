@@ -34,9 +34,8 @@ from .pairwise import PairwiseFormulation
 
 __all__ = ["CliqueFormulation", "window_cliques"]
 
-# A rectangle grows at most this many collects either side of its anchor
-# (windows of the paper's days hold ~16 collects; longer ones still get
-# exact rows, only smaller rectangles).
+#: A rectangle grows at most this many collects either side of its anchor
+#: (longer windows still get exact rows, only smaller rectangles).
 _MAX_SPAN = 64
 
 
@@ -75,18 +74,7 @@ def window_cliques(
     if pairs.shape[0] == 0:
         z = np.zeros(0, dtype=np.int64)
         return z, z, 0
-    a, b = pairs[:, 0], pairs[:, 1]
-    swap = window[a] > window[b]
-    u = np.where(swap, b, a).astype(np.int64)
-    v = np.where(swap, a, b).astype(np.int64)
-    wu, wv = window[u], window[v]
-    order = np.lexsort((v, u, wv, wu))
-    u, v, wu, wv = u[order], v[order], wu[order], wv[order]
-    # one entry per (window pair, u): its run of partners in V
-    head = np.ones(u.shape[0], dtype=bool)
-    head[1:] = (u[1:] != u[:-1]) | (wv[1:] != wv[:-1])
-    starts = np.flatnonzero(head)
-    cnt = np.diff(np.append(starts, u.shape[0]))
+    u, v, wv, starts, cnt = _partner_runs(window, pairs)
     eu, ewv = u[starts], wv[starts]
     lo = v[starts]
     hi = v[starts + cnt - 1]
@@ -94,16 +82,51 @@ def window_cliques(
     # a non-contiguous partner set (slew slower than the line of sight)
     # is still a clique with its collect: one row {u} + its partners
     gap_rows = np.flatnonzero(~contig)
-    in_gap = np.repeat(~contig, cnt)
-    gv = v[in_gap]
+    gv = v[np.repeat(~contig, cnt)]
     g_row = np.repeat(np.arange(gap_rows.shape[0]), cnt[gap_rows])
-
     k = np.flatnonzero(contig)
     eu, ewv, lo, hi = eu[k], ewv[k], lo[k], hi[k]
-    n = eu.shape[0]
     key = window[eu] * (int(window.max()) + 1) + ewv  # window pair
-    # grow each anchor's rectangle over neighbours u +- d of the same
-    # window pair whose runs contain the anchor's run
+    left, right = _grow(key, eu, lo, hi)
+    # identical rectangles once
+    rect = np.unique(np.stack([eu - left, eu + right, lo, hi], axis=1),
+                     axis=0)
+    row, col, nr = _rectangle_rows(rect)
+    ng = gap_rows.shape[0]
+    rows_g = np.concatenate([nr + np.arange(ng), nr + g_row])
+    cols_g = np.concatenate([u[starts][gap_rows], gv])
+    row = np.concatenate([row, rows_g]).astype(np.int64)
+    col = np.concatenate([col, cols_g]).astype(np.int64)
+    return row, col, nr + ng
+
+
+def _partner_runs(
+    window: NDArray[np.int64], pairs: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], ...]:
+    """The pairs as ``(u, v)`` with ``u`` in the earlier window, sorted by
+    window pair, ``u``, ``v``; ``v``'s windows, and the start and length of
+    each (window pair, ``u``) run of partners."""
+    a, b = pairs[:, 0], pairs[:, 1]
+    swap = window[a] > window[b]
+    u = np.where(swap, b, a).astype(np.int64)
+    v = np.where(swap, a, b).astype(np.int64)
+    wu, wv = window[u], window[v]
+    order = np.lexsort((v, u, wv, wu))
+    u, v, wv = u[order], v[order], wv[order]
+    head = np.ones(u.shape[0], dtype=bool)
+    head[1:] = (u[1:] != u[:-1]) | (wv[1:] != wv[:-1])
+    starts = np.flatnonzero(head)
+    cnt = np.diff(np.append(starts, u.shape[0]))
+    return u, v, wv, starts, cnt
+
+
+def _grow(
+    key: NDArray[np.int64], eu: NDArray[np.int64], lo: NDArray[np.int64],
+    hi: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """How far each anchor's rectangle grows either side: over neighbours
+    ``u +- d`` of the same window pair whose runs contain the anchor's."""
+    n = eu.shape[0]
     left = np.zeros(n, dtype=np.int64)
     right = np.zeros(n, dtype=np.int64)
     for side, ext in ((-1, left), (1, right)):
@@ -118,22 +141,20 @@ def window_cliques(
             alive = ok
             if not alive.any():
                 break
-    # identical rectangles once
-    rect = np.stack([eu - left, eu + right, lo, hi], axis=1)
-    rect = np.unique(rect, axis=0)
+    return left, right
+
+
+def _rectangle_rows(
+    rect: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
+    """COO of one row per rectangle ``[u0, u1] x [v0, v1]`` (inclusive)."""
     nr = rect.shape[0]
     nu = rect[:, 1] - rect[:, 0] + 1
     nv = rect[:, 3] - rect[:, 2] + 1
-    rows_u = np.repeat(np.arange(nr), nu)
-    cols_u = ranges(rect[:, 0], nu)
-    rows_v = np.repeat(np.arange(nr), nv)
-    cols_v = ranges(rect[:, 2], nv)
-    ng = gap_rows.shape[0]
-    rows_g = np.concatenate([nr + np.arange(ng), nr + g_row])
-    cols_g = np.concatenate([u[starts][gap_rows], gv])
-    row = np.concatenate([rows_u, rows_v, rows_g]).astype(np.int64)
-    col = np.concatenate([cols_u, cols_v, cols_g]).astype(np.int64)
-    return row, col, nr + ng
+    row = np.concatenate([np.repeat(np.arange(nr), nu),
+                          np.repeat(np.arange(nr), nv)])
+    col = np.concatenate([ranges(rect[:, 0], nu), ranges(rect[:, 2], nv)])
+    return row, col, nr
 
 
 class CliqueFormulation(PairwiseFormulation):

@@ -9,12 +9,10 @@ union of feasible plans of different components is feasible, and the
 optimum of the day is the sum of the components' optima. Every bound adds
 up the same way.
 
-Engine-made days split well: the 1200-target paper day at 1000 m is two
-components of 476 and 559 targets, 132 lone targets and a few small
-groups. One clique MILP over the whole day had not finished its root after
-340 s (one thread, 14.4 M nonzeros); the 559-target component alone is
-proven optimal in 52 s, the 476-target one in ~60 s. Synthetic days with
-uniformly random targets are one component, and nothing changes there.
+Engine-made days split into a few big components, many lone targets and
+small groups, and the components' MILPs are proven much faster than one
+MILP over the whole day; days of uniformly random targets are often one
+component.
 """
 
 from __future__ import annotations
@@ -22,8 +20,8 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,29 +30,38 @@ from scipy.sparse.csgraph import connected_components
 
 from ....instance import Instance
 from ....plan import Plan
-from ...base import SolutionStatus, SolveParams, Termination, Timer
+from ...base import SolutionStatus, Termination, Timer
 from ..backends.highs import EXIT_S, solve_highs
 from ..formulations.build import Built, build
 from ..formulations.conflicts import conflict_pairs
+from ..options import HighsSettings
 
 __all__ = [
-    "ComponentOutcome", "solve_components", "target_components",
-    "unfit_targets",
+    "ComponentOutcome", "ComponentSettings", "Split", "solve_components",
+    "target_components", "unfit_targets",
 ]
 
-# Clique-model nonzeros per conflict pair, to size a model before building
-# it: 1.50 and 1.57 on the two big components of the engine-made
-# 1200-target day (12.5 M and 1.9 M nonzeros).
+#: Clique-model nonzeros per conflict pair, to size a model before
+#: building it.
 NONZEROS_PER_PAIR = 1.6
-# A component that ran out of time runs again only with this many times
-# the time of its last run (engine-made 600-target day at 5000 m: a second
-# 15-s run of its 273-target component repeated the first).
+#: A component that ran out of time runs again only with this many times
+#: the time of its last run (HiGHS starts again from its root: with less
+#: it ends where the last run did).
 RERUN_FACTOR = 2.0
 
 
-def target_components(
-    instance: Instance,
-) -> tuple[int, NDArray[np.int64], NDArray[np.int64]]:
+class Split(NamedTuple):
+    """The day's conflict components (:func:`target_components`)."""
+
+    #: number of components
+    count: int
+    #: ``(num_targets,)`` component of every target
+    label: NDArray[np.int64]
+    #: ``(count,)`` conflict pairs inside each component
+    pairs: NDArray[np.int64]
+
+
+def target_components(instance: Instance) -> Split:
     """Connected components of the target conflict graph.
 
     Returns
@@ -81,7 +88,7 @@ def target_components(
                        shape=(nt, nt))
     n, label = connected_components(graph, directed=False)
     label = label.astype(np.int64)
-    return int(n), label, np.bincount(label[ta], minlength=n)
+    return Split(int(n), label, np.bincount(label[ta], minlength=n))
 
 
 def unfit_targets(
@@ -157,42 +164,74 @@ class _Part:
                           "termination": "skipped"})
 
 
+
+@dataclass(frozen=True)
+class ComponentSettings:
+    """How :func:`solve_components` runs the component MILPs.
+
+    Parameters
+    ----------
+    formulation, objective
+        As for :func:`~..formulations.build.build`.
+    highs
+        Gap, threads, seed, verbosity and presolve of the MILPs. With
+        ``threads`` >= 2 the components that fit run side by side, one
+        HiGHS thread each.
+    root_s_per_nonzero
+        Seconds a nonzero needs for HiGHS's root and first heuristics; a
+        component whose share of the time is shorter is not built.
+    cold_first
+        Start each component's first run without its warm-start part
+        (the part stays the floor); False hands it to HiGHS.
+    reserve
+        Seconds of the clock kept back from the MILPs (for the caller's
+        moves after them).
+    """
+
+    formulation: str
+    objective: str
+    highs: HighsSettings
+    root_s_per_nonzero: float
+    cold_first: bool = True
+    reserve: float = 0.0
+
+
 def _solve_part(
-    part: _Part, instance: Instance, formulation: str, objective: str,
-    w: NDArray[np.float64], params: SolveParams, budget: float,
-    root_s_per_nonzero: float, warm: bool, cold_first: bool = True,
-    threads: int | None = None,
+    part: _Part, instance: Instance, settings: ComponentSettings,
+    w: NDArray[np.float64], budget: float, warm: bool,
+    threads: int | None,
 ) -> None:
     """One HiGHS run on ``part`` within ``budget`` s (updates it)."""
     t0 = time.monotonic()
+    root = settings.root_s_per_nonzero
     est = NONZEROS_PER_PAIR * part.pairs + part.idx.shape[0]
-    if part.built is None and warm and budget < root_s_per_nonzero * est:
+    if part.built is None and warm and budget < root * est:
         part.skip(est)
         return
     if part.built is None:
-        part.built = build(instance, formulation, objective, part.idx)
+        part.built = build(instance, settings.formulation,
+                           settings.objective, part.idx)
     b = part.built
     nnz = int(b.model.matrix().nnz)
     budget -= time.monotonic() - t0
-    if warm and budget < root_s_per_nonzero * nnz:
+    if warm and budget < root * nnz:
         # no time for its root: it keeps its warm-start part
         part.skip(nnz)
         return
-    # the first run starts cold: on the 559-target component of the
-    # engine-made 1200-target day HiGHS's own feasibility jump and sub-MIP
-    # reach the optimum in 52 s from nothing, and not in 100 s from the
-    # ejection search's 546.6; our part stays the floor
+    # the first run starts cold: HiGHS's own feasibility jump and sub-MIP
+    # do better from nothing than from the ejection search's plan, which
+    # stays the floor
     start = (b.warm_start(Plan.from_indices(part.plan,
                                             instance.collects.start))
-             if part.plan.size and (part.seconds() or not cold_first)
+             if part.plan.size and (part.seconds()
+                                    or not settings.cold_first)
              else None)
     run: dict[str, Any] = {"targets": part.targets, "nonzeros": nnz,
                            "start": round(part.value, 6)}
     part.runs.append(run)
-    out = solve_highs(
-        b.model, time_limit=max(budget, 0.01), gap=params.gap,
-        threads=threads, seed=params.seed, verbose=params.verbose,
-        warm_start=start, presolve=params.options.get("presolve", "auto"))
+    highs = replace(settings.highs, threads=threads)
+    out = solve_highs(b.model, time_limit=max(budget, 0.01),
+                      warm_start=start, **highs.kwargs())
     if out.values is not None:
         got = b.plan(out.values).collects
         if float(w[got].sum()) > part.value:
@@ -211,75 +250,15 @@ def _solve_part(
                 "seconds": round(time.monotonic() - t0, 3)})
 
 
-def solve_components(
-    instance: Instance,
-    label: NDArray[np.int64],
-    n: int,
-    pairs: NDArray[np.int64],
-    weights: NDArray[np.float64],
-    formulation: str,
-    objective: str,
+def _parts(
+    instance: Instance, split: Split, w: NDArray[np.float64],
     init: Plan | None,
-    params: SolveParams,
-    timer: Timer,
-    root_s_per_nonzero: float,
-    cold_first: bool = True,
-    reserve: float = 0.0,
-) -> ComponentOutcome:
-    """One MILP per component with more than one target.
-
-    A lone target takes its best collect; a component whose warm-start
-    part already reaches its trivial bound (every target at its best
-    collect) needs no model. The others get HiGHS, smallest first, as many
-    as fit: a component needs ``root_s_per_nonzero`` x its (estimated)
-    nonzeros for HiGHS's root and feasibility jump; with a warm start, the
-    ones that do not fit in the time left keep their warm-start parts for
-    now. Those that fit split the time equally, each at least its need,
-    so that a small component that ends early leaves its time to the
-    next. The first run of a component starts cold (HiGHS's own
-    heuristics did better than the ejection search's plan there); what
-    is left after a pass goes to the components not yet proven, from
-    their best plans, when that is at least :data:`RERUN_FACTOR` times
-    their last run. With ``params.threads`` >= 2 the components that fit
-    run side by side (one HiGHS thread each), each with all the time left
-    when it starts.
-
-    Parameters
-    ----------
-    instance
-        The instance.
-    n, label, pairs
-        :func:`target_components`.
-    weights
-        ``(num_collects,)`` objective weight of each collect.
-    formulation, objective
-        As for :func:`~.build.build`.
-    init
-        Warm-start plan of the whole day (or None).
-    params
-        Gap, threads, seed, verbosity.
-    timer
-        The solve's clock.
-    root_s_per_nonzero
-        Seconds a nonzero needs for HiGHS's root and first heuristics (see
-        the solver); a component whose share is shorter is not built.
-    cold_first
-        Start each component's first run without its warm-start part
-        (the part stays the floor); False hands it to HiGHS.
-    reserve
-        Seconds of the clock kept back from the MILPs (for the caller's
-        moves after them).
-
-    Returns
-    -------
-    ComponentOutcome
-        Optimal when every component is; the bound is the sum of the
-        components' bounds.
-    """
-    c = instance.collects
-    tgt = c.target.astype(np.int64)
-    w = np.asarray(weights, dtype=np.float64)
-    order, ptr, comps = _component_order(label, tgt, n)
+) -> tuple[list[_Part], list[int], int]:
+    """The components of several targets (smallest first, each with its
+    part of ``init``), the best collect of each lone target, and the
+    number of components."""
+    tgt = instance.collects.target.astype(np.int64)
+    order, ptr, comps = _component_order(split.label, tgt, split.count)
     in_init = np.zeros(instance.num_collects, dtype=bool)
     if init is not None:
         in_init[np.asarray(init.collects, dtype=np.int64)] = True
@@ -297,78 +276,151 @@ def solve_components(
             continue
         mine = idx[in_init[idx]]
         trivial = float(best_w[ts].sum())
-        value = float(w[mine].sum())
-        parts.append(_Part(idx, int(ts.shape[0]), int(pairs[k]), trivial,
-                           mine, value, trivial))
+        parts.append(_Part(idx, int(ts.shape[0]), int(split.pairs[k]),
+                           trivial, mine, float(w[mine].sum()), trivial))
     for p in parts:
+        # a part at its trivial bound needs no model
         p.optimal = p.final = (
             p.value >= p.trivial - 1e-9 * max(1.0, p.trivial))
-    from_warm = sum(p.optimal for p in parts)
-    # time shares follow the model sizes (HiGHS's root and feasibility
-    # jump grow with the nonzeros)
-    sizes = np.array([NONZEROS_PER_PAIR * p.pairs + p.idx.shape[0]
-                      for p in parts], dtype=float)
-    need = root_s_per_nonzero * sizes
-    warm = init is not None
-    # components run side by side when threads allow (highspy releases
-    # the GIL; each HiGHS then gets one thread)
-    workers = max(1, int(params.threads or 1))
+    return parts, lone, len(comps)
 
-    def run(j: int, budget: float, threads: int | None) -> bool:
+
+@dataclass
+class _Runner:
+    """The component MILPs of one solve and the clock they share."""
+
+    instance: Instance
+    parts: list[_Part]
+    w: NDArray[np.float64]
+    settings: ComponentSettings
+    timer: Timer
+    warm: bool  # a warm start: parts that do not fit keep theirs
+
+    def __post_init__(self) -> None:
+        # time shares follow the model sizes (HiGHS's root and feasibility
+        # jump grow with the nonzeros)
+        self.sizes = np.array([NONZEROS_PER_PAIR * p.pairs + p.idx.shape[0]
+                               for p in self.parts], dtype=float)
+        self.need = self.settings.root_s_per_nonzero * self.sizes
+        # highspy releases the GIL: one HiGHS thread per component
+        self.workers = max(1, int(self.settings.highs.threads or 1))
+
+    def remaining(self) -> float:
+        return self.timer.remaining - self.settings.reserve
+
+    def run(self, j: int, budget: float, threads: int | None) -> bool:
         """One HiGHS run of part ``j``; whether it ran (not skipped)."""
-        p = parts[j]
+        p = self.parts[j]
         last = p.seconds()
         if last and budget < RERUN_FACTOR * last[-1]:
-            # HiGHS starts again from its root: with less than twice the
-            # time of the last run it would end where that did
             p.final = True
             return False
-        _solve_part(p, instance, formulation, objective, w, params, budget,
-                    root_s_per_nonzero, warm=warm, cold_first=cold_first,
-                    threads=threads)
+        _solve_part(p, self.instance, self.settings, self.w, budget,
+                    self.warm, threads)
         return p.runs[-1]["termination"] != "skipped"
 
-    def remaining() -> float:
-        return timer.remaining - reserve
-
-    while remaining() > 2 * EXIT_S:
-        # the components whose root fits, smallest first (one after the
-        # other: their needs add up; side by side: each on its own); the
-        # others wait (with a warm start) for time left over
+    def todo(self) -> list[int]:
+        """The parts whose root fits, smallest first (one after the other
+        their needs add up; side by side each runs on its own); the others
+        wait, with a warm start, for time left over."""
         todo, cum = [], 0.0
-        for j, p in enumerate(parts):
+        for j, p in enumerate(self.parts):
             if p.final:
                 continue
-            if warm and (need[j] if workers > 1 else cum + need[j]) > (
-                    remaining()):
-                p.skip(sizes[j])
+            need = self.need[j] if self.workers > 1 else cum + self.need[j]
+            if self.warm and need > self.remaining():
+                p.skip(self.sizes[j])
                 continue
             todo.append(j)
-            cum += need[j]
+            cum += self.need[j]
+        return todo
+
+    def one_by_one(self, todo: list[int]) -> bool:
+        """Run ``todo`` in turn: an equal split of the time left, at least
+        a part's own need, the later parts' needs kept back (a small part
+        that ends early gives time back)."""
         ran = False
-        if workers > 1 and len(todo) > 1:
-            with ThreadPoolExecutor(min(workers, len(todo))) as pool:
-                # each starts with all the time left when a worker frees
-                ran = any(pool.map(
-                    lambda j: run(j, remaining(), 1), todo))
-            if not ran:
-                break
-            continue
         for pos, j in enumerate(todo):
-            left = remaining()
+            left = self.remaining()
             if left <= 2 * EXIT_S:
                 break
             rest = todo[pos + 1:]
-            # an equal split, at least its own need, and the others' needs
-            # kept back (a small component ends early and gives time back)
             budget = left if not rest else min(
-                max(need[j], left / (len(rest) + 1)),
-                left - float(need[rest].sum()))
-            ran |= run(j, budget, params.threads)
-        if not ran:
-            break  # every component left is too big for the time left
+                max(self.need[j], left / (len(rest) + 1)),
+                left - float(self.need[rest].sum()))
+            ran |= self.run(j, budget, self.settings.highs.threads)
+        return ran
+
+    def side_by_side(self, todo: list[int]) -> bool:
+        """Run ``todo`` on the workers, each part with all the time left
+        when a worker frees."""
+        with ThreadPoolExecutor(min(self.workers, len(todo))) as pool:
+            return any(pool.map(
+                lambda j: self.run(j, self.remaining(), 1), todo))
+
+    def run_all(self) -> None:
+        """Passes over the parts until none is left or none ran."""
+        while self.remaining() > 2 * EXIT_S:
+            todo = self.todo()
+            if self.workers > 1 and len(todo) > 1:
+                ran = self.side_by_side(todo)
+            else:
+                ran = self.one_by_one(todo)
+            if not ran:
+                break  # every part left is too big for the time left
+
+
+def solve_components(
+    instance: Instance, split: Split, weights: NDArray[np.float64],
+    init: Plan | None, settings: ComponentSettings, timer: Timer,
+) -> ComponentOutcome:
+    """One MILP per component with more than one target.
+
+    A lone target takes its best collect; a component whose warm-start
+    part already reaches its trivial bound (every target at its best
+    collect) needs no model. The others get HiGHS, smallest first, as many
+    as fit: a component needs ``settings.root_s_per_nonzero`` x its
+    (estimated) nonzeros; with a warm start, the ones that do not fit in
+    the time left keep their warm-start parts for now. What is left after
+    a pass goes to the components not yet proven, from their best plans,
+    when that is at least :data:`RERUN_FACTOR` times their last run.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    split
+        :func:`target_components`.
+    weights
+        ``(num_collects,)`` objective weight of each collect.
+    init
+        Warm-start plan of the whole day (or None).
+    settings
+        Model, HiGHS settings and time rules (:class:`ComponentSettings`).
+    timer
+        The solve's clock.
+
+    Returns
+    -------
+    ComponentOutcome
+        Optimal when every component is; the bound is the sum of the
+        components' bounds.
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    parts, lone, count = _parts(instance, split, w, init)
+    from_warm = sum(p.optimal for p in parts)
+    _Runner(instance, parts, w, settings, timer, init is not None).run_all()
+    return _outcome(instance, parts, lone, w, count, from_warm)
+
+
+def _outcome(
+    instance: Instance, parts: list[_Part], lone: list[int],
+    w: NDArray[np.float64], count: int, from_warm: int,
+) -> ComponentOutcome:
+    """The union of the parts' plans, their summed bound, and details."""
+    tgt = instance.collects.target.astype(np.int64)
     chosen = [np.asarray(lone, dtype=np.int64)] + [p.plan for p in parts]
-    plan = Plan.from_indices(np.concatenate(chosen), c.start)
+    plan = Plan.from_indices(np.concatenate(chosen), instance.collects.start)
     all_optimal = all(p.optimal for p in parts)
     bound = float(w[lone].sum()) + sum(p.bound for p in parts)
     within_gap = all(p.optimal or p.within_gap for p in parts)
@@ -377,9 +429,8 @@ def solve_components(
             else Termination.TIME_LIMIT)
     status = (SolutionStatus.OPTIMAL if all_optimal
               else SolutionStatus.FEASIBLE)
-    runs = [r for p in parts for r in p.runs]
     details = {
-        "components": len(comps),
+        "components": count,
         "largest_component_targets": max((p.targets for p in parts),
                                          default=1),
         "components_by_milp": sum(1 for p in parts if p.runs),
@@ -389,7 +440,7 @@ def solve_components(
             and all(r["termination"] == "skipped" for r in p.runs)),
         "lone_targets": len(lone),
         "bound_source": "components",
-        "component_runs": runs,
+        "component_runs": [r for p in parts for r in p.runs],
     }
     open_t = np.zeros(instance.num_targets, dtype=bool)
     for p in parts:

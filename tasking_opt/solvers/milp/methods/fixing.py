@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -50,17 +50,15 @@ from numpy.typing import NDArray
 
 from ....instance import Instance
 from ....plan import Plan
-from ...base import (
-    SolutionStatus,
-    SolveParams,
-    Termination,
-    Timer,
-    collect_weights,
-)
+from ...base import SolutionStatus, Termination, Timer, collect_weights
 from ...paths.lagrangian import ng_subgradient, subgradient
 from ...paths.values import VALUE_TOL, PathValues
-from ..backends.highs import solve_highs
+from ..backends.highs import HighsOutcome, solve_highs
 from ..formulations.build import build
+from ..options import HighsSettings, MilpOptions
+from .day import Day
+from .lns import lns
+from .target_moves import target_lns
 
 __all__ = [
     "Fixed",
@@ -73,19 +71,28 @@ __all__ = [
 
 log = logging.getLogger("tasking_opt")
 
-# A reduced MILP with more rows is not tried: HiGHS's presolve on the 2.3 M
-# pair rows of the engine-made 600-target day takes ~110 s and overruns a
-# 120-s limit by as much (measured: 231 s wall); LNS goes on instead.
+#: A reduced MILP with more rows is not tried (HiGHS's presolve alone
+#: would outlast the limit): LNS goes on instead.
 MAX_ROWS = 1_000_000
-# Days with more survivors than ``fix_collects`` and at most this many
-# collects first give HiGHS this share of the time on the whole day's
-# clique model: its feasibility jump found 3504.8 on the synthetic
-# 5,000-target day in 92 s, where 600 s of LNS had reached 3475.9.
-HARVEST_MAX_COLLECTS = 200_000
-HARVEST_SHARE = 0.3
-# share of the time left that the ng stage gets when fixing leaves too
-# many collects for one MILP (0: HiGHS's whole-day heuristics instead)
+#: With too many survivors for one MILP, the ng relaxation gets this share
+#: of the time left (0: HiGHS's heuristics on the whole day instead) ...
 NG_SHARE = 0.5
+#: ... or, with NG_SHARE = 0, HiGHS gets this share on the whole day's
+#: clique model (its feasibility jump finds good plans there), on days of
+#: at most HARVEST_MAX_COLLECTS collects.
+HARVEST_SHARE = 0.3
+HARVEST_MAX_COLLECTS = 200_000
+#: Subgradient share of the time limit for the first multipliers (fixing
+#: is decided by the incumbent more than by the last digits of the bound,
+#: and the exact MILP needs the time), and of the LP multipliers.
+SUBGRADIENT_SHARE = 0.1
+LP_SHARE = 0.4
+#: Share of the time left for one LNS round (60 % of it for windows, the
+#: rest for target moves), and for a level MILP.
+ROUND_SHARE = 0.5
+LEVEL_SHARE = 0.25
+#: LNS rounds after which a stuck search gives up.
+MAX_ROUNDS = 8
 
 
 def collect_upper_bounds(
@@ -171,10 +178,10 @@ def lp_multipliers(
     days: not within minutes). Weights are reward x p (``expected``; the
     ``scenario`` objective has the same weights).
     """
-    from ..backends.highs import _highs
+    from ..backends.highs import load_model
 
     b = build(instance, "flow", "expected")
-    h = _highs(b.model, relax=True)
+    h = load_model(b.model, relax=True)
     h.setOptionValue("solver", "ipm")
     h.setOptionValue("run_crossover", "off")
     h.setOptionValue("time_limit", max(float(time_limit), 0.5))
@@ -197,22 +204,16 @@ def lp_multipliers(
     return lam
 
 
+
 def _harvest(
-    instance: Instance, kind: str, params: SolveParams, o: dict[str, Any],
-    time_limit: float,
+    instance: Instance, kind: str, highs: HighsSettings, time_limit: float,
 ) -> tuple[NDArray[np.int64] | None, float | None]:
     """Best plan HiGHS finds on the whole day's clique model in time, and
-    its bound (None without one)."""
+    its bound (None without one). No warm start: feasibility jump does
+    better from scratch, and the caller keeps the better plan."""
     b = build(instance, "clique", kind)
-    # no warm start: feasibility jump then starts from scratch. From the
-    # 3475.9 start it found nothing better on the synthetic 5,000-target
-    # day (33 s); from scratch it found 3504.8 (92 s). The caller keeps
-    # the better of the two plans.
-    out = solve_highs(
-        b.model, time_limit=max(time_limit, 0.5), gap=params.gap,
-        threads=params.threads, seed=params.seed, verbose=params.verbose,
-        presolve=o["presolve"],
-    )
+    out = solve_highs(b.model, time_limit=max(time_limit, 0.5),
+                      **highs.kwargs())
     hb = out.bound if out.termination != Termination.OPTIMAL else out.objective
     if out.values is None:
         return None, hb
@@ -237,11 +238,262 @@ def _kept(ub: NDArray, inc: float, tol: float, plan: NDArray) -> NDArray:
     return keep
 
 
+class _Fixing:
+    """One lagrangian-fixing solve: its inputs and where it stands.
+
+    ``plan``/``inc`` are the incumbent and its value, ``lam``/``ub`` the
+    multipliers and the collect bounds they give, ``bound`` the best
+    bound so far, ``keep`` the last survivors.
+    """
+
+    def __init__(self, instance: Instance, opts: MilpOptions,
+                 init: Plan | None, timer: Timer) -> None:
+        self.instance, self.opts, self.timer = instance, opts, timer
+        self.kind = opts.objective
+        self.w = collect_weights(instance, self.kind)
+        self.tgt = instance.collects.target.astype(np.int64)
+        self.limit = (opts.time_limit if math.isfinite(opts.time_limit)
+                      else 600.0)
+        self.plan = (np.zeros(0, dtype=np.int64) if init is None
+                     else np.asarray(init.collects, dtype=np.int64))
+        self.inc = float(self.w[self.plan].sum()) if self.plan.size else 0.0
+        self.details: dict[str, Any] = {"start_value": self.inc}
+        self.pv = PathValues(instance)
+        self.details["path_build_s"] = round(timer.elapsed, 3)
+        self.its = 0
+        self.rounds = 0
+        self.levels: list[dict[str, Any]] = []
+        self.reduced: dict[str, Any] = {}
+        self.cap = opts.fixing.collects
+        self.level_cap = min(self.cap, opts.fixing.level_collects)
+        self.levelling = True
+
+    def take(self, plan: NDArray[np.int64], value: float,
+             margin: float = 1e-9) -> bool:
+        """Make ``plan`` the incumbent if it is worth more than ``margin``
+        above it."""
+        if value > self.inc + margin:
+            self.plan, self.inc = plan, value
+            return True
+        return False
+
+    def set_multipliers(self, lam: NDArray[np.float64]) -> float:
+        """Use ``lam``; returns the Lagrangian bound they give."""
+        self.lam = lam
+        self.ub, bound = collect_upper_bounds(self.pv, self.w, self.tgt, lam)
+        return bound
+
+    def kept(self) -> NDArray[np.bool_]:
+        self.keep = _kept(self.ub, self.inc, self.tol, self.plan)
+        return self.keep
+
+    def first_multipliers(self) -> None:
+        """Multipliers by subgradient (from the flow LP's duals with
+        ``multipliers="lp"``), the bound and the first survivors."""
+        fx, inst = self.opts.fixing, self.instance
+        lam0 = None
+        if fx.multipliers == "lp":
+            lam0 = lp_multipliers(inst, LP_SHARE * self.limit,
+                                  self.opts.highs.threads)
+            self.details["lp_multipliers"] = lam0 is not None
+            self.details["lp_s"] = round(self.timer.elapsed, 3)
+        mult = subgradient(
+            self.pv, self.w, self.tgt, inst.num_targets, self.inc,
+            iterations=int(fx.iterations),
+            time_limit=SUBGRADIENT_SHARE * self.limit, lam0=lam0,
+            theta=1.0 if lam0 is None else 0.05, instance=inst,
+        )
+        self.its = mult.iterations
+        self.take(mult.plan, mult.plan_value)
+        self.bound = min(self.set_multipliers(mult.lam), mult.bound)
+        self.tol = VALUE_TOL * max(1.0, abs(self.bound))
+        self.kept()
+
+    def too_many(self) -> None:
+        """Too many survivors for one exact MILP: the ng relaxation from
+        the converged multipliers (a tighter bound and, repaired, better
+        plans), or HiGHS's heuristics on the whole day."""
+        n = self.instance.num_collects
+        if NG_SHARE > 0:
+            ngm = ng_subgradient(self.instance, self.pv, self.w, self.lam,
+                                 self.inc, NG_SHARE * self.timer.remaining)
+            self.its += ngm.iterations
+            self.details.update(ng_bound=ngm.bound,
+                                ng_iterations=ngm.iterations,
+                                ng_s=round(self.timer.elapsed, 3))
+            if self.take(ngm.plan, ngm.plan_value):
+                self.details["ng_value"] = self.inc
+                self.kept()
+            self.bound = min(self.bound, ngm.bound)
+        elif n <= HARVEST_MAX_COLLECTS:
+            got, hb = _harvest(self.instance, self.kind, self.opts.highs,
+                               HARVEST_SHARE * self.timer.remaining)
+            self.details["harvest_s"] = round(self.timer.elapsed, 3)
+            if got is not None and self.take(got, float(self.w[got].sum()),
+                                             1e-12):
+                self.details["harvest_value"] = self.inc
+                self.kept()
+            if hb is not None:  # HiGHS's bound holds for the whole day
+                self.bound = min(self.bound, max(hb, self.inc))
+
+    def reduced_milp(self, keep: NDArray[np.bool_], until: float,
+                     ) -> tuple[HighsOutcome | None, int]:
+        """MILP over ``keep`` (and the incumbent) until ``until`` s; None
+        if it has more than :data:`MAX_ROWS` rows."""
+        idx = np.flatnonzero(keep).astype(np.int64)
+        b = build(self.instance, self.opts.formulation, self.kind, idx)
+        if b.model.num_rows > MAX_ROWS:
+            return None, int(idx.size)
+        # the build counts against the budget
+        tl = min(until, self.opts.time_limit) - self.timer.elapsed
+        out = solve_highs(
+            b.model, time_limit=max(tl, 0.5),
+            warm_start=b.warm_start(Plan(self.plan)),
+            **self.opts.highs.kwargs())
+        if out.values is not None:
+            got = b.plan(out.values).collects
+            self.take(got, float(self.w[got].sum()), 1e-12)
+        return out, int(idx.size)
+
+    def level(self, n_exact: int, left: float) -> bool:
+        """Try a level ``T`` above the incumbent whose survivors ``K_T``
+        are few: plans worth more than ``T`` use only ``K_T``, so a MILP
+        over ``K_T`` proves the optimum (value ``>= T``) or ``OPT <= T``.
+        Whether a level MILP ran (else levelling is over)."""
+        if not (self.levelling and n_exact > self.level_cap):
+            return False
+        t = fixing_threshold(self.ub, self.inc - self.tol, self.level_cap,
+                             10 * self.tol)
+        lk = self.ub > t
+        # only a small level is worth a MILP: on degenerate days the top
+        # tie group alone can hold most collects
+        if not (self.inc - self.tol < t and int(lk.sum()) <= self.level_cap):
+            self.levelling = False
+            return False
+        lk[self.plan] = True
+        out, k = self.reduced_milp(lk, self.timer.elapsed + LEVEL_SHARE * left)
+        if out is None:
+            self.levelling = False
+            return True  # the next turn decides at the incumbent
+        rb = out.bound if out.bound is not None else math.inf
+        if out.termination == Termination.OPTIMAL:
+            rb = self.inc
+        self.bound = min(self.bound, max(t + self.tol, rb))
+        status = out.details["highs_status"]
+        self.levels.append({"level": t, "collects": k,
+                            "highs_status": status, "value": self.inc,
+                            "bound": self.bound,
+                            "at_s": round(self.timer.elapsed, 2)})
+        log.info("lagrangian-fixing: level %.6g, %d collects, %s, value "
+                 "%.6g, bound %.6g", t, k, status, self.inc, self.bound)
+        # proven: go lower with twice the collects; not: decide the day at
+        # the incumbent
+        self.level_cap = min(self.cap, 2 * self.level_cap)
+        self.levelling = out.termination == Termination.OPTIMAL
+        return True
+
+    def exact(self, keep: NDArray[np.bool_]) -> bool:
+        """The MILP over the survivors: every plan worth more than the
+        incumbent lies in them. Whether it ran (False: too many rows, LNS
+        from here on)."""
+        out, k = self.reduced_milp(keep, self.opts.time_limit)
+        if out is None:
+            self.cap = 0
+            self.details["reduced_too_big"] = k
+            return False
+        self.reduced = {"collects": k,
+                        "highs_status": out.details.get("highs_status"),
+                        "rows": out.details.get("rows"),
+                        "cols": out.details.get("cols"),
+                        "nodes": out.details.get("nodes"),
+                        "at_s": round(self.timer.elapsed, 2)}
+        # plans outside the survivors are worth <= inc; inside <= its bound
+        rb = out.bound if out.bound is not None else math.inf
+        if out.termination == Termination.OPTIMAL:
+            rb = self.inc
+        self.bound = min(self.bound, max(self.inc, rb))
+        return True
+
+    def lns_round(self, keep: NDArray[np.bool_], left: float) -> bool:
+        """Improve the incumbent by LNS over the survivors (a better one
+        fixes more); False when the search is stuck and should end."""
+        self.rounds += 1
+        lo, timer = self.opts.lns, self.timer
+        day = Day(self.instance, self.kind, lo.formulation, self.opts.highs,
+                  allowed=keep)
+        end = timer.elapsed + ROUND_SHARE * left
+        new, _ = lns(day, self.plan, lo, timer,
+                     timer.elapsed + 0.6 * ROUND_SHARE * left,
+                     self.opts.highs.seed + self.rounds)
+        # then move targets imaged below their best to a better pass
+        new, moved = target_lns(day, new, timer, end)
+        self.details["target_moves"] = (
+            self.details.get("target_moves", 0) + moved)
+        nv = float(self.w[new].sum())
+        if nv <= self.inc + 1e-9 and self.rounds > 1:
+            # stuck: target moves over wide regions with the time left
+            new, moved = target_lns(day, new, timer, self.limit,
+                                    sizes=(3000, 6000), sub_time=20.0)
+            self.details["target_moves"] += moved
+            if not self.take(new, float(self.w[new].sum())) and (
+                    self.rounds >= MAX_ROUNDS or timer.remaining < 5.0):
+                return False
+        self.take(new, nv)
+        return True
+
+    def refine(self) -> None:
+        """A few more subgradient steps aimed at the incumbent."""
+        more = subgradient(
+            self.pv, self.w, self.tgt, self.instance.num_targets, self.inc,
+            iterations=max(20, self.its // 4),
+            time_limit=0.1 * self.timer.remaining, lam0=self.lam, theta=0.1,
+            instance=self.instance,
+        )
+        self.its += more.iterations
+        self.take(more.plan, more.plan_value)
+        if more.bound < self.bound:
+            self.bound = more.bound
+            self.bound = min(self.bound, self.set_multipliers(more.lam))
+
+    def search(self) -> None:
+        """Levels, the exact MILP, or LNS rounds, until the gap closes."""
+        while self.bound - self.inc > self.tol:
+            left = self.timer.remaining
+            if left <= 0.5:
+                break
+            keep = self.kept()
+            n_exact = int(keep.sum())
+            if self.level(n_exact, left):
+                continue
+            if n_exact <= self.cap:
+                if self.exact(keep):
+                    break
+                continue
+            if not self.lns_round(keep, left):
+                break
+            self.refine()
+
+    def result(self) -> Fixed:
+        term, status = Termination.TIME_LIMIT, SolutionStatus.FEASIBLE
+        bound = self.bound
+        if bound - self.inc <= self.tol:
+            # the gap is within rounding of the path values: proven
+            term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
+            bound = self.inc
+        elif bound - self.inc <= self.opts.highs.gap * max(abs(bound), 1e-9):
+            term = Termination.GAP
+        self.details.update(
+            subgradient_iterations=self.its, lns_rounds=self.rounds,
+            levels=self.levels, reduced=self.reduced,
+            kept=int(self.keep.sum()), collects=self.instance.num_collects,
+            value=self.inc,
+        )
+        return Fixed(Plan(self.plan), term, status, float(bound),
+                     self.details)
+
+
 def solve_lagrangian_fixing(
-    instance: Instance,
-    params: SolveParams,
-    init: Plan | None,
-    timer: Timer,
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
 ) -> Fixed:
     """Multipliers, fixing, and an exact MILP over the surviving collects.
 
@@ -249,22 +501,22 @@ def solve_lagrangian_fixing(
        repaired into a plan.
     2. Exact fixing at the incumbent ``z``: keep ``K = {a : UB(a) > z}``
        (less a rounding tolerance) and the incumbent's collects.
-    3. If ``|K| <= fix_collects``: the MILP over ``K`` (formulation
-       option), warm-started with the incumbent, with all the time left.
-       Every plan worth more than ``z`` lies in ``K``, so its optimum is
-       the instance's: ``OPTIMAL`` when HiGHS proves it; otherwise the
-       bound is ``max(z, reduced bound)`` capped by ``L``.
-    4. Else improve the incumbent by LNS over ``K`` only (a better ``z``
-       fixes more), a few more subgradient steps aimed at it, and repeat.
+    3. If ``|K| <= fixing.collects``: the MILP over ``K`` (``formulation``),
+       warm-started with the incumbent, with all the time left. Every plan
+       worth more than ``z`` lies in ``K``, so its optimum is the
+       instance's: ``OPTIMAL`` when HiGHS proves it; otherwise the bound
+       is ``max(z, reduced bound)`` capped by ``L``.
+    4. Else improve the incumbent by LNS over ``K`` only (``lns``
+       options; a better ``z`` fixes more), a few more subgradient steps
+       aimed at it, and repeat.
 
     Parameters
     ----------
     instance
         The instance.
-    params
-        Common options and the ``milp`` options (``objective``,
-        ``formulation`` of the reduced MILP, ``fix_iterations``,
-        ``fix_collects``, ``block``).
+    opts
+        The options: ``objective``, ``formulation`` of the reduced MILP,
+        ``fixing``, ``lns`` (the LNS rounds' windows) and ``highs``.
     init
         A feasible plan to start from (or None).
     timer
@@ -276,224 +528,12 @@ def solve_lagrangian_fixing(
         Best plan; ``OPTIMAL`` only when it is proven; ``bound`` always
         valid.
     """
-    from .decompose import _Day, lns, target_lns
-
-    # LNS neighbourhoods are small: pairwise or clique rows by default
-    # (the flow model's LP is too slow to re-solve many times)
-    lns_form = params.options.get("lns_formulation") or (
-        "clique" if params.options["formulation"] in ("clique", "strong")
-        else "pairwise")
-    lns_params = replace(
-        params, options={**params.options, "formulation": lns_form}
-    )
-
-    o = params.options
-    kind = o["objective"]
-    w = collect_weights(instance, kind)
-    tgt = instance.collects.target.astype(np.int64)
-    nt = instance.num_targets
-    n = instance.num_collects
-    limit = params.time_limit if math.isfinite(params.time_limit) else 600.0
-    plan = (np.zeros(0, dtype=np.int64) if init is None
-            else np.asarray(init.collects, dtype=np.int64))
-    inc = float(w[plan].sum()) if plan.size else 0.0
-    details: dict[str, Any] = {"start_value": inc}
-    pv = PathValues(instance)
-    details["path_build_s"] = round(timer.elapsed, 3)
-    lam0 = None
-    if o["fix_multipliers"] == "lp":
-        lam0 = lp_multipliers(instance, 0.4 * limit, params.threads)
-        details["lp_multipliers"] = lam0 is not None
-        details["lp_s"] = round(timer.elapsed, 3)
-    mult = subgradient(
-        pv, w, tgt, nt, inc, iterations=int(o["fix_iterations"]),
-        # 10 %: on the days measured fixing is decided by the incumbent
-        # more than by the last digits of L, and the exact MILP needs the
-        # time (synthetic 1200 targets: pairwise ~45-55 s under load)
-        time_limit=0.1 * limit, lam0=lam0,
-        theta=1.0 if lam0 is None else 0.05, instance=instance,
-    )
-    its = mult.iterations
-    if mult.plan_value > inc + 1e-9:
-        plan, inc = mult.plan, mult.plan_value
-    lam = mult.lam
-    ub, L = collect_upper_bounds(pv, w, tgt, lam)
-    bound = min(L, mult.bound)
-    tol = VALUE_TOL * max(1.0, abs(bound))
-    keep = _kept(ub, inc, tol, plan)
-    too_many = int(keep.sum()) > int(o["fix_collects"])
-    if too_many and NG_SHARE > 0:
-        # too many survivors for one exact MILP: the ng relaxation (chains
-        # that remember the open windows they visited) from the converged
-        # multipliers, for a tighter bound and, repaired, better plans
-        # (synthetic 5,000-target day, 600 s: 3512.8 / 3749.0 against
-        # 3518.5 / 3788.6 with HiGHS's whole-day heuristics here instead)
-        ngm = ng_subgradient(instance, pv, w, lam, inc,
-                             NG_SHARE * timer.remaining)
-        its += ngm.iterations
-        details.update(ng_bound=ngm.bound, ng_iterations=ngm.iterations,
-                       ng_s=round(timer.elapsed, 3))
-        if ngm.plan_value > inc + 1e-9:
-            plan, inc = ngm.plan, ngm.plan_value
-            details["ng_value"] = inc
-            keep = _kept(ub, inc, tol, plan)
-        bound = min(bound, ngm.bound)
-    elif too_many and n <= HARVEST_MAX_COLLECTS:
-        # the ng stage off: let HiGHS's heuristics (feasibility jump
-        # first) improve the start on the whole day's clique model before
-        # the LNS rounds
-        got, hb = _harvest(instance, kind, params, o,
-                           HARVEST_SHARE * timer.remaining)
-        details["harvest_s"] = round(timer.elapsed, 3)
-        if got is not None and float(w[got].sum()) > inc + 1e-12:
-            plan, inc = got, float(w[got].sum())
-            details["harvest_value"] = inc
-            keep = _kept(ub, inc, tol, plan)
-        if hb is not None:  # HiGHS's bound holds for the whole day
-            bound = min(bound, max(hb, inc))
-    details["lagrangian_bound"] = bound
-    details["multiplier_s"] = round(timer.elapsed, 3)
-    details["kept_first"] = int(keep.sum())
-    cap = int(o["fix_collects"])
-    level_cap = min(cap, int(o["fix_level_collects"]))
-    term, status = Termination.TIME_LIMIT, SolutionStatus.FEASIBLE
-    rounds = 0
-    levels: list[dict[str, Any]] = []
-    levelling = True
-    reduced: dict[str, Any] = {}
-
-    def reduced_milp(keep: NDArray, until: float) -> tuple[Any, int]:
-        """MILP over ``keep`` (and the incumbent) until ``until`` s."""
-        nonlocal plan, inc
-        idx = np.flatnonzero(keep).astype(np.int64)
-        b = build(instance, o["formulation"], kind, idx)
-        if b.model.num_rows > MAX_ROWS:
-            return None, int(idx.size)
-        # the build counts against the budget (2.3 M pair rows on a dense
-        # engine-made day take seconds)
-        tl = min(until, params.time_limit) - timer.elapsed
-        out = solve_highs(
-            b.model, time_limit=max(tl, 0.5), gap=params.gap,
-            threads=params.threads, seed=params.seed,
-            verbose=params.verbose, warm_start=b.warm_start(Plan(plan)),
-            presolve=o["presolve"],
-        )
-        if out.values is not None:
-            got = b.plan(out.values).collects
-            if float(w[got].sum()) > inc + 1e-12:
-                plan, inc = got, float(w[got].sum())
-        return out, int(idx.size)
-
-    while bound - inc > tol:
-        left = timer.remaining
-        if left <= 0.5:
-            break
-        keep = _kept(ub, inc, tol, plan)
-        n_exact = int(keep.sum())
-        if levelling and n_exact > level_cap:
-            T = fixing_threshold(ub, inc - tol, level_cap, 10 * tol)
-            lk = ub > T
-            # a level is worth a MILP only if it is small: on degenerate
-            # days the top tie group alone can hold most collects
-            if inc - tol < T and int(lk.sum()) <= level_cap:
-                # a level above the incumbent: plans worth more than T use
-                # only K_T; if the MILP over K_T proves a value >= T, it is
-                # the optimum, else OPT <= T
-                lk[plan] = True
-                out, k = reduced_milp(lk, timer.elapsed + 0.25 * left)
-                if out is None:
-                    levelling = False
-                    continue
-                rb = out.bound if out.bound is not None else math.inf
-                if out.termination == Termination.OPTIMAL:
-                    rb = inc
-                bound = min(bound, max(T + tol, rb))
-                levels.append({"level": T, "collects": k,
-                               "highs_status": out.details["highs_status"],
-                               "value": inc, "bound": bound,
-                               "at_s": round(timer.elapsed, 2)})
-                log.info("lagrangian-fixing: level %.6g, %d collects, "
-                         "%s, value %.6g, bound %.6g", T, k,
-                         out.details["highs_status"], inc, bound)
-                # proven: go lower with twice the collects; not: stop
-                # levelling and decide the instance at the incumbent
-                level_cap = min(cap, 2 * level_cap)
-                levelling = out.termination == Termination.OPTIMAL
-                continue
-            levelling = False  # no small level: decide at the incumbent
-        # the exact MILP whenever it fits (models over MAX_ROWS rows are
-        # refused inside: dense engine-made days go on with LNS)
-        if n_exact <= cap:
-            out, k = reduced_milp(keep, params.time_limit)
-            if out is None:
-                cap = 0  # too many rows for HiGHS in time: LNS from here
-                details["reduced_too_big"] = k
-                continue
-            reduced = {"collects": k,
-                       "highs_status": out.details.get("highs_status"),
-                       "rows": out.details.get("rows"),
-                       "cols": out.details.get("cols"),
-                       "nodes": out.details.get("nodes"),
-                       "at_s": round(timer.elapsed, 2)}
-            # plans outside K are worth <= inc; inside <= reduced bound
-            rb = out.bound if out.bound is not None else math.inf
-            if out.termination == Termination.OPTIMAL:
-                rb = inc
-            bound = min(bound, max(inc, rb))
-            break
-        # too many survivors: a better incumbent fixes more
-        rounds += 1
-        # LNS subproblems use pairwise (or clique) rows: HiGHS solves
-        # those small MILPs much faster than the flow model (engine-made
-        # 600-target day, 60 s: 534.0 proven with pairwise LNS, 528.5 with
-        # flow LNS); ``formulation`` is the model of the exact reduced MILP
-        day = _Day(instance, kind, lns_params, allowed=keep)
-        # the first round leaves most of the time to the exact MILP when
-        # one fits; without one, LNS is all there is
-        share = 0.25 if n_exact <= cap else 0.5
-        end = timer.elapsed + share * left
-        new, _ = lns(day, plan, o["block"] * 0.5, timer,
-                     timer.elapsed + 0.6 * share * left, params.seed + rounds,
-                     collects=o.get("lns_collects"),
-                     sub_time=o.get("lns_time"))
-        # then move targets imaged below their best to a better pass
-        new, moved = target_lns(day, new, timer, end)
-        details["target_moves"] = details.get("target_moves", 0) + moved
-        nv = float(w[new].sum())
-        if nv <= inc + 1e-9 and rounds > 1 and n_exact > cap:
-            # LNS is stuck: last try, target moves over wide regions with
-            # the time left, then the bound stays the Lagrangian one
-            new, moved = target_lns(day, new, timer, limit,
-                                    sizes=(3000, 6000), sub_time=20.0)
-            details["target_moves"] += moved
-            if float(w[new].sum()) > inc + 1e-9:
-                plan, inc = new, float(w[new].sum())
-            elif rounds >= 8 or timer.remaining < 5.0:
-                break
-            # else: another round, other LNS offsets (seed + rounds)
-        if nv > inc + 1e-9:
-            plan, inc = new, nv
-        more = subgradient(
-            pv, w, tgt, nt, inc, iterations=max(20, its // 4),
-            time_limit=0.1 * timer.remaining, lam0=lam, theta=0.1,
-            instance=instance,
-        )
-        its += more.iterations
-        if more.plan_value > inc + 1e-9:
-            plan, inc = more.plan, more.plan_value
-        if more.bound < bound:
-            lam, bound = more.lam, more.bound
-            ub, L = collect_upper_bounds(pv, w, tgt, lam)
-            bound = min(bound, L)
-    if bound - inc <= tol:
-        # the gap is within rounding of the path values: proven
-        term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
-        bound = inc
-    elif bound - inc <= params.gap * max(abs(bound), 1e-9):
-        term = Termination.GAP
-    details.update(
-        subgradient_iterations=its, lns_rounds=rounds, levels=levels,
-        reduced=reduced,
-        kept=int(keep.sum()), collects=n, value=inc,
-    )
-    return Fixed(Plan(plan), term, status, float(bound), details)
+    fx = _Fixing(instance, opts, init, timer)
+    fx.first_multipliers()
+    if int(fx.keep.sum()) > opts.fixing.collects:
+        fx.too_many()
+    fx.details["lagrangian_bound"] = fx.bound
+    fx.details["multiplier_s"] = round(timer.elapsed, 3)
+    fx.details["kept_first"] = int(fx.keep.sum())
+    fx.search()
+    return fx.result()

@@ -1,0 +1,166 @@
+"""The state every decomposition shares: a :class:`Day`.
+
+Rolling horizon (:mod:`.rolling`), window LNS (:mod:`.lns`) and target
+moves (:mod:`.target_moves`) all free a part of the day, collect the
+candidates that fit between the fixed collects around it, and solve one
+small MILP over them. A :class:`Day` holds what they need for that: the
+collect weights, the collects in start order, the collects a subproblem may
+use, and the HiGHS settings of the subproblems.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ....instance import Instance
+from ....plan import Plan
+from ...base import collect_weights, target_best
+from ..backends.highs import solve_highs
+from ..formulations.build import build
+from ..options import HighsSettings
+
+__all__ = ["MAX_SUB_COLLECTS", "MIN_BLOCK_S", "SUB_COLLECTS", "Day"]
+
+log = logging.getLogger("tasking_opt")
+
+#: Subproblems aim at this many collects: a few orbits' worth of
+#: trade-offs, small enough that the strong LP solves in seconds.
+SUB_COLLECTS = 4_000
+#: Shortest block, s: over dense polar passes only a block of a few
+#: seconds holds about :data:`SUB_COLLECTS` collects.
+MIN_BLOCK_S = 1.0
+#: A subproblem with more candidates is not built (its model alone would
+#: take minutes): the warm start is kept there.
+MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
+
+
+class Day:
+    """One day seen by the decompositions: weights, start order, limits.
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    kind
+        Objective: ``"nominal"``, ``"expected"`` or ``"scenario"``.
+    formulation
+        Model of the subproblems (:func:`~..formulations.build.build`);
+        :meth:`solve_sub` may be given another one per call.
+    highs
+        Gap, threads, seed and presolve of the subproblem MILPs (they run
+        quietly whatever ``highs.verbose`` says).
+    allowed
+        ``(num_collects,)`` bool: the collects subproblems may use
+        (lagrangian-fixing: the survivors); None for all.
+
+    Attributes
+    ----------
+    w, wmax
+        Objective weight of each collect, best weight of each target.
+    order, s_sorted
+        Collects by start time, and their start times.
+    subsolves
+        How many subproblem MILPs were solved.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> day = Day(chain_instance(3), "nominal", "clique", HighsSettings())
+    >>> day.solve_sub(np.arange(3), np.zeros(0, dtype=np.int64), 10.0)
+    array([0, 1, 2])
+    >>> day.subsolves
+    1
+    """
+
+    def __init__(
+        self, instance: Instance, kind: str, formulation: str,
+        highs: HighsSettings, allowed: NDArray[np.bool_] | None = None,
+    ) -> None:
+        self.inst = instance
+        self.allowed = allowed
+        self.kind = kind
+        self.formulation = formulation
+        self.highs = highs
+        self.w = collect_weights(instance, kind)
+        self.wmax = target_best(instance.collects.target, self.w,
+                                instance.num_targets)
+        self.start = instance.collects.start
+        self.order = instance.by_start
+        self.s_sorted = self.start[self.order]
+        self.subsolves = 0
+
+    def candidates(
+        self, t0: float, t1: float, taken: NDArray[np.bool_],
+        prev: int, nxt: int,
+    ) -> NDArray[np.int64]:
+        """Sorted collects starting in ``[t0, t1)`` that image a target not
+        ``taken``, may follow ``prev`` and precede ``nxt`` (-1: none)."""
+        lo, hi = np.searchsorted(self.s_sorted, [t0, t1], side="left")
+        idx = np.sort(self.order[lo:hi]).astype(np.int64)
+        idx = idx[~taken[self.inst.collects.target[idx]]]
+        if self.allowed is not None:
+            idx = idx[self.allowed[idx]]
+        if prev >= 0 and idx.size:
+            idx = idx[self.inst.may_follow(prev, idx)]
+        if nxt >= 0 and idx.size:
+            idx = idx[self.inst.may_follow(idx, nxt)]
+        return idx
+
+    def solve_sub(
+        self, idx: NDArray[np.int64], warm: NDArray[np.int64],
+        time_limit: float, formulation: str | None = None,
+    ) -> NDArray[np.int64]:
+        """Best chain over the collects ``idx`` found in ``time_limit`` s.
+
+        ``warm`` (a chain over ``idx``) is the MILP's start and the floor:
+        the result is never worth less. ``formulation`` defaults to the
+        day's. Returns global collect indices in time order.
+        """
+        if idx.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        if idx.size > MAX_SUB_COLLECTS:
+            log.info("subproblem: %d candidates, above %d: warm start kept",
+                     idx.size, MAX_SUB_COLLECTS)
+            return warm
+        b = build(self.inst, formulation or self.formulation, self.kind, idx)
+        ws = b.warm_start(Plan(warm))
+        limit = max(time_limit, 0.5)
+        h = self.highs
+        out = solve_highs(
+            b.model, time_limit=limit, gap=h.gap, threads=h.threads,
+            seed=h.seed, warm_start=ws, presolve=h.presolve,
+        )
+        self.subsolves += 1
+        if out.runtime > limit + 5.0:
+            log.info("subproblem: HiGHS ran %.1f s for a %.1f-s limit "
+                     "(%d collects, %d nonzeros, %s)", out.runtime, limit,
+                     idx.size, out.details.get("nonzeros", -1),
+                     out.details.get("highs_status", "?"))
+        if out.values is None:
+            return warm
+        got = b.plan(out.values).collects
+        return got if self.w[got].sum() >= self.w[warm].sum() else warm
+
+    def block_length(self, block: float,
+                     collects: int = SUB_COLLECTS) -> float:
+        """``block``, shortened (to no less than 60 s) so that an average
+        block holds at most ``collects`` collects."""
+        span = float(self.s_sorted[-1] - self.s_sorted[0]) + 1.0
+        count = (self.inst.num_collects if self.allowed is None
+                 else int(self.allowed.sum()))
+        density = max(count, 1) / span
+        return max(min(block, collects / density), 60.0)
+
+    def local_length(self, t: float, length: float,
+                     collects: int = SUB_COLLECTS) -> float:
+        """Block length from ``t``: ``length``, shortened (to no less than
+        :data:`MIN_BLOCK_S`) so that the block holds at most ``collects``
+        collects (dense polar passes get short blocks)."""
+        lo = int(np.searchsorted(self.s_sorted, t, side="left"))
+        k = lo + collects
+        if k >= self.s_sorted.shape[0]:
+            return length
+        return max(min(length, float(self.s_sorted[k]) - t), MIN_BLOCK_S)

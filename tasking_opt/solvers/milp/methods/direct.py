@@ -1,0 +1,322 @@
+"""The ``direct`` method: one MILP over the day, after a Lagrangian bound.
+
+1. The Lagrangian dual of the target rows (a share of the budget): a bound
+   valid for every objective, and filled paths that may beat the warm
+   start. Where the warm start meets that bound it is proven: no MILP.
+2. Where the conflict graph splits the day (:mod:`.components`), one MILP
+   per component; the time left after them goes to target moves
+   (:mod:`.target_moves`) and ejection kicks on the unproven components.
+3. Else one MILP over the whole day with the chosen front end, from the
+   warm start; where HiGHS could not even finish its root in the time
+   left, ejection kicks instead. The bound reported is the least of
+   HiGHS's, the trivial one and the Lagrangian one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ....exceptions import SolverError
+from ....instance import Instance
+from ....plan import Plan
+from ...base import (
+    SolutionStatus,
+    Termination,
+    Timer,
+    collect_weights,
+    target_best,
+    trivial_bound,
+)
+from ...paths.lagrangian import (
+    Multipliers,
+    lagrangian_bound,
+    merged,
+    ng_subgradient,
+)
+from ...paths.values import PathValues, meets
+from ..backends.highs import EXIT_S, FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
+from ..backends.select import solve_model
+from ..formulations.build import build
+from ..options import MilpOptions
+from .components import (
+    ComponentSettings,
+    Split,
+    solve_components,
+    unfit_targets,
+)
+from .day import Day
+from .target_moves import target_lns
+
+__all__ = [
+    "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE", "kicks_instead",
+    "lagrangian_dual", "polish_focus", "real_split", "solve_direct",
+]
+
+#: Share of the budget (at most LAGRANGIAN_MAX_S) for the Lagrangian dual.
+LAGRANGIAN_SHARE = 0.05
+LAGRANGIAN_MAX_S = 30.0
+#: The ng relaxation goes on from the dual's multipliers (for this share
+#: of the time left) while the warm start is more than NG_DIRECT_GAP
+#: below the bound and the bound that far below the trivial one: there the
+#: relaxation binds and its gap-filled paths are better starts.
+NG_DIRECT_GAP = 0.02
+NG_DIRECT_SHARE = 0.25
+#: Seconds per nonzero one HiGHS thread needs to finish its root (LP and
+#: cuts, which call no interrupt callback): with less time left, ejection
+#: kicks improve the warm start instead.
+ROOT_S_PER_NONZERO = 4e-6
+#: Polish share of the warm start where the day splits for real: each
+#: component's first MILP starts cold, so the polish is only the floor.
+SPLIT_POLISH_SHARE = 0.05
+#: A split is real when no component holds more than this share of the
+#: targets (one giant component is solved like one MILP).
+SPLIT_MAX_SHARE = 0.8
+#: Target moves after the component MILPs: region sizes (collects) of
+#: their passes, each neighbourhood's limit (s) and the share of the
+#: time limit kept for them.
+TARGET_MOVE_REGIONS = (150, 600, 1500)
+TARGET_MOVE_SUB_S = 4.0
+TARGET_MOVE_SHARE = 0.2
+
+
+def real_split(instance: Instance, split: Split) -> bool:
+    """Whether the day splits for real: two or more components of several
+    targets, none with more than :data:`SPLIT_MAX_SHARE` of the targets."""
+    n, label, _ = split
+    if n <= 1:
+        return False
+    have = np.unique(instance.collects.target)
+    size = np.bincount(label[have], minlength=n)
+    return bool(int((size > 1).sum()) >= 2
+                and size.max() <= SPLIT_MAX_SHARE * have.shape[0])
+
+
+def polish_focus(
+    instance: Instance, split: Split, time_limit: float,
+) -> NDArray[np.bool_] | None:
+    """Targets of the components too big for a MILP in ``time_limit`` s
+    (None: every one fits): where the day splits for real, the warm
+    start's polish works on these only."""
+    return unfit_targets(
+        instance, split.label, split.count, split.pairs,
+        ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO, time_limit)
+
+
+def lagrangian_dual(
+    instance: Instance, w: NDArray[np.float64], lower: float,
+    time_limit: float, ng_time: float = 0.0,
+) -> Multipliers:
+    """The Lagrangian dual of the target rows within ``time_limit`` s.
+
+    Subgradient from the trivial bound's multipliers (every target at its
+    best weight ``w``), Polyak steps aimed at ``lower`` (the warm start's
+    value), no gap filling (in the few seconds direct gives the dual the
+    fills cost steps). Where the bound is more than :data:`NG_DIRECT_GAP`
+    above ``lower`` and below the trivial bound, the ng relaxation goes on
+    from those multipliers for ``ng_time`` s.
+    """
+    tgt = instance.collects.target.astype(np.int64)
+    wmax = target_best(tgt, w, instance.num_targets)
+    lag = lagrangian_bound(
+        instance, w, lower=lower, iterations=100_000,
+        time_limit=time_limit, lam0=wmax, theta=1.0, patience=10,
+        fill=False,
+    )
+    lower = max(lower, lag.plan_value)
+    trivial = float(wmax.sum())
+    if (ng_time > 0 and lag.bound - lower > NG_DIRECT_GAP * abs(lag.bound)
+            and lag.bound < trivial - NG_DIRECT_GAP * abs(trivial)):
+        lag = merged(lag, ng_subgradient(instance, PathValues(instance), w,
+                                         lag.lam, lower, ng_time))
+    return lag
+
+
+def _lagrangian_details(lag: Multipliers) -> dict[str, float | int]:
+    return {"lagrangian_bound": round(lag.bound, 6),
+            "lagrangian_iterations": lag.iterations,
+            "ng_iterations": lag.ng_iterations}
+
+
+def kicks_instead(
+    instance: Instance, w: NDArray[np.float64], init: Plan, seed: int,
+    left: float, lag: Multipliers, bound: float = math.inf,
+    focus: NDArray[np.bool_] | None = None,
+) -> tuple[Plan, HighsOutcome]:
+    """Spend ``left`` s on ejection kicks where HiGHS cannot end its root.
+
+    The kicks follow one seeded sequence; the clock decides only how many
+    run, and they stop once the plan meets ``bound`` (or the Lagrangian
+    bound). Only the ``focus`` targets' part of the plan is kicked
+    (default all). The bound reported is the Lagrangian one; the outcome
+    holds no column vector (no model was solved).
+    """
+    from ...heuristics.local_search import iterated_ejection
+
+    plan = iterated_ejection(
+        instance, init, w, kicks=2**31, seed=seed + 1,
+        time_limit=max(left - EXIT_S, 0.0), stop_at=min(bound, lag.bound),
+        focus=focus)
+    val = float(w[plan.collects].sum())
+    return plan, HighsOutcome(
+        Termination.TIME_LIMIT, SolutionStatus.FEASIBLE, None, val,
+        lag.bound, left,
+        {"bound_source": "lagrangian", "highs_skipped": True,
+         **_lagrangian_details(lag)})
+
+
+def solve_direct(
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
+    split: Split | None = None, cold: bool = False,
+) -> tuple[Plan | None, HighsOutcome]:
+    """The ``direct`` method (see the module docstring).
+
+    Parameters
+    ----------
+    instance, opts
+        The instance and the options.
+    init
+        Warm-start plan (or None).
+    timer
+        The solve's clock.
+    split
+        :func:`~.components.target_components` (None: one MILP).
+    cold
+        The split is real (:func:`real_split`): each component's first
+        MILP starts without the warm start.
+
+    Returns
+    -------
+    plan, outcome
+        The plan (None if the backend found none and there was no start)
+        and what the run ended with, its bound and details.
+    """
+    w = collect_weights(instance, opts.objective)
+    inc = float(w[init.collects].sum()) if init is not None else 0.0
+    lag = lagrangian_dual(instance, w, inc, min(
+        LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S),
+        NG_DIRECT_SHARE * timer.remaining)
+    if lag.plan_value > inc + 1e-9:
+        # a filled Lagrangian path beats the heuristics: start there
+        init, inc = Plan(lag.plan), lag.plan_value
+    if init is not None and meets(inc, lag.bound):
+        # the warm start meets the Lagrangian bound: proven, no MILP
+        return init, HighsOutcome(
+            Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc, inc,
+            timer.elapsed,
+            {"bound_source": "lagrangian", **_lagrangian_details(lag)})
+    if split is not None and split[0] > 1:
+        return _by_components(instance, opts, init, timer, w, lag, split,
+                              cold)
+    return _one_milp(instance, opts, init, timer, w, lag)
+
+
+def _one_milp(
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
+    w: NDArray[np.float64], lag: Multipliers,
+) -> tuple[Plan | None, HighsOutcome]:
+    """One MILP over the whole day (or kicks, where its root cannot end)."""
+    b = build(instance, opts.formulation, opts.objective)
+    build_s = timer.elapsed
+    left = timer.remaining
+    if left <= 0:
+        left = 0.01
+    if init is not None and (
+            left < ROOT_S_PER_NONZERO * b.model.matrix().nnz):
+        plan, out = kicks_instead(instance, w, init, opts.highs.seed, left,
+                                  lag)
+        out.details["build_s"] = round(build_s, 3)
+        return plan, out
+    warm = b.warm_start(init) if init is not None else None
+    left = max(timer.remaining, 0.01)  # the warm start took time too
+    out = solve_model(opts.frontend, b.model, opts.highs, left, warm)
+    out.details["build_s"] = round(build_s, 3)
+    out.details.update(_lagrangian_details(lag))
+    plan = b.plan(out.values) if out.values is not None else None
+    if plan is None and init is not None and warm is not None:
+        # the backend found nothing better in time: keep the warm start
+        plan = init
+        out.status = SolutionStatus.FEASIBLE
+    _choose_bound(out, trivial_bound(instance, opts.objective), lag)
+    if out.termination == Termination.INFEASIBLE:
+        raise SolverError("MILP reported infeasible (model bug)")
+    return plan, out
+
+
+def _choose_bound(out: HighsOutcome, trivial: float,
+                  lag: Multipliers) -> None:
+    """Set ``out.bound`` to the least valid bound and name its source."""
+    if out.bound is None or not math.isfinite(out.bound) or (
+            out.bound > trivial):
+        # HiGHS stopped before its root LP (its dual bound is then the sum
+        # of all positive costs): every target at its best is better
+        out.bound = trivial
+        out.details["bound_source"] = "targets"
+    else:
+        out.bound = float(out.bound)
+        out.details["bound_source"] = "highs"
+    if lag.bound < out.bound and out.termination != Termination.OPTIMAL:
+        # valid for every plan (weak duality), tighter than HiGHS's
+        out.bound = lag.bound
+        out.details["bound_source"] = "lagrangian"
+
+
+def _target_moves(
+    instance: Instance, opts: MilpOptions, plan: Plan, timer: Timer,
+    bound: float, focus: NDArray[np.bool_] | None,
+) -> tuple[Plan, int]:
+    """Target LNS on the ``focus`` targets until the plan meets ``bound``,
+    the passes end or half the time left is spent (the rest goes to
+    kicks)."""
+    day = Day(instance, opts.objective, opts.formulation, opts.highs)
+    got, moved = target_lns(
+        day, np.asarray(plan.collects, dtype=np.int64), timer,
+        timer.elapsed + 0.5 * (timer.remaining - EXIT_S),
+        sizes=TARGET_MOVE_REGIONS,
+        sub_time=TARGET_MOVE_SUB_S, focus=focus, stop_at=bound)
+    return Plan(got), moved
+
+
+def _by_components(
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
+    w: NDArray[np.float64], lag: Multipliers, split: Split, cold: bool,
+) -> tuple[Plan, HighsOutcome]:
+    """One MILP per conflict component; ``cold``: their first runs start
+    without the warm start. The time they leave goes to target moves,
+    then kicks, on the components not proven."""
+    finite = math.isfinite(opts.time_limit)
+    settings = ComponentSettings(
+        opts.formulation, opts.objective, opts.highs,
+        ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
+        cold_first=cold,
+        # with no limit every component is solved to the end
+        reserve=(TARGET_MOVE_SHARE * opts.time_limit
+                 if init is not None and finite else 0.0))
+    co = solve_components(instance, split, w, init, settings, timer)
+    plan, bound, details = co.plan, co.bound, co.details
+    if (co.termination == Termination.TIME_LIMIT and init is not None
+            and timer.remaining > 2 * EXIT_S):
+        t0 = timer.elapsed
+        plan, moved = _target_moves(instance, opts, plan, timer, bound,
+                                    co.open_targets)
+        details["target_moves"] = moved
+        details["target_moves_s"] = round(timer.elapsed - t0, 3)
+        if timer.remaining > 2 * EXIT_S and not meets(
+                w[plan.collects].sum(), bound):
+            plan, _ = kicks_instead(instance, w, plan, opts.highs.seed,
+                                    timer.remaining, lag, bound,
+                                    co.open_targets)
+            details["kicks"] = True
+    term, status = co.termination, co.status
+    if lag.bound < bound and term != Termination.OPTIMAL:
+        bound = lag.bound
+        details["bound_source"] = "lagrangian"
+    details.update(_lagrangian_details(lag))
+    value = float(w[plan.collects].sum())
+    if term != Termination.OPTIMAL and meets(value, bound):
+        # the moves or kicks met the (summed) bound: proven
+        term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
+    return plan, HighsOutcome(term, status, None, value, bound,
+                              timer.elapsed, details)

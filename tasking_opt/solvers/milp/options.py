@@ -1,0 +1,255 @@
+"""Typed settings of the ``milp`` solver, built and checked once.
+
+:meth:`MilpOptions.from_params` turns the checked ``-O key=value`` options
+of a :class:`~..base.SolveParams` into frozen objects: the settings every
+HiGHS run shares (:class:`HighsSettings`), those of the decompositions
+(:class:`LnsOptions`) and of Lagrangian fixing (:class:`FixingOptions`).
+Defaults that depend on the method are resolved there: ``method="auto"``
+becomes a concrete method by the day's size, and the LNS windows' model and
+time limit follow the method.
+
+>>> from tasking_opt.solvers import make_params
+>>> o = MilpOptions.from_params(make_params("milp", method="lns"), "highs",
+...                             num_collects=10)
+>>> o.method, o.lns.formulation, o.lns.time
+('lns', 'flow', 10.0)
+>>> o = MilpOptions.from_params(make_params("milp"), "highs", 10)
+>>> o.method, o.highs.presolve
+('direct', 'auto')
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from ...exceptions import SolverError
+from ..base import SolveParams
+
+__all__ = [
+    "AUTO_DIRECT_MAX", "DIRECT_MAX_COLLECTS", "FIX_AUTO_MAX",
+    "FIX_MAX_COLLECTS", "FRONTENDS", "LNS_COLLECTS", "LNS_FLOW_SUB_S",
+    "LNS_GROWTH", "LNS_SUB_S", "METHODS", "FixingOptions", "HighsSettings",
+    "LnsOptions", "MilpOptions", "auto_method",
+]
+
+FRONTENDS = ("highs", "pyomo", "cvxpy")
+METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
+
+#: auto, highs front end: one MILP up to this many collects (with the
+#: clique model HiGHS's feasibility jump and root still work there) ...
+AUTO_DIRECT_MAX = 80_000
+#: ... lagrangian-fixing up to this many (bigger days ran out of memory
+#: in its LNS rounds), else lns.
+FIX_AUTO_MAX = 200_000
+#: auto, other front ends (one model only): direct up to this many
+#: collects, else lns.
+DIRECT_MAX_COLLECTS = 60_000
+#: lagrangian-fixing decides the day by one MILP up to this many surviving
+#: collects (beyond, HiGHS's presolve alone can outlast the limit).
+FIX_MAX_COLLECTS = 30_000
+#: LNS windows hold at most this many collects: small windows with short
+#: limits try many more neighbourhoods than big ones in the same time.
+LNS_COLLECTS = 600
+#: Time limit of a window's MILP, s, on the pairwise and clique models ...
+LNS_SUB_S = 2.0
+#: ... and on the flow model, whose window MILPs take longer to prove.
+LNS_FLOW_SUB_S = 10.0
+#: A pass of windows that improves nothing doubles the window and its
+#: limit, up to this many times the first size.
+LNS_GROWTH = 4
+
+
+def auto_method(frontend: str, num_collects: int) -> str:
+    """The method ``method="auto"`` stands for on a day of this size.
+
+    Examples
+    --------
+    >>> auto_method("highs", 1_000), auto_method("highs", 100_000)
+    ('direct', 'lagrangian-fixing')
+    >>> auto_method("highs", 300_000), auto_method("cvxpy", 70_000)
+    ('lns', 'lns')
+    """
+    n = num_collects
+    if frontend == "highs":
+        return ("direct" if n <= AUTO_DIRECT_MAX
+                else "lagrangian-fixing" if n <= FIX_AUTO_MAX
+                else "lns")
+    return "direct" if n <= DIRECT_MAX_COLLECTS else "lns"
+
+
+@dataclass(frozen=True)
+class HighsSettings:
+    """What every HiGHS run of one solve shares.
+
+    ``gap`` is HiGHS's ``mip_rel_gap``; ``presolve`` is ``"auto"`` (off on
+    big or dense models), ``"on"`` or ``"off"``.
+    """
+
+    gap: float = 1e-4
+    threads: int | None = None
+    seed: int = 0
+    verbose: bool = False
+    presolve: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.presolve not in ("auto", "on", "off"):
+            raise SolverError(
+                f"presolve must be auto, on or off, got {self.presolve!r}")
+
+    def kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`~.backends.highs.solve_highs`."""
+        return {"gap": self.gap, "threads": self.threads, "seed": self.seed,
+                "verbose": self.verbose, "presolve": self.presolve}
+
+
+def _window_time(formulation: str) -> float:
+    return LNS_FLOW_SUB_S if formulation == "flow" else LNS_SUB_S
+
+
+@dataclass(frozen=True)
+class LnsOptions:
+    """Settings of the decompositions (rolling horizon and LNS windows).
+
+    Parameters
+    ----------
+    formulation
+        Model of the LNS windows' MILPs.
+    collects
+        Most collects in one LNS window.
+    time
+        Time limit of each window's MILP, s; 0 stands for
+        :data:`LNS_FLOW_SUB_S` on the flow model, :data:`LNS_SUB_S` on
+        the others (the stored value is the resolved one).
+    block
+        Rolling horizon block, s; LNS windows start at half of it.
+    overlap
+        Rolling horizon look-ahead past each block, s.
+    growth
+        Windows grow at most this many times the first size.
+
+    Examples
+    --------
+    >>> LnsOptions("clique").time, LnsOptions("flow", time=3.0).time
+    (2.0, 3.0)
+    """
+
+    formulation: str = "flow"
+    collects: int = LNS_COLLECTS
+    time: float = 0.0
+    block: float = 5700.0
+    overlap: float = 600.0
+    growth: int = LNS_GROWTH
+
+    def __post_init__(self) -> None:
+        if self.collects < 1:
+            raise SolverError(f"lns collects must be >= 1, "
+                              f"got {self.collects!r}")
+        if self.time < 0 or self.block <= 0 or self.overlap < 0:
+            raise SolverError("lns time and overlap must be >= 0 s, "
+                              "block > 0 s")
+        if not self.time:
+            object.__setattr__(self, "time", _window_time(self.formulation))
+
+
+@dataclass(frozen=True)
+class FixingOptions:
+    """Settings of Lagrangian fixing (``method="lagrangian-fixing"``).
+
+    Parameters
+    ----------
+    iterations
+        Subgradient steps for the first multipliers.
+    multipliers
+        ``"subgradient"`` (from the trivial bound) or ``"lp"`` (the flow
+        LP's target duals, then subgradient).
+    level_collects
+        The first level MILP above the incumbent holds at most this many
+        collects (doubling after each proven level).
+    collects
+        Largest reduced MILP; with more survivors the incumbent is
+        improved by LNS and the day fixed again.
+    """
+
+    iterations: int = 200
+    multipliers: str = "subgradient"
+    level_collects: int = 8_000
+    collects: int = FIX_MAX_COLLECTS
+
+
+@dataclass(frozen=True)
+class MilpOptions:
+    """Every setting of one ``milp`` solve, resolved and checked.
+
+    ``frontend`` and ``method`` are concrete (no ``""`` or ``"auto"``);
+    ``lns`` holds the window defaults of that method. ``time_limit`` is
+    the solve's limit, s (``inf``: none).
+    """
+
+    formulation: str = "clique"
+    objective: str = "expected"
+    frontend: str = "highs"
+    method: str = "direct"
+    components: bool = True
+    warm_start: bool = True
+    polish_kicks: int = 200
+    export: str = ""
+    bound: str = "lagrangian"
+    time_limit: float = math.inf
+    lns: LnsOptions = field(default_factory=LnsOptions)
+    fixing: FixingOptions = field(default_factory=FixingOptions)
+    highs: HighsSettings = field(default_factory=HighsSettings)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS[1:]:
+            raise SolverError(f"method must be one of {METHODS[1:]}, "
+                              f"got {self.method!r}")
+        if self.method != "direct" and self.frontend != "highs":
+            raise SolverError(
+                f"method {self.method!r} needs frontend 'highs', got "
+                f"{self.frontend!r}")
+
+    @classmethod
+    def from_params(
+        cls, params: SolveParams, default_frontend: str = "highs",
+        num_collects: int = 0,
+    ) -> MilpOptions:
+        """The options of ``params`` (already converted by the option
+        table), for a day of ``num_collects`` collects.
+
+        Raises
+        ------
+        SolverError
+            A method other than direct with a front end other than highs.
+        """
+        o = params.options
+        frontend = o["frontend"] or default_frontend
+        method = o["method"]
+        if method == "auto":
+            method = auto_method(frontend, num_collects)
+        if method == "lagrangian-fixing":
+            # small neighbourhoods: pair or clique rows solve fast there
+            default = ("clique" if o["formulation"] in ("clique", "strong")
+                       else "pairwise")
+        else:
+            default = "flow"
+        lns = LnsOptions(
+            formulation=o["lns_formulation"] or default,
+            collects=o["lns_collects"], time=o["lns_time"],
+            block=o["block"], overlap=o["overlap"])
+        fixing = FixingOptions(
+            iterations=o["fix_iterations"],
+            multipliers=o["fix_multipliers"],
+            level_collects=o["fix_level_collects"],
+            collects=o["fix_collects"])
+        highs = HighsSettings(
+            gap=params.gap, threads=params.threads, seed=params.seed,
+            verbose=params.verbose, presolve=o["presolve"])
+        return cls(
+            formulation=o["formulation"], objective=o["objective"],
+            frontend=frontend, method=method, components=o["components"],
+            warm_start=o["warm_start"], polish_kicks=o["polish_kicks"],
+            export=o["export"], bound=o["bound"],
+            time_limit=params.time_limit, lns=lns, fixing=fixing,
+            highs=highs)
