@@ -6,7 +6,7 @@ indexed ``Constraint`` (``one_per_target``, ``conflict``, ``suffix_node``...),
 so the model reads like the formulation on paper and can be written or
 handed to any Pyomo solver. Pyomo creates Python objects per variable and
 per term, so this front end is for small and medium models; the highspy
-front end (:mod:`.matrix`) builds the same model from the arrays for big
+front end (:mod:`.highs`) builds the same model from the arrays for big
 ones.
 """
 

@@ -26,8 +26,8 @@ __all__ = ["ALIASES", "FORMULATIONS", "Built", "build"]
 
 FORMULATIONS = ("strong", "pairwise", "clique", "flow")
 #: ``strong`` names the tight formulation to use: the clique model (its LP
-#: solves in seconds, HiGHS proves the synthetic 1200-target day with it);
-#: ``flow`` has the tightest LP (the Lagrangian dual) but solves slowly.
+#: solves in seconds); ``flow`` has the tightest LP (the Lagrangian dual)
+#: but solves slowly.
 ALIASES = {"strong": "clique"}
 
 

@@ -20,12 +20,12 @@ path of a flow decomposition visits exactly the collects with ``x = 1``, so
 arc flows may stay continuous.
 
 Entries into a window of the collect's own target are left out (see
-:mod:`.subset`): no feasible plan uses them. The LP relaxation then only
-loses integrality through the at-most-one-per-target rows and equals their
-Lagrangian dual over the path polytope; measured, it is the MILP optimum on
-the 100-, 200- and 600-target synthetic days, where the pairwise LP stops
-at about the trivial bound. Its drawback is speed: dual simplex is slow on
-this degenerate network LP (docs/milp.md).
+:mod:`~tasking_opt.solvers.paths.restricted`): no feasible plan uses them.
+The LP relaxation then only loses integrality through the
+at-most-one-per-target rows and equals their Lagrangian dual over the path
+polytope, often the MILP optimum where the pairwise LP sits near the
+trivial bound. Its drawback is speed: dual simplex is slow on this
+degenerate network LP (docs/milp.md).
 """
 
 from __future__ import annotations

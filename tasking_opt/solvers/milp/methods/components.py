@@ -1,7 +1,7 @@
 """Exact split of a day into independent conflict components.
 
 Two collects of different targets *conflict* when neither may follow the
-other (:func:`~.conflicts.conflict_pairs`). Join two targets when any of
+other (:func:`~..formulations.conflicts.conflict_pairs`). Join two targets when any of
 their collects conflict: the connected components of that target graph are
 independent subproblems. A plan is feasible iff it has at most one collect
 per target and no conflicting pair (the pairwise model is exact), so the

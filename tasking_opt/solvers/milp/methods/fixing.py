@@ -8,16 +8,15 @@ leaves a longest path over the transition DAG (an integral polytope), so
 The same relaxation bounds every plan that *uses* a given collect ``a``:
 with ``f(a)`` the best modified value of a sequence ending at ``a`` and
 ``g(a)`` of one starting at ``a`` (both computed in one pass each,
-:mod:`.paths`),
+:class:`~tasking_opt.solvers.paths.values.PathValues`),
 
     UB(a) = f(a) + g(a) - (w_a - lam_t(a)) + sum_t lam_t.
 
 The modified weights are *not* clipped at 0: the network leaves out
 transitions into a window of the collect's own target (no plan uses them),
 so a relaxed path cannot always skip a collect, and clipping would weaken
-``L`` (measured: 100 targets, LP duals, 100.5 clipped against the LP's
-99.8 unclipped). If ``UB(a) <= T`` no plan worth more than ``T`` uses
-``a``. Hence, for the kept set ``K_T = {a : UB(a) > T}``,
+``L``. If ``UB(a) <= T`` no plan worth more than ``T`` uses ``a``. Hence,
+for the kept set ``K_T = {a : UB(a) > T}``,
 
     OPT <= max(T, OPT(K_T)),   and OPT = OPT(K_T) once OPT(K_T) >= T,
 
@@ -174,9 +173,9 @@ def lp_multipliers(
 
     The flow LP is the Lagrangian dual over the path polytope, so its
     target-row duals minimise ``L``: the best multipliers there are, where
-    the LP solves in time (synthetic 1200-target day: ~35 s; engine-made
-    days: not within minutes). Weights are reward x p (``expected``; the
-    ``scenario`` objective has the same weights).
+    the LP solves in time (on dense days it does not, within minutes).
+    Weights are reward x p (``expected``; the ``scenario`` objective has
+    the same weights).
     """
     from ..backends.highs import load_model
 
