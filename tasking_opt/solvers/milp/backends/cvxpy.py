@@ -16,6 +16,7 @@ import numpy as np
 
 from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
+from ..options import HighsSettings
 from .highs import HighsOutcome
 
 __all__ = ["solve_cvxpy", "to_cvxpy"]
@@ -63,14 +64,11 @@ def to_cvxpy(model: LinearModel) -> tuple[Any, Any, Any]:
 
 def solve_cvxpy(
     model: LinearModel,
-    *,
+    settings: HighsSettings,
     time_limit: float = math.inf,
-    gap: float = 1e-4,
-    threads: int | None = None,
-    seed: int = 0,
-    verbose: bool = False,
 ) -> HighsOutcome:
-    """Solve ``model`` through cvxpy with its HiGHS backend.
+    """Solve ``model`` through cvxpy with its HiGHS backend, with the gap,
+    threads, seed and verbosity of ``settings``, within ``time_limit`` s.
 
     cvxpy reports no dual bound of a MILP; the bound is the objective when
     HiGHS proved optimality and None otherwise.
@@ -79,13 +77,14 @@ def solve_cvxpy(
 
     t0 = time.perf_counter()
     prob, (xi, ii), (xc, cc) = to_cvxpy(model)
-    opts: dict[str, Any] = {"mip_rel_gap": gap, "random_seed": int(seed)}
+    opts: dict[str, Any] = {"mip_rel_gap": settings.gap,
+                            "random_seed": int(settings.seed)}
     if math.isfinite(time_limit):
         opts["time_limit"] = max(float(time_limit), 0.01)
-    if threads is not None:
-        opts["threads"] = int(threads)
+    if settings.threads is not None:
+        opts["threads"] = int(settings.threads)
     try:
-        prob.solve(solver=cp.HIGHS, verbose=verbose, **opts)
+        prob.solve(solver=cp.HIGHS, verbose=settings.verbose, **opts)
     except cp.error.SolverError:
         return HighsOutcome(
             Termination.ERROR, SolutionStatus.NONE, None, None, None,

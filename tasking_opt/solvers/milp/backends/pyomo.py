@@ -20,6 +20,7 @@ import numpy as np
 
 from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
+from ..options import HighsSettings
 from .highs import HighsOutcome
 
 __all__ = ["solve_pyomo", "to_pyomo"]
@@ -97,14 +98,12 @@ def to_pyomo(model: LinearModel) -> Any:
 
 def solve_pyomo(
     model: LinearModel,
-    *,
+    settings: HighsSettings,
     time_limit: float = math.inf,
-    gap: float = 1e-4,
-    threads: int | None = None,
-    seed: int = 0,
-    verbose: bool = False,
 ) -> HighsOutcome:
-    """Build the Pyomo model and solve it with Pyomo's HiGHS interface.
+    """Build the Pyomo model and solve it with Pyomo's HiGHS interface,
+    with the gap, threads, seed and verbosity of ``settings``, within
+    ``time_limit`` s.
 
     Pyomo's HiGHS interface has no warm-start hook, so none is passed.
     """
@@ -121,14 +120,15 @@ def solve_pyomo(
     build = time.perf_counter() - t0
     opt = Highs()
     kw: dict[str, Any] = {
-        "tee": verbose, "rel_gap": gap, "load_solutions": False,
+        "tee": settings.verbose, "rel_gap": settings.gap,
+        "load_solutions": False,
         "raise_exception_on_nonoptimal_result": False,
-        "solver_options": {"random_seed": int(seed)},
+        "solver_options": {"random_seed": int(settings.seed)},
     }
     if math.isfinite(time_limit):
         kw["time_limit"] = max(float(time_limit), 0.01)
-    if threads is not None:
-        kw["threads"] = int(threads)
+    if settings.threads is not None:
+        kw["threads"] = int(settings.threads)
     res = opt.solve(pm, **kw)
     tc, ps = res.termination_condition, res.solution_status
     has = ps in (PS.feasible, PS.optimal)

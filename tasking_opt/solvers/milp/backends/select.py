@@ -24,13 +24,10 @@ def solve_model(
     if frontend == "highs":
         return solve_highs(model, time_limit=time_limit, warm_start=warm,
                            **highs.kwargs())
-    kw = {"time_limit": time_limit, "gap": highs.gap,
-          "threads": highs.threads, "seed": highs.seed,
-          "verbose": highs.verbose}
     if frontend == "pyomo":
         from .pyomo import solve_pyomo
 
-        return solve_pyomo(model, **kw)
+        return solve_pyomo(model, highs, time_limit)
     from .cvxpy import solve_cvxpy
 
-    return solve_cvxpy(model, **kw)
+    return solve_cvxpy(model, highs, time_limit)
