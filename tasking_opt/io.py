@@ -346,15 +346,18 @@ def load_dict(path: str | Path) -> dict[str, Any]:
 
 
 # -- dict <-> objects ----------------------------------------------------------
-def _check_format(header: dict[str, Any], expected: str) -> None:
+def _check_format(
+    header: dict[str, Any], expected: str,
+    error: type[InvalidInstanceError] = InvalidFileError,
+) -> None:
+    """The header names format ``expected`` in a version this package
+    reads; else ``error`` naming the field."""
     fmt = header.get("format")
     if fmt != expected:
-        raise InvalidFileError(
-            "format", f"expected {expected!r}, found {fmt!r}"
-        )
+        raise error("format", f"expected {expected!r}, found {fmt!r}")
     ver = header.get("format_version")
     if ver not in READABLE_VERSIONS or isinstance(ver, bool):
-        raise InvalidFileError(
+        raise error(
             "format_version",
             f"version {ver!r} is not supported (this package reads "
             f"versions {', '.join(map(str, READABLE_VERSIONS))})",
@@ -524,16 +527,7 @@ def plan_from_dict(data: Any) -> Plan:
     """Build a :class:`Plan` from parsed plan JSON."""
     if not isinstance(data, dict):
         raise InvalidPlanError("plan", "must be a JSON object")
-    if data.get("format") != PLAN_FORMAT:
-        raise InvalidPlanError(
-            "format", f"expected {PLAN_FORMAT!r}, found {data.get('format')!r}"
-        )
-    ver = data.get("format_version")
-    if ver not in READABLE_VERSIONS or isinstance(ver, bool):
-        raise InvalidPlanError(
-            "format_version",
-            f"version {data.get('format_version')!r} is not supported",
-        )
+    _check_format(data, PLAN_FORMAT, InvalidPlanError)
     coll = data.get("collects")
     if not isinstance(coll, list) or not all(
         isinstance(i, int) and not isinstance(i, bool) for i in coll

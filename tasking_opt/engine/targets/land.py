@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from ...instance import Targets
+from ..access import geodetic_up
 from .wrs2 import DAYTIME_ROWS, Scenes, wrs2_scenes
 
 __all__ = [
@@ -75,7 +76,8 @@ class _LandGrid:
         i, j = np.nonzero(coast)
         lat = 90.0 - (i + 0.5) * self.step
         lon = -180.0 + (j + 0.5) * self.step
-        self.tree = cKDTree(_unit(lat, lon))
+        # unit vectors of the cells: chords between them give the distance
+        self.tree = cKDTree(geodetic_up(lat, lon))
 
     def contains(self, lat: NDArray, lon: NDArray) -> NDArray[np.bool_]:
         rows, cols = self.land.shape
@@ -85,7 +87,7 @@ class _LandGrid:
 
     def distance(self, lat: NDArray, lon: NDArray) -> NDArray[np.float64]:
         """Great-circle distance to the nearest land, m (0 on land)."""
-        chord, _ = self.tree.query(_unit(lat, lon))
+        chord, _ = self.tree.query(geodetic_up(lat, lon))
         dist = 2.0 * np.arcsin(np.minimum(chord / 2.0, 1.0)) * _EARTH_RADIUS
         return np.where(self.contains(lat, lon), 0.0, dist)
 
@@ -132,14 +134,6 @@ def _any_land_grid() -> NDArray[np.bool_]:
 @cache
 def _land_grid() -> _LandGrid:
     return _LandGrid()
-
-
-def _unit(lat: NDArray, lon: NDArray) -> NDArray[np.float64]:
-    phi, lam = np.radians(lat), np.radians(lon)
-    return np.stack(
-        [np.cos(phi) * np.cos(lam), np.cos(phi) * np.sin(lam), np.sin(phi)],
-        axis=-1,
-    )
 
 
 def land_or_coast(

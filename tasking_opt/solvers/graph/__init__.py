@@ -138,7 +138,6 @@ class GraphSolver(SolverBase):
                              check_msg="must be > 0"),
     }
 
-
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options

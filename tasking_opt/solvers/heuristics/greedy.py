@@ -87,7 +87,6 @@ class GreedySolver(SolverBase):
                             choices=("nominal", "expected", "scenario")),
     }
 
-
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options

@@ -46,6 +46,21 @@ def _common_options() -> dict[str, Option]:
     }
 
 
+def _day_result(
+    name: str, instance: Instance, plan: list[int], finished: bool,
+    timer: Timer, params: SolveParams, details: dict[str, object],
+) -> Result:
+    """The Result of an MDP policy run over the day: a heuristic plan,
+    marked as stopped by the time limit where the run was cut short."""
+    return make_result(
+        name, instance, Plan(np.asarray(plan, dtype=np.int64)),
+        objective_kind="expected",
+        termination=(Termination.HEURISTIC if finished
+                     else Termination.TIME_LIMIT),
+        status=SolutionStatus.FEASIBLE, bound=None,
+        runtime=timer.elapsed, params=params, details=details)
+
+
 @register
 class MdpSolver(SolverBase):
     """The paper's MDP solved by forward search of depth d."""
@@ -65,7 +80,6 @@ class MdpSolver(SolverBase):
         **_common_options(),
     }
 
-
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options
@@ -75,17 +89,10 @@ class MdpSolver(SolverBase):
         plan, full = fs.plan(timer)
         # the plan always covers the day; under a binding time limit some
         # steps were taken at depth 1 to keep pace
-        return make_result(
-            self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),
-            objective_kind="expected",
-            termination=(Termination.HEURISTIC if full
-                         else Termination.TIME_LIMIT),
-            status=SolutionStatus.FEASIBLE, bound=None,
-            runtime=timer.elapsed, params=params,
-            details={"tree_states": fs.nodes,
-                     "fallback_steps": fs.fallback_steps,
-                     "capped_levels": fs.capped_levels},
-        )
+        return _day_result(
+            self.name, instance, plan, full, timer, params,
+            {"tree_states": fs.nodes, "fallback_steps": fs.fallback_steps,
+             "capped_levels": fs.capped_levels})
 
 
 @register
@@ -113,7 +120,6 @@ class MctsSolver(SolverBase):
         **_common_options(),
     }
 
-
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options
@@ -123,12 +129,6 @@ class MctsSolver(SolverBase):
                   discount=o["discount"], semi_markov=o["semi_markov"],
                   seed=params.seed)
         plan, finished = mc.plan(timer)
-        return make_result(
-            self.name, instance, Plan(np.asarray(plan, dtype=np.int64)),
-            objective_kind="expected",
-            termination=(Termination.HEURISTIC if finished
-                         else Termination.TIME_LIMIT),
-            status=SolutionStatus.FEASIBLE, bound=None,
-            runtime=timer.elapsed, params=params,
-            details={"simulations": mc.simulations, "finished": finished},
-        )
+        return _day_result(
+            self.name, instance, plan, finished, timer, params,
+            {"simulations": mc.simulations, "finished": finished})

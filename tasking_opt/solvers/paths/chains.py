@@ -446,10 +446,8 @@ def chain_values(
 
     Parameters
     ----------
-    cs
-        The structure.
-    weights
-        ``(m,)`` collect weights (any sign).
+    cs, weights
+        As in :func:`longest_chain`.
 
     Examples
     --------
@@ -488,10 +486,8 @@ def longest_chain_no_return(
 
     Parameters
     ----------
-    cs
-        The structure.
-    weights
-        ``(m,)`` collect weights (any sign).
+    cs, weights
+        As in :func:`longest_chain`.
 
     Returns
     -------

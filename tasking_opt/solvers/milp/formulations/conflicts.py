@@ -29,10 +29,9 @@ def conflict_pairs(
 
     Parameters
     ----------
-    instance
-        The instance.
-    idx
-        Sorted global collect indices (default: all).
+    instance, idx
+        The instance, and the sorted global indices of the collects whose
+        pairs are listed (default: all).
     same_target
         Also list pairs of the same target (the target rows already forbid
         them, so by default they are left out).
