@@ -20,6 +20,7 @@ from ..base import (
     Result,
     SolutionStatus,
     SolveParams,
+    SolverBase,
     Termination,
     Timer,
     make_result,
@@ -105,17 +106,17 @@ def _run_method(
 
 
 @register
-class MilpSolver:
+class MilpSolver(SolverBase):
     """MILP planner (HiGHS): pairwise, clique or flow formulation."""
 
-    name: ClassVar[str] = "milp"
-    description: ClassVar[str] = (
+    name = "milp"
+    description = (
         "MILP (HiGHS): pairwise, clique (strong) or flow formulation; "
         "nominal/expected/scenario objective; one MILP per conflict "
         "component; rolling/LNS/Lagrangian fixing for big days"
     )
     default_frontend: ClassVar[str] = "highs"
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         # clique by default: half the size of the pair rows on dense days,
         # and a tighter LP (docs/milp.md)
         "formulation": Option(
@@ -240,12 +241,12 @@ class MilpSolver:
 class MilpCvxpySolver(MilpSolver):
     """The ``milp`` solver with the cvxpy front end by default."""
 
-    name: ClassVar[str] = "milp-cvxpy"
-    description: ClassVar[str] = (
+    name = "milp-cvxpy"
+    description = (
         "the milp model through cvxpy (HiGHS backend), for cross-checks"
     )
     default_frontend: ClassVar[str] = "cvxpy"
-    options: ClassVar[dict[str, Option]] = dict(MilpSolver.options)
+    options = dict(MilpSolver.options)
 
     def available(self) -> bool:
         return importlib.util.find_spec("cvxpy") is not None
@@ -255,12 +256,12 @@ class MilpCvxpySolver(MilpSolver):
 class MilpFixingSolver(MilpSolver):
     """The ``milp`` solver with ``method="lagrangian-fixing"`` by default."""
 
-    name: ClassVar[str] = "milp-fixing"
-    description: ClassVar[str] = (
+    name = "milp-fixing"
+    description = (
         "milp with Lagrangian variable fixing: multipliers, collects no "
         "better plan can use removed, exact MILP over the rest"
     )
-    options: ClassVar[dict[str, Option]] = {
+    options = {
         **MilpSolver.options,
         "method": Option(
             str, "lagrangian-fixing", MilpSolver.options["method"].help,
