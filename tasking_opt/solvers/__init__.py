@@ -15,6 +15,7 @@ from ..exceptions import SolverError
 from ..instance import Instance
 from ..plan import Plan
 from .base import (
+    COMMON_OPTIONS,
     SOLVERS,
     Option,
     Result,
@@ -43,7 +44,7 @@ _MODULES = (
     "graph",
     "mdp",
 )
-_COMMON = {"time_limit", "seed", "threads", "gap", "verbose", "initial_plan"}
+_COMMON = {*COMMON_OPTIONS, "initial_plan"}
 
 
 def _load() -> None:
@@ -72,9 +73,38 @@ def get_solver(name: str) -> Any:
 
 
 def make_params(name: str, **kw: Any) -> SolveParams:
-    """Split and check common and solver-specific options."""
+    """Split, convert and check common and solver-specific options.
+
+    Every value may be a string (the CLI's ``-O key=value``, a ``compare``
+    spec) or a Python or TOML value; common options convert and fail like
+    a solver's own (:meth:`Option.convert`).
+
+    Parameters
+    ----------
+    name
+        Registered solver name.
+    **kw
+        Common options (:data:`~.base.COMMON_OPTIONS` and
+        ``initial_plan``) and the solver's own; ``None`` means the default.
+
+    Returns
+    -------
+    SolveParams
+        With every value converted.
+
+    Raises
+    ------
+    SolverError
+        Unknown solver or option, a value that does not convert or breaks
+        the option's rule.
+
+    Examples
+    --------
+    >>> p = make_params("greedy", gap="0.01", seed="3", threads="1")
+    >>> p.gap, p.seed, p.threads
+    (0.01, 3, 1)
+    """
     cls = get_solver(name)
-    common = {k: v for k, v in kw.items() if k in _COMMON and v is not None}
     own = {k: v for k, v in kw.items() if k not in _COMMON}
     spec = cls.options
     unknown = sorted(set(own) - set(spec))
@@ -88,17 +118,14 @@ def make_params(name: str, **kw: Any) -> SolveParams:
     for k, v in own.items():
         if v is not None:
             opts[k] = spec[k].convert(name, k, v)
-    if "time_limit" in common:
-        try:
-            common["time_limit"] = float(common["time_limit"])
-        except (TypeError, ValueError):
-            raise SolverError(
-                f"time limit must be a number, got {common['time_limit']!r}"
-            ) from None
-    init = common.get("initial_plan")
+    common: dict[str, Any] = {
+        k: COMMON_OPTIONS[k].convert(name, k, v) for k, v in kw.items()
+        if k in COMMON_OPTIONS and v is not None
+    }
+    init = kw.get("initial_plan")
     if init is not None and not isinstance(init, Plan):
         raise SolverError("initial_plan must be a Plan")
-    return SolveParams(options=opts, **common)
+    return SolveParams(options=opts, initial_plan=init, **common)
 
 
 def solve(instance: Instance, solver: str = "milp", **options: Any) -> Result:

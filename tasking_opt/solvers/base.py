@@ -26,6 +26,7 @@ from ..instance import Instance
 from ..plan import Plan
 
 __all__ = [
+    "COMMON_OPTIONS",
     "OBJECTIVES",
     "Option",
     "Result",
@@ -68,7 +69,7 @@ class SolutionStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class Option:
-    """A solver-specific option.
+    """A solver option: a solver's own, or one of :data:`COMMON_OPTIONS`.
 
     Parameters
     ----------
@@ -92,7 +93,39 @@ class Option:
     check: Callable[[Any], bool] | None = None
     check_msg: str = ""
 
-    def convert(self, solver: str, name: str, value: Any) -> Any:
+    def convert(self, solver: str | None, name: str, value: Any) -> Any:
+        """``value`` as ``type``, checked against ``choices`` and ``check``.
+
+        Strings (the CLI's ``-O key=value``, ``compare`` specs) convert like
+        TOML or Python values, so every source of an option gets the same
+        checks and the same messages.
+
+        Parameters
+        ----------
+        solver
+            The solver's name, for the message (None: no solver named).
+        name
+            The option's name.
+        value
+            What the user gave.
+
+        Raises
+        ------
+        SolverError
+            ``option NAME of solver SOLVER must ...; got VALUE``.
+
+        Examples
+        --------
+        >>> COMMON_OPTIONS["gap"].convert("milp", "gap", "0.01")
+        0.01
+        >>> COMMON_OPTIONS["seed"].convert("milp", "seed", "-1")
+        Traceback (most recent call last):
+        ...
+        tasking_opt.exceptions.SolverError: option 'seed' of solver 'milp' \
+must be >= 0; got '-1'
+        """
+        what = f"option {name!r}" + (
+            "" if solver is None else f" of solver {solver!r}")
         try:
             if self.type is bool and isinstance(value, str):
                 if value.lower() not in ("true", "false", "1", "0"):
@@ -104,24 +137,40 @@ class Option:
                 out = self.type(value)
             if self.type is int and isinstance(value, float) and value != out:
                 raise ValueError(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise SolverError(
-                f"option {name!r} of solver {solver!r} must be "
-                f"{self.type.__name__}, got {value!r}"
+                f"{what} must be {self.type.__name__}, got {value!r}"
             ) from None
         if self.type is float and math.isnan(out):
-            raise SolverError(f"option {name!r} of solver {solver!r} is NaN")
+            raise SolverError(f"{what} is NaN")
         if self.choices is not None and out not in self.choices:
             raise SolverError(
-                f"option {name!r} of solver {solver!r} must be one of "
+                f"{what} must be one of "
                 f"{', '.join(map(str, self.choices))}; got {value!r}"
             )
         if self.check is not None and not self.check(out):
-            raise SolverError(
-                f"option {name!r} of solver {solver!r} {self.check_msg}; "
-                f"got {value!r}"
-            )
+            raise SolverError(f"{what} {self.check_msg}; got {value!r}")
         return out
+
+
+#: The options every solver takes, converted and checked like a solver's
+#: own (``initial_plan``, a :class:`~tasking_opt.plan.Plan`, is the one
+#: common option that is no :class:`Option`).
+COMMON_OPTIONS: dict[str, Option] = {
+    "time_limit": Option(
+        float, math.inf, "wall-clock limit, s (inf: none)",
+        check=lambda x: x > 0, check_msg="must be > 0 s"),
+    "seed": Option(
+        int, 0, "seed for any randomness",
+        check=lambda x: x >= 0, check_msg="must be >= 0"),
+    "threads": Option(
+        int, None, "threads a backend may use (default: its own)",
+        check=lambda x: x >= 1, check_msg="must be >= 1"),
+    "gap": Option(
+        float, 1e-4, "relative optimality gap at which exact methods stop",
+        check=lambda x: 0 <= x < 1, check_msg="must be in [0, 1)"),
+    "verbose": Option(bool, False, "print the backend's log"),
+}
 
 
 @dataclass(frozen=True)
@@ -155,17 +204,11 @@ class SolveParams:
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        tl = self.time_limit
-        if not isinstance(tl, int | float) or math.isnan(tl) or tl <= 0:
-            raise SolverError(f"time limit must be > 0 s, got {tl!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
-            raise SolverError(f"seed must be an integer, got {self.seed!r}")
-        if self.threads is not None and (
-            not isinstance(self.threads, int) or self.threads < 1
-        ):
-            raise SolverError(f"threads must be >= 1, got {self.threads!r}")
-        if not isinstance(self.gap, int | float) or not 0 <= self.gap < 1:
-            raise SolverError(f"gap must be in [0, 1), got {self.gap!r}")
+        # the same conversion and checks as make_params, for direct use
+        for key, opt in COMMON_OPTIONS.items():
+            value = getattr(self, key)
+            if value is not None or opt.default is not None:
+                object.__setattr__(self, key, opt.convert(None, key, value))
 
     def settings(self) -> dict[str, Any]:
         """JSON-able record of these settings, for the plan file."""

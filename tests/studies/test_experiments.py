@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import pytest
@@ -69,3 +70,40 @@ def test_solver_spec():
                                                      "mdp3")
     with pytest.raises(SolverError, match="key=value"):
         parse_solver_spec("mdp:depth")
+
+
+def test_common_options_in_a_compare_spec_are_converted(tmp_path: Path):
+    # "gap must be in [0, 1), got '0.01'" before: spec values are strings
+    name, opts, label = parse_solver_spec(
+        "greedy:gap=0.01:seed=3:threads=1:time-limit=5:verbose=false@g")
+    spec = RunSpec(str(DATA / "random8.npz"), None, name, opts, label)
+    rows = run_grid([spec], tmp_path / "r.csv", plan_dir=tmp_path / "plans")
+    assert [r["label"] for r in rows] == ["g"]
+    plan = json.loads(Path(rows[0]["plan"]).read_text())
+    assert (plan["settings"]["gap"], plan["settings"]["seed"],
+            plan["settings"]["threads"], plan["settings"]["time_limit"]) \
+        == (0.01, 3, 1, 5.0)
+
+
+def test_compare_accepts_gap_and_seed_in_a_spec(tmp_path: Path, capsys):
+    from tasking_opt.cli import main
+
+    code = main(["compare", str(DATA / "random8.npz"), "--solvers",
+                 "greedy:gap=0.01:seed=3:threads=1", "-o", str(tmp_path),
+                 "--workers", "1"])
+    assert code == 0, capsys.readouterr().err
+    assert len(read_rows(tmp_path / "results.csv")) == 1
+
+
+def test_bad_common_option_in_a_compare_spec_fails_before_any_run(
+        tmp_path: Path, capsys):
+    from tasking_opt.cli import main
+
+    code = main(["compare", str(DATA / "random8.npz"), "--solvers",
+                 "greedy,greedy:gap=2", "-o", str(tmp_path),
+                 "--workers", "1"])
+    assert code == 1
+    assert capsys.readouterr().err == (
+        "error: option 'gap' of solver 'greedy' must be in [0, 1); "
+        "got '2'\n")
+    assert not (tmp_path / "results.csv").exists()
