@@ -41,7 +41,12 @@ from .collects import (
 from .orbit.frames import grid_rotations, time_grid
 from .orbit.initial import initial_state, sample_deviations, scenario_streams
 from .orbit.linear import linear_ensemble
-from .orbit.propagate import propagate, propagate_eci, to_trajectories
+from .orbit.propagate import (
+    orbit_bar,
+    propagate,
+    propagate_eci,
+    to_trajectories,
+)
 from .orbit.trajectory import Trajectories
 from .scenario import Scenario
 
@@ -77,12 +82,15 @@ def random_targets(count: int, seed: np.random.SeedSequence | int
 
 
 def load_targets(scenario: Scenario,
-                 seed: np.random.SeedSequence | int) -> Targets:
+                 seed: np.random.SeedSequence | int, *,
+                 progress: bool = False) -> Targets:
     """The scenario's targets (see :class:`~.scenario.TargetSource`).
 
     ``count`` targets are drawn without replacement from the source (all
     WRS-2 daytime land/coast scenes, or the file) with the targets stream
-    of the scenario seed, keeping the source order.
+    of the scenario seed, keeping the source order. ``progress`` shows a
+    bar while the land mask is read (the first WRS-2 selection of a
+    process).
     """
     from .targets import random_subset, read_targets, wrs2_targets
 
@@ -91,7 +99,7 @@ def load_targets(scenario: Scenario,
         assert src.count is not None
         return random_targets(src.count, seed)
     found = read_targets(src.path) if src.source == "file" \
-        else wrs2_targets()
+        else wrs2_targets(progress=progress)
     if src.count is None:
         return found
     if src.count > len(found):
@@ -145,10 +153,12 @@ def trajectories(
         return propagate(scenario, np.vstack([x0, x0 + dev]),
                          scheduler=scheduler, workers=workers,
                          progress=progress, rotations=rot)
-    nominal = propagate_eci(scenario, x0[None])
+    with orbit_bar("nominal orbit", scenario.horizon,
+                   progress=progress) as tick:
+        nominal = propagate_eci(scenario, x0[None], tick=tick)
     nom = to_trajectories(scenario, nominal, rot)
     ens = linear_ensemble(scenario, x0, dev, nominal_eci=nominal[0],
-                          rotations=rot)
+                          rotations=rot, progress=progress)
     return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
                         np.concatenate([nom.v, ens.v]), rot, nom.epoch)
 
@@ -304,8 +314,8 @@ def generate(
     """
     _, _, target_ss = scenario_streams(scenario.seed)
     with _stage(timings, "targets"):
-        tg = load_targets(scenario, target_ss) if targets is None \
-            else targets
+        tg = load_targets(scenario, target_ss, progress=progress) \
+            if targets is None else targets
     with _stage(timings, "propagation"):
         traj = trajectories(scenario, linear=linear, scheduler=scheduler,
                             workers=workers, progress=progress)

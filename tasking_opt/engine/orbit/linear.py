@@ -20,13 +20,22 @@ model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
+from tqdm.auto import tqdm
 
 from ..scenario import Scenario
 from .forces import force_config, parameters, propagation_config
 from .frames import brahe, epoch_of, grid_rotations, time_grid
-from .propagate import propagate_eci, to_trajectories
+from .propagate import (
+    orbit_bar,
+    propagate_eci,
+    propagate_to_end,
+    to_trajectories,
+)
 from .trajectory import Trajectories
 
 __all__ = ["curvilinear", "linear_ensemble", "transition_matrices"]
@@ -35,9 +44,20 @@ _CHUNK = 128  # samples mapped per numpy batch (bounds temporaries)
 
 
 def transition_matrices(
-    scenario: Scenario, x0: NDArray
+    scenario: Scenario, x0: NDArray, *,
+    tick: Callable[[float], Any] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """STM of the nominal at every grid time and the STM model's states.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    x0
+        ``(6,)`` nominal GCRF initial state.
+    tick
+        Called with the orbit seconds covered as the propagation goes
+        (:func:`~.propagate.propagate_to_end`).
 
     Returns
     -------
@@ -57,7 +77,7 @@ def transition_matrices(
         force_config(fm, min(fm.stm_gravity_degree, fm.gravity_degree)),
         parameters(scenario.spacecraft),
     )
-    prop.propagate_to(e0 + float(scenario.horizon))
+    propagate_to_end(prop, e0, scenario.horizon, fm, tick)
     phi = np.array([np.asarray(prop.stm_at(e)) for e in epochs])
     return phi, np.asarray(prop.states_eci(epochs), dtype=np.float64)
 
@@ -115,6 +135,7 @@ def linear_ensemble(
     *,
     nominal_eci: NDArray | None = None,
     rotations: NDArray | None = None,
+    progress: bool = False,
 ) -> Trajectories:
     """Trajectories of ``x0 + deviations`` by the linearised map.
 
@@ -131,6 +152,9 @@ def linear_ensemble(
         ``(T, 6)`` full-model nominal on the grid, if already propagated.
     rotations
         Precomputed grid rotations.
+    progress
+        Progress bars on stderr: the STM propagation (orbit seconds) and
+        the mapping of the samples.
 
     Returns
     -------
@@ -138,8 +162,9 @@ def linear_ensemble(
         ``K`` trajectories, ITRF, on the scenario grid.
     """
     dev = np.atleast_2d(np.asarray(deviations, dtype=np.float64))
-    phi, stm_states = transition_matrices(scenario, x0)
     fm = scenario.force
+    with orbit_bar("STM", scenario.horizon, progress=progress) as tick:
+        phi, stm_states = transition_matrices(scenario, x0, tick=tick)
     if nominal_eci is None:
         nominal_eci = (
             stm_states
@@ -147,11 +172,14 @@ def linear_ensemble(
             else propagate_eci(scenario, np.asarray(x0)[None])[0]
         )
     x = np.empty((dev.shape[0], phi.shape[0], 6))
-    for lo in range(0, dev.shape[0], _CHUNK):
-        d = dev[lo:lo + _CHUNK]
-        dx = np.einsum("tij,kj->kti", phi, d)
-        r, v = curvilinear(nominal_eci, dx)
-        x[lo:lo + _CHUNK, :, :3], x[lo:lo + _CHUNK, :, 3:] = r, v
+    with tqdm(total=dev.shape[0], desc="linear map", unit="traj",
+              disable=not progress, leave=False) as bar:
+        for lo in range(0, dev.shape[0], _CHUNK):
+            d = dev[lo:lo + _CHUNK]
+            dx = np.einsum("tij,kj->kti", phi, d)
+            r, v = curvilinear(nominal_eci, dx)
+            x[lo:lo + _CHUNK, :, :3], x[lo:lo + _CHUNK, :, 3:] = r, v
+            bar.update(d.shape[0])
     if rotations is None:
         rotations = grid_rotations(scenario.orbit.epoch, time_grid(
             scenario.horizon, scenario.grid_step))

@@ -14,26 +14,106 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
-from collections.abc import Sequence
+import signal
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
-from ..scenario import Scenario
+from ..scenario import ForceModel, Scenario
 from .forces import force_config, parameters, propagation_config
 from .frames import brahe, epoch_of, grid_epochs, grid_rotations, time_grid
 from .trajectory import OMEGA_EARTH, Trajectories
 
-__all__ = ["propagate", "propagate_eci", "to_trajectories"]
+__all__ = [
+    "orbit_bar",
+    "propagate",
+    "propagate_eci",
+    "propagate_to_end",
+    "to_trajectories",
+]
 
 log = logging.getLogger("tasking_opt")
 
+#: Orbit time, s, that one brahe call integrates at most when the caller
+#: follows progress: brahe holds the GIL, so a progress bar moves and
+#: Ctrl-C takes effect only between calls.
+PIECE = 900.0
+
+
+def _exact_pieces(fm: ForceModel) -> bool:
+    """Whether stopping at whole steps leaves the integration unchanged.
+
+    brahe's fixed-step RK4 steps by ``min(step, time left)``, so stops at
+    whole multiples of the step give the very steps of one call, as long
+    as those multiples are exact: a step that is a binary fraction of a
+    second (10 s, 2.5 s) sums exactly. DP54 chooses its steps by where it
+    must stop, so any stop changes them.
+    """
+    return fm.integrator == "rk4" and (fm.step * 1024).is_integer()
+
+
+def propagate_to_end(prop: Any, e0: Any, horizon: float, fm: ForceModel,
+                     tick: Callable[[float], Any] | None = None) -> None:
+    """``prop.propagate_to(e0 + horizon)``, in pieces where that changes
+    nothing.
+
+    Parameters
+    ----------
+    prop
+        A brahe propagator at ``e0``.
+    e0
+        Its epoch (brahe ``Epoch``).
+    horizon
+        Seconds to propagate.
+    fm
+        The force model ``prop`` was made with (its integrator and step).
+    tick
+        Called with the orbit seconds each piece covered. With a tick,
+        fixed-step runs go in pieces of about :data:`PIECE` s; otherwise,
+        and with an adaptive integrator, in one call (one tick at the end).
+    """
+    if tick is None or not _exact_pieces(fm):
+        prop.propagate_to(e0 + float(horizon))
+        if tick is not None:
+            tick(float(horizon))
+        return
+    per_piece = max(1, int(PIECE // fm.step))
+    whole = int(horizon // fm.step)
+    done = 0.0
+    for k in range(per_piece, whole, per_piece):
+        t = k * fm.step
+        prop.propagate_to(e0 + t)
+        tick(t - done)
+        done = t
+    prop.propagate_to(e0 + float(horizon))
+    tick(float(horizon) - done)
+
+
+@contextmanager
+def orbit_bar(desc: str, seconds: float, *,
+              progress: bool = True) -> Iterator[Callable[[float], None]]:
+    """A tqdm bar over ``seconds`` of orbit time, for one propagation in
+    this process; yields the ``tick`` for :func:`propagate_to_end`."""
+    with tqdm(total=round(seconds), desc=desc, unit="s",
+              disable=not progress, leave=False) as bar:
+        done = 0.0
+
+        def tick(dt: float) -> None:
+            nonlocal done
+            done += dt
+            bar.update(round(done) - bar.n)  # whole seconds on the bar
+
+        yield tick
+
 
 def propagate_eci(
-    scenario: Scenario, states: NDArray, *, degree: int | None = None
+    scenario: Scenario, states: NDArray, *, degree: int | None = None,
+    tick: Callable[[float], Any] | None = None,
 ) -> NDArray[np.float64]:
     """Propagate states in this process; ``(n, T, 6)`` GCRF on the grid.
 
@@ -45,6 +125,9 @@ def propagate_eci(
         ``(n, 6)`` GCRF initial states at the scenario epoch.
     degree
         Override the gravity degree (e.g. for a quick check).
+    tick
+        Called with the orbit seconds covered as the propagation goes
+        (:func:`propagate_to_end`); the states do not depend on it.
     """
     bh = brahe()
     # a fresh aligned C copy: arrays deserialised by Dask may be misaligned,
@@ -59,12 +142,15 @@ def propagate_eci(
     out = np.empty((states.shape[0], t.size, 6))
     for k, x0 in enumerate(states):
         prop = bh.NumericalOrbitPropagator(e0, x0, cfg, force, params)
-        prop.propagate_to(e0 + float(scenario.horizon))
+        propagate_to_end(prop, e0, scenario.horizon, scenario.force, tick)
         out[k] = np.asarray(prop.states_eci(epochs))
     return out
 
 
 def _worker_init() -> None:
+    # Ctrl-C reaches the whole process group; the parent alone handles it
+    # and ends the workers (_stop), so a worker never dies with a traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     bh = brahe()
     # one rayon thread per process: the processes already fill the cores
     bh.set_num_threads(1)
@@ -94,23 +180,49 @@ def _split(n: int, parts: int) -> list[NDArray]:
     return [a for a in np.array_split(np.arange(n), parts) if a.size]
 
 
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued tasks and end the workers at once.
+
+    ``shutdown`` alone waits for the running tasks, and a worker inside
+    brahe holds the GIL for a whole trajectory (minutes on a long day), so
+    the workers are terminated. The executor has no public handle on its
+    processes before Python 3.14 (``terminate_workers``).
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        p.join(5.0)
+        if p.is_alive():
+            p.kill()
+            p.join()
+
+
 def _run_local(scenario: Scenario, states: NDArray, workers: int,
                bar: Any) -> NDArray:
     out = np.empty((states.shape[0], time_grid(
         scenario.horizon, scenario.grid_step).size, 6))
     if workers <= 1 or states.shape[0] <= 1:
         for i in range(states.shape[0]):
-            out[i] = propagate_eci(scenario, states[i:i + 1])[0]
+            # pieces let Ctrl-C through between brahe calls
+            out[i] = propagate_eci(scenario, states[i:i + 1],
+                                   tick=lambda _: None)[0]
             bar.update(1)
         return out
     idx = _split(states.shape[0], states.shape[0])  # one task a state
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(workers, mp_context=ctx,
-                             initializer=_worker_init) as pool:
+    pool = ProcessPoolExecutor(workers, mp_context=ctx,
+                               initializer=_worker_init)
+    try:
         futs = {pool.submit(_chunk, scenario, states[i]): i for i in idx}
         for f in as_completed(futs):
             out[futs[f]] = f.result()
             bar.update(futs[f].size)
+    except BaseException:  # Ctrl-C, or a failed trajectory: stop the rest
+        _stop(pool)
+        raise
+    pool.shutdown()
     return out
 
 
@@ -129,10 +241,14 @@ def _run_dask(scenario: Scenario, states: NDArray, scheduler: Any,
         futs = [client.submit(_chunk, sc, states[i], pure=False)
                 for i in idx]
         where = {f.key: i for f, i in zip(futs, idx, strict=True)}
-        for f in dask_completed(futs):
-            i = where[f.key]
-            out[i] = f.result()
-            bar.update(i.size)
+        try:
+            for f in dask_completed(futs):
+                i = where[f.key]
+                out[i] = f.result()
+                bar.update(i.size)
+        except BaseException:  # Ctrl-C or a failed task: drop the rest
+            client.cancel(futs)
+            raise
         return out
     finally:
         if own:

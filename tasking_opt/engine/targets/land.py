@@ -34,6 +34,7 @@ import numpy as np
 from numpy.lib import format as npy_format
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
+from tqdm.auto import tqdm
 
 from ...instance import Targets
 from ..access import geodetic_up
@@ -56,8 +57,8 @@ _EARTH_RADIUS = 6371.0088e3  # m, mean radius for great-circle distances
 class _LandGrid:
     """The 0.1 deg any-land grid and a k-d tree of its coastal cells."""
 
-    def __init__(self) -> None:
-        land = _any_land_grid()
+    def __init__(self, progress: bool = False) -> None:
+        land = _any_land_grid(progress)
         rows = land.shape[0]
         self.land = land
         self.step = 180.0 / rows  # deg
@@ -92,13 +93,14 @@ class _LandGrid:
         return np.where(self.contains(lat, lon), 0.0, dist)
 
 
-def _any_land_grid() -> NDArray[np.bool_]:
+def _any_land_grid(progress: bool = False) -> NDArray[np.bool_]:
     """The 0.1 deg grid, True where any 1 km pixel of the mask is land.
 
     The package's ``mask`` array (21600 x 43200 bool, True = water, rows
     from 90 N) is streamed out of its compressed ``.npz`` twelve rows at a
     time, so the 0.9 GB array is never held in memory. (Importing
-    ``global_land_mask`` would hold it for the life of the process.)
+    ``global_land_mask`` would hold it for the life of the process.) Reading
+    it takes seconds, hence the optional progress bar.
     """
     # Locate the file without importing the package: its __init__ imports
     # globe, which decompresses the whole array.
@@ -125,15 +127,20 @@ def _any_land_grid() -> NDArray[np.bool_]:
         rows, cols = shape[0] // _CELL, shape[1] // _CELL
         land = np.empty((rows, cols), dtype=bool)
         block = _CELL * shape[1]
-        for i in range(rows):
+        for i in tqdm(range(rows), desc="land mask", unit="row",
+                      disable=not progress, leave=False):
             water = np.frombuffer(fh.read(block), dtype=np.bool_)
             land[i] = ~water.reshape(_CELL, cols, _CELL).all(axis=(0, 2))
     return land
 
 
-@cache
-def _land_grid() -> _LandGrid:
-    return _LandGrid()
+_GRID: list[_LandGrid] = []  # built once per process, on first use
+
+
+def _land_grid(progress: bool = False) -> _LandGrid:
+    if not _GRID:
+        _GRID.append(_LandGrid(progress))
+    return _GRID[0]
 
 
 def land_or_coast(
@@ -142,6 +149,7 @@ def land_or_coast(
     *,
     coast_distance: float = COAST_DISTANCE,
     antarctic_latitude: float = ANTARCTIC_LATITUDE,
+    progress: bool = False,
 ) -> NDArray[np.bool_]:
     """Whether each point is land or within ``coast_distance`` of land.
 
@@ -155,6 +163,8 @@ def land_or_coast(
     antarctic_latitude
         Points south of this latitude (deg) always count; ``-90`` turns the
         Antarctic rule off.
+    progress
+        A progress bar on stderr while the land mask is first read.
 
     Returns
     -------
@@ -177,7 +187,7 @@ def land_or_coast(
     )
     if coast_distance < 0 or not math.isfinite(coast_distance):
         raise ValueError("coast_distance must be finite and >= 0")
-    grid = _land_grid()
+    grid = _land_grid(progress)
     near = grid.distance(lat.ravel(), lon.ravel()) <= coast_distance
     near |= lat.ravel() < antarctic_latitude
     return near.reshape(lat.shape)
@@ -204,6 +214,7 @@ def land_scenes(
     *,
     coast_distance: float = COAST_DISTANCE,
     antarctic_latitude: float = ANTARCTIC_LATITUDE,
+    progress: bool = False,
 ) -> Scenes:
     """The WRS-2 scenes of ``rows`` whose centre is land or coast.
 
@@ -213,6 +224,8 @@ def land_scenes(
         WRS-2 rows to consider (default: the daytime rows).
     coast_distance, antarctic_latitude
         The rule of :func:`land_or_coast`.
+    progress
+        A progress bar on stderr while the land mask is first read.
 
     Returns
     -------
@@ -225,19 +238,22 @@ def land_scenes(
     16868
     """
     key = tuple(int(r) for r in np.unique(np.asarray(rows)))
+    _land_grid(progress)  # the slow part, outside the cache of the index
     idx = _land_scene_index(
         key, float(coast_distance), float(antarctic_latitude)
     )
     return wrs2_scenes(key).select(idx)
 
 
-def wrs2_targets(reward: float = 1.0) -> Targets:
+def wrs2_targets(reward: float = 1.0, *, progress: bool = False) -> Targets:
     """The default target set: every daytime WRS-2 land/coast scene.
 
     Parameters
     ----------
     reward
         Reward of every target.
+    progress
+        A progress bar on stderr while the land mask is first read.
 
     Returns
     -------
@@ -245,4 +261,4 @@ def wrs2_targets(reward: float = 1.0) -> Targets:
         16,868 targets with ids ``"wrs2-PPP-RRR"``, ordered by path, then
         row (see :func:`land_scenes`).
     """
-    return land_scenes().to_targets(reward)
+    return land_scenes(progress=progress).to_targets(reward)
