@@ -267,8 +267,19 @@ class Result:
 
     @property
     def gap(self) -> float | None:
-        """Relative gap ``(bound - objective) / bound``, if a bound exists."""
-        if self.bound is None:
+        """Relative gap ``(bound - objective) / bound``, if a finite bound
+        exists (a run stopped before its first bound has none to offer).
+
+        Examples
+        --------
+        >>> from dataclasses import replace
+        >>> from tasking_opt.engine.synthetic import chain_instance
+        >>> from tasking_opt.solvers import solve
+        >>> res = solve(chain_instance(3), solver="greedy")
+        >>> replace(res, bound=4.0).gap, replace(res, bound=math.inf).gap
+        (0.25, None)
+        """
+        if self.bound is None or not math.isfinite(self.bound):
             return None
         if self.bound <= 0:
             return 0.0

@@ -24,6 +24,8 @@ own compiled DP (same result, slower).
 
 from __future__ import annotations
 
+import math
+
 import networkx as nx
 import numpy as np
 
@@ -42,8 +44,10 @@ from ..base import (
     make_result,
     register,
     target_best,
+    trivial_bound,
 )
-from ..paths.paper import paper_longest_path
+from ..heuristics.greedy import at_least_greedy, greedy_plan
+from ..paths.paper import paper_longest_path, paper_path_in_time
 from .dag import ReducedDag, reduced_dag, to_networkx
 from .lagrangian import RELAXATIONS, fill_gaps, lagrangian, repair
 from .longest import DagArrays, available_memory, longest_path, longest_path_nx
@@ -145,49 +149,15 @@ class GraphSolver(SolverBase):
         details: dict[str, object] = {"method": o["method"],
                                       "weights": o["weights"],
                                       "backend": o["backend"]}
-        bound = None
-        termination = Termination.HEURISTIC
         if o["method"] == "paper":
-            _, path = paper_longest_path(instance, w, o["max_memory"])
-            plan = np.asarray(path, dtype=np.int64)
+            plan, bound, termination = _paper(instance, w, o, timer)
         else:
-            relaxation = o["relaxation"]
-            if relaxation == "auto":
-                relaxation = ("plain" if o["backend"] == "networkx"
-                              else "no-return")
-            if relaxation != "plain" and o["backend"] == "networkx":
-                raise SolverError(
-                    f"graph: relaxation {relaxation!r} needs backend 'dp' "
-                    "(networkx runs the plain longest path)")
-            details["relaxation"] = relaxation
-            check_memory(instance, relaxation, available_memory())
-            init = _warm_plan(instance, w, o, params, details)
-            lam0 = None
-            if o["init"] == "max":
-                lam0 = target_best(instance.collects.target, w,
-                                   instance.num_targets)
-            path_solver = None
-            if o["backend"] == "networkx":
-                dag = reduced_dag(instance.transitions)
-                details["dag_edges"] = dag.num_edges
-
-                def path_solver(x: np.ndarray) -> tuple[float, list[int]]:
-                    return longest_path_nx(instance.transitions, x, dag)
-
-            plan, _, ub, trace = lagrangian(
-                instance, w, iterations=o["iterations"], step=o["step"],
-                patience=o["patience"], gap=params.gap, timer=timer,
-                path_solver=path_solver, initial=init, multipliers=lam0,
-                relaxation=relaxation,
-            )
-            bound = ub
-            termination = {
-                "gap": Termination.GAP,
-                "time_limit": Termination.TIME_LIMIT,
-            }.get(trace.stopped, Termination.ITERATION_LIMIT)
-            details.update(iterations=trace.iterations,
-                           lower=trace.lower, upper=trace.upper,
-                           stopped=trace.stopped)
+            plan, bound, termination = _lagrangian(instance, w, o, params,
+                                                   timer, details)
+        if termination is Termination.TIME_LIMIT:
+            # a stage cut short may hold less than the cheap greedy plan
+            plan, used = at_least_greedy(instance, plan, w)
+            details["greedy_floor"] = used
         status = SolutionStatus.FEASIBLE
         if bound is not None and float(w[plan].sum()) >= bound - 1e-9 * max(
                 1.0, abs(bound)):
@@ -201,16 +171,75 @@ class GraphSolver(SolverBase):
         )
 
 
+def _paper(
+    instance: Instance, w: np.ndarray, o: dict,  # type: ignore[type-arg]
+    timer: Timer,
+) -> tuple[np.ndarray, None, Termination]:
+    """The paper's planner: its path, and whether the clock cut it."""
+    _, path, finished = paper_path_in_time(instance, w, timer,
+                                           o["max_memory"])
+    return (np.asarray(path, dtype=np.int64), None,
+            Termination.HEURISTIC if finished else Termination.TIME_LIMIT)
+
+
+def _lagrangian(
+    instance: Instance, w: np.ndarray, o: dict,  # type: ignore[type-arg]
+    params: SolveParams, timer: Timer, details: dict[str, object],
+) -> tuple[np.ndarray, float, Termination]:
+    """The Lagrangian method: best plan, bound and why it stopped.
+
+    A run whose clock expires before the first path keeps the trivial
+    bound (every target at its best collect), which always holds.
+    """
+    relaxation = o["relaxation"]
+    if relaxation == "auto":
+        relaxation = "plain" if o["backend"] == "networkx" else "no-return"
+    if relaxation != "plain" and o["backend"] == "networkx":
+        raise SolverError(
+            f"graph: relaxation {relaxation!r} needs backend 'dp' "
+            "(networkx runs the plain longest path)")
+    details["relaxation"] = relaxation
+    check_memory(instance, relaxation, available_memory())
+    init = _warm_plan(instance, w, o, params, details, timer)
+    lam0 = None
+    if o["init"] == "max":
+        lam0 = target_best(instance.collects.target, w, instance.num_targets)
+    path_solver = None
+    if o["backend"] == "networkx":
+        dag = reduced_dag(instance.transitions)
+        details["dag_edges"] = dag.num_edges
+
+        def path_solver(x: np.ndarray) -> tuple[float, list[int]]:
+            return longest_path_nx(instance.transitions, x, dag)
+
+    plan, _, ub, trace = lagrangian(
+        instance, w, iterations=o["iterations"], step=o["step"],
+        patience=o["patience"], gap=params.gap, timer=timer,
+        path_solver=path_solver, initial=init, multipliers=lam0,
+        relaxation=relaxation,
+    )
+    termination = {
+        "gap": Termination.GAP,
+        "time_limit": Termination.TIME_LIMIT,
+    }.get(trace.stopped, Termination.ITERATION_LIMIT)
+    details.update(iterations=trace.iterations, lower=trace.lower,
+                   upper=trace.upper, stopped=trace.stopped)
+    if not math.isfinite(ub):
+        ub = trivial_bound(instance, o["weights"])
+    return plan, ub, termination
+
+
 def _warm_plan(
     instance: Instance,
     w: np.ndarray,
     o: dict,  # type: ignore[type-arg]
     params: SolveParams,
     details: dict[str, object],
+    timer: Timer,
 ) -> np.ndarray | None:
-    """The best of the caller's plan and the requested heuristic plan."""
+    """The best of the caller's plan and the requested heuristic plan
+    (the paper's plan only if it finishes within the time limit)."""
     from ...evaluate import is_feasible
-    from ..heuristics.greedy import greedy_plan
 
     plans = []
     if params.initial_plan is not None and is_feasible(
@@ -222,12 +251,19 @@ def _warm_plan(
         nt, n = instance.num_targets, instance.num_collects
         if n * ((nt + 7) // 8) + n * nt > o["max_memory"]:
             use.discard("paper")
+    # greedy first: it is cheap, and the paper's walk may not finish
+    greedy = (greedy_plan(instance, "probability").collects
+              if "greedy" in use else None)
     named = []
     if "paper" in use:
-        named.append(("paper", np.asarray(
-            paper_longest_path(instance, w, o["max_memory"])[1], np.int64)))
-    if "greedy" in use:
-        named.append(("greedy", greedy_plan(instance, "probability").collects))
+        _, path, finished = paper_path_in_time(instance, w, timer,
+                                               o["max_memory"])
+        if finished:
+            named.append(("paper", np.asarray(path, np.int64)))
+        else:
+            details["paper_cut"] = True
+    if greedy is not None:
+        named.append(("greedy", greedy))
     plans += [p for _, p in named]
     if not plans:
         details["warm"] = "none"

@@ -9,7 +9,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import NDArray
 
 from ...instance import Instance
 from ...plan import Plan
@@ -25,7 +28,8 @@ from ..base import (
     register,
 )
 
-__all__ = ["GreedySolver", "greedy_plan"]
+__all__ = ["GreedySolver", "at_least_greedy", "greedy_completion",
+           "greedy_plan"]
 
 
 def greedy_plan(
@@ -41,7 +45,6 @@ def greedy_plan(
     [0, 1, 2]
     """
     c = instance.collects
-    n = instance.num_collects
     taken = np.zeros(instance.num_targets, dtype=bool)
     chosen: list[int] = []
     if rule == "earliest":
@@ -53,8 +56,29 @@ def greedy_plan(
             chosen.append(int(i))
             taken[c.target[i]] = True
         return Plan(np.asarray(chosen, dtype=np.int64))
+    return greedy_completion(instance, [], lookahead)
+
+
+def greedy_completion(
+    instance: Instance, prefix: Sequence[int] | NDArray[np.int64],
+    lookahead: float = 60.0,
+) -> Plan:
+    """``prefix`` (a feasible plan in time order) extended to the end of
+    the day by the ``probability`` rule; from an empty prefix, the
+    ``probability`` greedy plan.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> greedy_completion(chain_instance(4), [1]).collects.tolist()
+    [1, 2, 3]
+    """
+    c = instance.collects
+    taken = np.zeros(instance.num_targets, dtype=bool)
+    chosen = [int(i) for i in prefix]
+    taken[c.target[np.asarray(chosen, dtype=np.int64)]] = True
     value = instance.collect_reward * instance.p
-    cand = np.arange(n)
+    cand = np.arange(instance.num_collects)
     while True:
         if chosen:
             cand = instance.successors(chosen[-1])
@@ -67,6 +91,30 @@ def greedy_plan(
         chosen.append(int(best))
         taken[c.target[best]] = True
     return Plan(np.asarray(chosen, dtype=np.int64))
+
+
+def at_least_greedy(
+    instance: Instance, collects: NDArray[np.int64],
+    weights: NDArray[np.float64],
+) -> tuple[NDArray[np.int64], bool]:
+    """The better by ``weights`` of a plan and the ``probability`` greedy
+    plan, and whether greedy was better: the floor of a planner cut short
+    by its time limit (greedy takes a fraction of a second where a search
+    of the same day takes tens).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> plan, used = at_least_greedy(chain_instance(3), np.array([1]),
+    ...                              np.ones(3))
+    >>> plan.tolist(), used
+    ([0, 1, 2], True)
+    """
+    collects = np.asarray(collects, dtype=np.int64)
+    greedy = greedy_plan(instance, "probability").collects
+    if float(weights[greedy].sum()) > float(weights[collects].sum()):
+        return greedy, True
+    return collects, False
 
 
 @register

@@ -21,9 +21,11 @@ from ..base import (
     SolverBase,
     Termination,
     Timer,
+    collect_weights,
     make_result,
     register,
 )
+from ..heuristics.greedy import at_least_greedy, greedy_completion
 from .actions import ActionModel
 from .forward import ForwardSearch
 from .mcts import Mcts
@@ -51,9 +53,18 @@ def _day_result(
     timer: Timer, params: SolveParams, details: dict[str, object],
 ) -> Result:
     """The Result of an MDP policy run over the day: a heuristic plan,
-    marked as stopped by the time limit where the run was cut short."""
+    marked as stopped by the time limit where the run was cut short.
+
+    A cut run returns the greedy plan instead where that is better: a
+    search cut on a dense day may have taken most of its steps at depth 1
+    or (MCTS) committed only part of the day."""
+    collects = np.asarray(plan, dtype=np.int64)
+    if not finished:
+        collects, used = at_least_greedy(
+            instance, collects, collect_weights(instance, "expected"))
+        details = {**details, "greedy_floor": used}
     return make_result(
-        name, instance, Plan(np.asarray(plan, dtype=np.int64)),
+        name, instance, Plan(collects),
         objective_kind="expected",
         termination=(Termination.HEURISTIC if finished
                      else Termination.TIME_LIMIT),
@@ -129,6 +140,10 @@ class MctsSolver(SolverBase):
                   discount=o["discount"], semi_markov=o["semi_markov"],
                   seed=params.seed)
         plan, finished = mc.plan(timer)
+        if not finished:
+            # the rest of the day by the greedy rule: cheap, where one
+            # more decision of the search could take seconds
+            plan = greedy_completion(instance, plan).collects.tolist()
         return _day_result(
             self.name, instance, plan, finished, timer, params,
             {"simulations": mc.simulations, "finished": finished})

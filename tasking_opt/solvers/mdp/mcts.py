@@ -161,23 +161,37 @@ class Mcts:
         return q
 
     def best_action(self, last: int, root: NDArray[np.int64],
-                    taken: NDArray[np.bool_]) -> int:
-        """Run the simulations and return the best root action (-1: none)."""
+                    taken: NDArray[np.bool_],
+                    timer: Timer | None = None) -> int:
+        """Run the simulations and return the best root action (-1: none;
+        -2: ``timer`` expired before the first simulation)."""
         if root.size == 0:
             return -1
         if root.size == 1:
             return int(root[0])
         tree: dict = {}
         for _ in range(self.iterations):
+            if timer is not None and timer.expired():
+                # a dense day's simulations can take seconds a decision
+                break
             self._simulate(tree, (), last, taken, frozenset(), self.depth,
                            root)
             self.simulations += 1
+        if () not in tree:
+            return -2
         node = tree[()]
         q = np.where(node.n > 0, node.q, -np.inf)
         return int(node.actions[int(np.argmax(q))])
 
     def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
-        """Commit actions until none is left (or the time limit)."""
+        """Commit actions until none is left (or the time limit).
+
+        Returns
+        -------
+        plan, finished
+            The committed collects; False if the clock stopped the run
+            (the plan then covers only the start of the day).
+        """
         inst = self.model.instance
         taken = np.zeros(inst.num_targets, dtype=bool)
         out: list[int] = []
@@ -186,7 +200,9 @@ class Mcts:
             if timer is not None and timer.expired():
                 return out, False
             root = self.model.root_actions(last, taken)
-            a = self.best_action(last, root, taken)
+            a = self.best_action(last, root, taken, timer)
+            if a == -2:
+                return out, False
             if a < 0:
                 return out, True
             out.append(a)

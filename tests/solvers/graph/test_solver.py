@@ -41,3 +41,85 @@ def test_refuses_a_day_whose_lists_do_not_fit(random8):
     check_memory(inst, "no-return", 1e12)
     res = solve(inst, solver="graph")
     assert is_feasible(res.plan, inst) and len(res.plan) > 0
+
+
+# -- time limits (issue 19) ------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def dense():
+    """60 targets in 30 min, random rewards: greedy is far from the
+    bound, so nothing here is optimal by luck."""
+    from tasking_opt.engine.synthetic import random_instance
+
+    return random_instance(60, horizon=1800.0, seed=0, reward="random")[0]
+
+
+def _greedy_value(inst, kind: str) -> float:
+    from tasking_opt.solvers.base import collect_weights
+    from tasking_opt.solvers.heuristics.greedy import greedy_plan
+
+    w = collect_weights(inst, kind)
+    return float(w[greedy_plan(inst, "probability").collects].sum())
+
+
+def test_graph_cut_before_its_first_path_keeps_a_finite_bound(dense):
+    """A limit spent before the first longest path gave bound inf and a
+    printed "gap 0.000 %"; the trivial bound holds and gives a real gap."""
+    import math
+
+    from tasking_opt.solvers.base import trivial_bound
+
+    inst = dense
+    res = solve(inst, "graph", time_limit=1e-9)
+    assert res.termination.value == "time_limit"
+    assert res.details["iterations"] == 0
+    assert math.isfinite(res.bound)
+    assert res.bound == pytest.approx(trivial_bound(inst, "expected"))
+    assert res.gap == pytest.approx((res.bound - res.objective) / res.bound)
+    assert "gap                   -" not in res.summary()
+
+
+def test_graph_cut_skips_an_unfinished_paper_warm_start(dense):
+    """The paper's walk ran to its end whatever the limit (98 s on a
+    66,000-collect day with --time-limit 1); cut, it is dropped and the
+    plan is at least the greedy one."""
+    inst = dense
+    res = solve(inst, "graph", time_limit=1e-9)
+    assert res.details["paper_cut"] is True
+    assert res.details["warm"] == "greedy"
+    assert res.objective >= _greedy_value(inst, "expected") - 1e-9
+
+
+def test_graph_paper_method_cut_returns_at_least_greedy(dense):
+    inst = dense
+    res = solve(inst, "graph", method="paper", time_limit=1e-9)
+    assert res.termination.value == "time_limit"
+    assert res.bound is None and res.gap is None
+    assert res.objective >= _greedy_value(inst, "expected") - 1e-9
+    assert is_feasible(res.plan, inst)
+
+
+def test_gap_is_none_without_a_finite_bound(dense):
+    """``(inf - x) / inf`` is NaN, which ``max(0, .)`` turned into 0."""
+    import dataclasses
+    import math
+
+    res = solve(dense, "graph", iterations=1)
+    cut = dataclasses.replace(res, bound=math.inf)
+    assert cut.gap is None
+    assert "gap                   -" in cut.summary()
+    assert res.gap is not None
+
+
+@pytest.mark.slow
+def test_graph_returns_within_a_short_limit_on_a_day_of_27k_collects(day1200):
+    """With a 1 s limit the warm start alone ran for several seconds."""
+    import time
+
+    inst, _ = day1200
+    solve(chain_instance(3), "graph")  # load the compiled code first
+    t0 = time.perf_counter()
+    res = solve(inst, "graph", method="paper", time_limit=0.05)
+    assert time.perf_counter() - t0 < 0.05 + 3.0
+    assert res.objective >= _greedy_value(inst, "expected") - 1e-9

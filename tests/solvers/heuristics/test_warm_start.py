@@ -39,3 +39,20 @@ def test_bad_polish_kicks_is_refused():
     inst = TINY["rand4s0"]()
     with pytest.raises(SolverError, match="polish_kicks"):
         solve(inst, solver="milp", polish_kicks=-1)
+
+
+def test_greedy_completion_from_nothing_is_the_probability_plan() -> None:
+    from tasking_opt.engine.synthetic import random_instance
+    from tasking_opt.solvers.heuristics.greedy import (
+        greedy_completion,
+        greedy_plan,
+    )
+
+    inst = random_instance(30, horizon=3600.0, seed=3)[0]
+    full = greedy_plan(inst, "probability").collects
+    assert greedy_completion(inst, []).collects.tolist() == full.tolist()
+    # a prefix is kept and the rest follows the rule from its last collect
+    part = greedy_completion(inst, full[:5]).collects
+    assert part.tolist() == full.tolist()
+    other = greedy_completion(inst, full[1:2]).collects
+    assert other[0] == full[1] and len(other) > 1

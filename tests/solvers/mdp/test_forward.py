@@ -9,6 +9,7 @@ from tasking_opt.engine.synthetic import chain_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.instance import Instance
 from tasking_opt.solvers import solve
+from tasking_opt.solvers.heuristics.greedy import at_least_greedy
 from tasking_opt.solvers.mdp import ActionModel, ForwardSearch
 
 from .reference import greedy_rule, q_value
@@ -88,12 +89,16 @@ def test_level_cap_keeps_the_best_actions(small: Instance) -> None:
 def test_time_limit_falls_back_to_depth_one_and_covers_the_day(
         small: Instance) -> None:
     # a limit already spent: every step is behind the pace, so every step
-    # is the depth-1 rule, and the plan still covers the whole day
+    # is the depth-1 rule, and the plan still covers the whole day (or is
+    # the greedy plan, where that is better: the floor of a cut run)
     res = solve(small, "mdp", depth=3, horizon=90.0, time_limit=1e-9)
-    greedy = solve(small, "mdp", depth=1, horizon=90.0)
-    assert res.plan.collects.tolist() == greedy.plan.collects.tolist()
+    depth1 = solve(small, "mdp", depth=1, horizon=90.0)
+    w = small.collect_reward * small.p
+    floor, used = at_least_greedy(small, depth1.plan.collects, w)
+    assert res.plan.collects.tolist() == floor.tolist()
+    assert res.details["greedy_floor"] is used
     assert res.termination.value == "time_limit"
-    assert res.details["fallback_steps"] == len(res.plan)
+    assert res.details["fallback_steps"] == len(depth1.plan)
     assert is_feasible(res.plan, small)
     roomy = solve(small, "mdp", depth=3, horizon=90.0, time_limit=600.0)
     assert roomy.details["fallback_steps"] == 0

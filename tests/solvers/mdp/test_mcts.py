@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from tasking_opt.evaluate import is_feasible
@@ -22,3 +23,37 @@ def test_mcts_plans_are_feasible(small: Instance, rollout: str) -> None:
                 semi_markov=True, discount=0.995)
     assert is_feasible(res.plan, small)
     assert res.score.expected > 0
+
+
+def test_mcts_cut_by_its_limit_still_plans_the_whole_day(small: Instance):
+    """With --time-limit 1, mcts returned one collect for a whole day: the
+    rest of the day is now planned by the greedy rule, and the plan is
+    never below the greedy plan."""
+    from tasking_opt.solvers.base import collect_weights
+    from tasking_opt.solvers.heuristics.greedy import greedy_plan
+
+    res = solve(small, "mcts", time_limit=1e-9)
+    w = collect_weights(small, "expected")
+    greedy = greedy_plan(small, "probability")
+    assert res.termination.value == "time_limit"
+    assert res.details["simulations"] == 0
+    assert res.objective >= float(w[greedy.collects].sum()) - 1e-9
+    assert len(res.plan) > 1
+    assert is_feasible(res.plan, small)
+
+
+def test_mcts_decision_stops_simulating_when_the_clock_expires(
+        small: Instance) -> None:
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.mdp import ActionModel, Mcts
+
+    model = ActionModel(small, 120.0)
+    mc = Mcts(model, iterations=64, depth=6, exploration=1.0,
+              rollout="greedy", discount=0.95, semi_markov=False, seed=0)
+    taken = np.zeros(small.num_targets, dtype=bool)
+    root = model.root_actions(-1, taken)
+    assert root.size > 1
+    assert mc.best_action(-1, root, taken, Timer(1e-9)) == -2
+    assert mc.simulations == 0
+    assert mc.best_action(-1, root, taken, Timer(60.0)) >= 0
+    assert mc.simulations == 64
