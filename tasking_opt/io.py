@@ -22,7 +22,7 @@ import math
 import os
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +35,7 @@ from .exceptions import (
     InvalidFileError,
     InvalidInstanceError,
     InvalidPlanError,
+    TaskingError,
 )
 from .instance import (
     FORMAT_VERSION,
@@ -50,7 +51,9 @@ from .plan import Plan
 from .transitions import SlewModel, Transitions, window_ptr
 
 __all__ = [
+    "OutputPathError",
     "atomic_write",
+    "check_output",
     "instance_from_dict",
     "load_dict",
     "read",
@@ -58,6 +61,7 @@ __all__ = [
     "read_instance",
     "read_plan",
     "write",
+    "write_together",
 ]
 
 INSTANCE_FORMAT = "tasking-opt-instance"
@@ -106,6 +110,138 @@ _META_KEYS = {"name", "epoch", "horizon", "seed", "generator", "scenario"}
 
 
 # -- low level ---------------------------------------------------------------
+class OutputPathError(TaskingError, OSError):
+    """An output path that cannot take the file or folder a command writes.
+
+    Parameters
+    ----------
+    path
+        The output path.
+    problem
+        What is wrong with it, as a short phrase.
+    """
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{path}: {problem}")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return a.resolve() == b.resolve()
+
+
+def _first_existing(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists."""
+    while not (path.exists() or path.is_symlink()) and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output(
+    path: str | Path,
+    *,
+    inputs: Iterable[str | Path | None] = (),
+    folder: bool = False,
+    create: bool = True,
+) -> Path:
+    """Refuse an output path before any work is done on it.
+
+    Parameters
+    ----------
+    path
+        Where a command will write a file (or, with ``folder``, a folder).
+    inputs
+        The command's input files; the output may be none of them, so that
+        writing it never destroys what the command read (``None`` entries
+        are skipped).
+    folder
+        ``path`` is a folder the command fills.
+    create
+        Missing folders on the way are created by the writer; else the
+        folder holding ``path`` must exist already.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` is an input, a folder where a file is wanted (or the
+        reverse), lies under a regular file, or its folder is missing (with
+        ``create=False``) or not writable.
+
+    Examples
+    --------
+    >>> check_output("out/plan.json", inputs=["out/day.npz"])
+    PosixPath('out/plan.json')
+    >>> try:
+    ...     check_output("day.npz", inputs=["./day.npz"])
+    ... except OutputPathError as exc:
+    ...     print(exc)
+    day.npz: is also an input of this command; choose another output
+    """
+    path = Path(path)
+    for inp in inputs:
+        if inp is not None and _same_file(path, Path(inp)):
+            raise OutputPathError(
+                path, "is also an input of this command; choose another "
+                "output")
+    if path.is_dir() and not folder:
+        raise OutputPathError(path, "is a folder, not a file")
+    if path.exists() and folder and not path.is_dir():
+        raise OutputPathError(path, "is a file, not a folder")
+    home = _first_existing(path if folder else path.parent)
+    if not home.is_dir():
+        raise OutputPathError(path, f"{home} is a file, not a folder")
+    want = path.absolute() if folder else path.parent.absolute()
+    if not create and home.absolute() != want:
+        raise OutputPathError(path, f"folder {path.parent} does not exist")
+    if not os.access(home, os.W_OK | os.X_OK):
+        raise OutputPathError(path, f"folder {home} is not writable")
+    return path
+
+
+@contextmanager
+def _temp_beside(path: Path, mode: str) -> Iterator[tuple[IO[Any], str]]:
+    """A temporary file in ``path``'s folder, synced when the block ends
+    and deleted if it raises."""
+    if path.parent and not path.parent.exists():
+        raise InvalidFileError(
+            "path", f"folder {path.parent} does not exist", path
+        )
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp"
+    )
+    try:
+        # mkstemp makes the file 0600; give it the usual umask-based mode
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        with os.fdopen(fd, mode) as fh:
+            yield fh, tmp
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _replace(tmp: str, path: Path) -> None:
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
 @contextmanager
 def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; rename it over ``path`` on
@@ -121,27 +257,9 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
     'hi'
     """
     path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise InvalidFileError(
-            "path", f"folder {path.parent} does not exist", path
-        )
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp"
-    )
-    try:
-        # mkstemp makes the file 0600; give it the usual umask-based mode
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        with os.fdopen(fd, mode) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with _temp_beside(path, mode) as (fh, tmp):
+        yield fh
+    _replace(tmp, path)
 
 
 @dataclass(frozen=True)
@@ -255,16 +373,21 @@ def _write_container(
     path: str | Path, header: dict[str, Any],
     arrays: dict[str, np.ndarray | _Stream],
 ) -> None:
+    with atomic_write(path) as fh:
+        _dump_container(fh, header, arrays)
+
+
+def _dump_container(
+    fh: IO[bytes], header: dict[str, Any],
+    arrays: dict[str, np.ndarray | _Stream],
+) -> None:
     header = dict(header)
     header["arrays"] = {
         k: {"dtype": v.dtype.str, "shape": list(v.shape)}
         for k, v in arrays.items()
     }
     text = json.dumps(header, indent=1, sort_keys=True, allow_nan=False)
-    with (
-        atomic_write(path) as fh,
-        zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED) as zf,
-    ):
+    with zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED) as zf:
         info = zipfile.ZipInfo("header.json", _ZIP_DATE)
         zf.writestr(info, text.encode())
         for name, arr in arrays.items():
@@ -617,6 +740,21 @@ def read(path: str | Path) -> Instance | EvaluationSet | Plan:
     return _with_file(parse, path)
 
 
+def _dumper(obj: Instance | EvaluationSet | Plan
+            ) -> tuple[str, Callable[[IO[Any]], None]]:
+    """The file mode and the function that writes ``obj`` into a file."""
+    if isinstance(obj, Plan):
+        text = json.dumps(plan_to_dict(obj), indent=1, allow_nan=False)
+        return "w", lambda fh: fh.write(text + "\n")
+    if isinstance(obj, Instance):
+        d = instance_to_dict(obj)
+    elif isinstance(obj, EvaluationSet):
+        d = evaluation_to_dict(obj)
+    else:
+        raise TypeError(f"cannot write {type(obj).__name__}")
+    return "wb", lambda fh: _dump_container(fh, d["header"], d["arrays"])
+
+
 def write(obj: Instance | EvaluationSet | Plan, path: str | Path) -> Path:
     """Write an instance, evaluation set or plan atomically.
 
@@ -626,16 +764,86 @@ def write(obj: Instance | EvaluationSet | Plan, path: str | Path) -> Path:
         The path written.
     """
     path = Path(path)
-    if isinstance(obj, Plan):
-        text = json.dumps(plan_to_dict(obj), indent=1, allow_nan=False)
-        with atomic_write(path, "w") as fh:
-            fh.write(text + "\n")
-        return path
-    if isinstance(obj, Instance):
-        d = instance_to_dict(obj)
-    elif isinstance(obj, EvaluationSet):
-        d = evaluation_to_dict(obj)
-    else:
-        raise TypeError(f"cannot write {type(obj).__name__}")
-    _write_container(path, d["header"], d["arrays"])
+    mode, dump = _dumper(obj)
+    with atomic_write(path, mode) as fh:
+        dump(fh)
     return path
+
+
+def write_together(
+    items: Sequence[tuple[Instance | EvaluationSet | Plan, str | Path]],
+) -> list[Path]:
+    """Write several files all-or-nothing, e.g. an instance and its
+    evaluation set.
+
+    Each object goes to a temporary file beside its path; only when every
+    one is written are they renamed into place. If a write or a rename
+    fails, the paths already renamed get their old file back (or are
+    removed if they had none), so either every path holds its new file or
+    every path is as it was.
+
+    Parameters
+    ----------
+    items
+        ``(object, path)`` pairs.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The paths written.
+    """
+    staged: list[tuple[str, Path]] = []
+    try:
+        for obj, path in items:
+            path = Path(path)
+            mode, dump = _dumper(obj)
+            with _temp_beside(path, mode) as (fh, tmp):
+                dump(fh)
+            staged.append((tmp, path))
+        _replace_all(staged)
+    finally:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return [p for _, p in staged]
+
+
+def _set_aside(path: Path) -> str | None:
+    """A hard link to ``path``'s current file, to restore it from; None if
+    there is no file. Without hard links the file is moved aside."""
+    if not path.is_file():
+        return None
+    fd, old = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                               suffix=".old")
+    os.close(fd)
+    os.unlink(old)
+    try:
+        os.link(path, old)
+    except OSError:
+        os.replace(path, old)
+    return old
+
+
+def _replace_all(staged: Sequence[tuple[str, Path]]) -> None:
+    """Rename every temporary file over its path, or none of them."""
+    done: list[tuple[Path, str | None]] = []
+    try:
+        for tmp, path in staged:
+            old = _set_aside(path)
+            try:
+                os.replace(tmp, path)
+            except BaseException:
+                if old is not None:
+                    os.replace(old, path)
+                raise
+            done.append((path, old))
+    except BaseException:
+        for path, old in reversed(done):
+            if old is None:
+                path.unlink(missing_ok=True)
+            else:
+                os.replace(old, path)
+        raise
+    for _, old in done:
+        if old is not None and os.path.exists(old):
+            os.unlink(old)

@@ -149,6 +149,95 @@ def test_failed_write_keeps_old_file(tmp_path: Path, chain3):
     assert sorted(os.listdir(tmp_path)) == ["x.npz"]
 
 
+def test_write_together_leaves_no_instance_when_the_evaluation_set_fails(
+        tmp_path: Path, random8):
+    """The second rename fails (its path is a folder): the first file is
+    not left behind, and no temporary file either."""
+    inst, ev = random8
+    (tmp_path / "x.eval.npz").mkdir()
+    with pytest.raises(OSError):
+        io.write_together([(inst, tmp_path / "x.npz"),
+                           (ev, tmp_path / "x.eval.npz")])
+    assert sorted(os.listdir(tmp_path)) == ["x.eval.npz"]
+    assert os.listdir(tmp_path / "x.eval.npz") == []
+
+
+def test_write_together_keeps_the_old_pair_when_the_second_write_fails(
+        tmp_path: Path, random8, chain3):
+    """Rewriting an existing pair: when the evaluation set cannot be
+    written, the old instance is back in place, byte for byte."""
+    inst, ev = random8
+    old = io.write(chain3, tmp_path / "x.npz").read_bytes()
+    (tmp_path / "x.eval.npz").mkdir()
+    with pytest.raises(OSError):
+        io.write_together([(inst, tmp_path / "x.npz"),
+                           (ev, tmp_path / "x.eval.npz")])
+    assert (tmp_path / "x.npz").read_bytes() == old
+    assert sorted(os.listdir(tmp_path)) == ["x.eval.npz", "x.npz"]
+
+
+def test_write_together_writes_nothing_when_an_object_cannot_be_written(
+        tmp_path: Path, random8):
+    inst, _ = random8
+    with pytest.raises(TypeError):
+        io.write_together([(inst, tmp_path / "x.npz"),
+                           (object(), tmp_path / "x.eval.npz")])  # type: ignore[list-item]
+    assert os.listdir(tmp_path) == []
+
+
+def test_write_together_writes_both(tmp_path: Path, random8):
+    inst, ev = random8
+    paths = io.write_together([(inst, tmp_path / "x.npz"),
+                               (ev, tmp_path / "x.eval.npz")])
+    assert paths == [tmp_path / "x.npz", tmp_path / "x.eval.npz"]
+    assert io.read(paths[0]) == inst and io.read(paths[1]) == ev
+    assert sorted(os.listdir(tmp_path)) == ["x.eval.npz", "x.npz"]
+
+
+@pytest.mark.parametrize("case, folder, problem", [
+    ("input", False, "is also an input of this command"),
+    ("a folder", False, "is a folder, not a file"),
+    ("a file", True, "is a file, not a folder"),
+    ("under a file", False, "f.txt is a file, not a folder"),
+    ("under a file", True, "f.txt is a file, not a folder"),
+])
+def test_check_output_refuses_paths_that_cannot_take_the_output(
+        tmp_path: Path, case: str, folder: bool, problem: str):
+    (tmp_path / "f.txt").write_text("keep")
+    (tmp_path / "d").mkdir()
+    path = {"input": tmp_path / "f.txt", "a folder": tmp_path / "d",
+            "a file": tmp_path / "f.txt",
+            "under a file": tmp_path / "f.txt" / "a" / "x.npz"}[case]
+    with pytest.raises(io.OutputPathError, match=problem) as err:
+        io.check_output(path, folder=folder, inputs=[tmp_path / "f.txt"]
+                        if case == "input" else [tmp_path / "d" / "in.npz"])
+    assert str(err.value).startswith(f"{path}: ")
+    assert (tmp_path / "f.txt").read_text() == "keep"
+
+
+def test_check_output_refuses_a_missing_folder_unless_it_is_created(
+        tmp_path: Path):
+    path = tmp_path / "new" / "p.json"
+    assert io.check_output(path) == path
+    with pytest.raises(io.OutputPathError, match="does not exist"):
+        io.check_output(path, create=False)
+    assert not (tmp_path / "new").exists()
+
+
+def test_check_output_refuses_a_folder_that_is_not_writable(
+        tmp_path: Path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    real = os.access
+    # root may write anywhere, so the refusal is what access() reports
+    monkeypatch.setattr(io.os, "access",
+                        lambda p, mode: Path(p) != ro and real(p, mode))
+    with pytest.raises(io.OutputPathError, match=f"folder {ro} is not "
+                       "writable"):
+        io.check_output(ro / "sub" / "x.npz")
+    assert io.check_output(tmp_path / "x.npz") == tmp_path / "x.npz"
+
+
 # bad file -> (field named in the error, words of the problem)
 BAD = {
     "not_a_zip.npz": ("file", "not a tasking-opt"),

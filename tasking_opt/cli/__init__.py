@@ -2,8 +2,10 @@
 
 Each subcommand lives in its own module exposing ``add_parser(subparsers)``,
 which registers the parser and sets ``func`` to a ``run(args) -> int``.
-Errors of this package print one ``error: ...`` line and exit 1, with no
-traceback.
+Every error, of this package, of the operating system or of the command
+line itself, prints one ``error: ...`` line and exits 1, with no
+traceback; a reader that closes the pipe early (``| head``) ends the
+command quietly.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from .._version import __version__
 from ..exceptions import TaskingError
@@ -34,8 +38,20 @@ _COMMANDS = (
 )
 
 
+class UsageError(Exception):
+    """A command line that argparse refuses."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one ``error:`` line and exit 1,
+    like every other error (argparse prints the usage and exits 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tasking-opt",
         description=(
             "Satellite image tasking under orbit prediction uncertainty: "
@@ -63,22 +79,49 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except SystemExit as exc:  # --help, --version
+        return exc.code if isinstance(exc.code, int) else 0
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(message)s",
     )
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return 1
+    return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
     except TaskingError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 1
+    except BrokenPipeError:
+        _drop_stdout()
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    return 1
+
+
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush
+    does not raise again once the reader has gone."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is no real file (tests)
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

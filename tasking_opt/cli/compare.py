@@ -7,8 +7,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import SolverError
-from ..io import atomic_write
+from ..exceptions import InvalidInstanceError, SolverError
+from ..io import atomic_write, read_evaluation, read_instance
 from ..studies.experiments import (
     RunSpec,
     evaluation_path_for,
@@ -16,6 +16,7 @@ from ..studies.experiments import (
     parse_solver_spec,
     run_grid,
 )
+from ._options import add_progress_flags, check_outputs
 from ._table import table
 
 
@@ -45,6 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="local worker processes (default: CPU count)")
     p.add_argument("--scheduler", help="Dask scheduler address, e.g. "
                    "tcp://10.0.0.5:8786 (default: local processes)")
+    add_progress_flags(p)
     p.set_defaults(func=run)
 
 
@@ -70,21 +72,36 @@ def specs_from_args(args: argparse.Namespace) -> list[RunSpec]:
     return out
 
 
+def check_inputs(instance: str, evaluation: str | None) -> None:
+    """Fail fast on a bad instance file or an evaluation set of another
+    instance."""
+    inst = read_instance(instance)
+    if evaluation is not None:
+        try:
+            read_evaluation(evaluation).check_matches(inst)
+        except InvalidInstanceError as exc:
+            raise exc.with_file(exc.file or evaluation) from None
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..io import read_instance
     from ..solvers import get_solver, make_params
 
     specs = specs_from_args(args)
     for s in specs:  # fail fast on a bad solver name or option
         get_solver(s.solver)
         make_params(s.solver, **s.options)
-    for path in {s.instance for s in specs}:
-        read_instance(path)  # fail fast on a bad file
+    for inst, ev in {(s.instance, s.evaluation) for s in specs}:
+        check_inputs(inst, ev)
     workers = args.workers or os.cpu_count() or 1
     out = args.output
+    check_outputs([out / "results.csv", out / "results.md"],
+                  folders=[out, out / "plans"],
+                  inputs=[*args.instance, args.evaluation])
     out.mkdir(parents=True, exist_ok=True)
 
     def progress(i: int, total: int, row: dict[str, Any]) -> None:
+        if args.quiet:
+            return
         mean = row["realised_mean"]
         print(f"[{i}/{total}] {row['instance']} {row['label']}: "
               f"{row['status']}, {row['runtime']:.1f} s, nominal "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..evaluate import score
@@ -16,7 +17,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="score plans on an evaluation set (held-out scenarios)",
         description="Check each plan with the shared scorer and print its "
         "nominal and expected reward and its realised reward over the "
-        "evaluation scenarios (mean, sample sd, 5/50/95 % quantiles).",
+        "evaluation scenarios (mean, sample sd, 5/50/95 % quantiles). A plan "
+        "that cannot be flown on the instance gets no rewards: its row says "
+        "'no', stderr says why, and the exit code is 1.",
     )
     p.add_argument("instance", help="instance .npz")
     p.add_argument("evaluation", help="evaluation set .npz")
@@ -36,10 +39,15 @@ def run(args: argparse.Namespace) -> int:
     for path in args.plan:
         plan = read_plan(path)
         s = score(plan, inst, ev)
-        infeasible += not s.feasible
+        if not s.feasible:
+            infeasible += 1
+            print(f"error: {path}: plan: infeasible on the instance, not "
+                  f"scored: {s.reason}", file=sys.stderr)
+            rows.append((Path(path).name, plan.solver or "-", "no",
+                         s.num_collects) + (None,) * 6)
+            continue
         rows.append((
-            Path(path).name, plan.solver or "-",
-            "yes" if s.feasible else f"NO: {s.reason}", s.num_collects,
+            Path(path).name, plan.solver or "-", "yes", s.num_collects,
             s.nominal, s.expected, s.realised_mean, s.realised_sd,
             s.realised_q05, s.realised_q95,
         ))

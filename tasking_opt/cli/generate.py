@@ -3,7 +3,8 @@ evaluation set with the orbit engine.
 
 ``-o out/paper-600`` writes ``out/paper-600.npz`` (the instance, what
 planners see) and ``out/paper-600.eval.npz`` (the held-out evaluation
-scenarios). Nothing is written unless generation succeeds.
+scenarios). The output paths are checked before the work starts, and the
+two files are written all-or-nothing: either both are there or neither.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import numpy as np
 from ..engine.scenario import Scenario, load_scenario
 from ..exceptions import InvalidScenarioError
 from ..instance import EvaluationSet, Instance
-from ..io import write
+from ..io import write_together
+from ._options import add_ensemble_flags, add_progress_flags, check_outputs
 from ._table import table
 
 __all__ = ["add_parser", "output_paths", "run", "scenario_from_args"]
@@ -55,16 +57,13 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *,
                    help="CSV (id, lat, lon[, reward]) or GeoJSON points")
     p.add_argument("--seed", type=int, help="seed (default: the "
                    "scenario's)")
-    p.add_argument("--linear", action="store_true",
-                   help="linearised (STM) ensemble instead of propagating "
-                   "every sampled orbit")
+    add_ensemble_flags(p, linear=False)
     p.add_argument("--scheduler", metavar="ADDR",
                    help="Dask scheduler address for the propagation "
                    "(default: local processes)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local propagation processes (default: all cores)")
-    p.add_argument("--quiet", "-q", action="store_true",
-                   help="no progress bars")
+    add_progress_flags(p)
 
 
 def scenario_from_args(args: argparse.Namespace,
@@ -137,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     inst_path, eval_path = output_paths(args.output)
+    check_outputs([inst_path, eval_path],
+                  inputs=[args.scenario, args.targets_file])
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     inst, ev = generate(scenario, linear=args.linear,
@@ -144,8 +145,7 @@ def run(args: argparse.Namespace) -> int:
                         progress=not args.quiet, timings=timings)
     inst_path.parent.mkdir(parents=True, exist_ok=True)
     t1 = time.perf_counter()
-    write(inst, inst_path)
-    write(ev, eval_path)
+    write_together([(inst, inst_path), (ev, eval_path)])
     timings["write"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     print(table(summary_rows(inst, ev, timings)))

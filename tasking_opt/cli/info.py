@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 
+from ..exceptions import TaskingError
 from ..instance import EvaluationSet, Instance
 from ..io import read
 from ..plan import Plan
@@ -18,7 +20,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="summarise an instance, evaluation set or plan file",
         description="Print sizes, horizon and a summary of the feasibility "
         "probabilities of an instance (or the size of an evaluation set or "
-        "plan).",
+        "plan). A file that cannot be read gets one error line and the "
+        "others are still shown; exit code 0 iff every file was read.",
     )
     p.add_argument("file", nargs="+", help="instance .npz, evaluation .npz "
                    "or plan .json")
@@ -59,30 +62,42 @@ def instance_rows(inst: Instance) -> list[tuple[str, object]]:
     return rows
 
 
+def file_rows(obj: Instance | EvaluationSet | Plan
+              ) -> list[tuple[str, object]]:
+    """The summary table of any tasking-opt file's content."""
+    if isinstance(obj, Instance):
+        return instance_rows(obj)
+    if isinstance(obj, EvaluationSet):
+        return [
+            ("kind", "evaluation set"),
+            ("name", obj.meta.name),
+            ("instance", obj.instance_fingerprint[:16]),
+            ("collects", obj.feasible.shape[0]),
+            ("evaluation scenarios (M)", obj.num_scenarios),
+            ("p(collect) mean", f"{obj.feasible.mean():.3f}"),
+        ]
+    return [
+        ("kind", "plan"),
+        ("solver", obj.solver),
+        ("collects", len(obj)),
+        ("instance", (obj.instance_fingerprint or "-")[:16]),
+    ]
+
+
 def run(args: argparse.Namespace) -> int:
-    for i, path in enumerate(args.file):
-        obj = read(path)
-        if i:
+    bad = 0
+    shown = 0
+    for path in args.file:
+        try:
+            obj = read(path)
+        except TaskingError as exc:
+            bad += 1
+            print(f"error: {exc}", file=sys.stderr)
+            continue
+        if shown:
             print()
+        shown += 1
         print(f"{path}")
-        if isinstance(obj, Instance):
-            rows = instance_rows(obj)
-        elif isinstance(obj, EvaluationSet):
-            rows = [
-                ("kind", "evaluation set"),
-                ("name", obj.meta.name),
-                ("instance", obj.instance_fingerprint[:16]),
-                ("collects", obj.feasible.shape[0]),
-                ("evaluation scenarios (M)", obj.num_scenarios),
-                ("p(collect) mean", f"{obj.feasible.mean():.3f}"),
-            ]
-        else:
-            assert isinstance(obj, Plan)
-            rows = [
-                ("kind", "plan"),
-                ("solver", obj.solver),
-                ("collects", len(obj)),
-                ("instance", (obj.instance_fingerprint or "-")[:16]),
-            ]
+        rows = file_rows(obj)
         print(table([(k, "-" if v is None else v) for k, v in rows]))
-    return 0
+    return 1 if bad else 0

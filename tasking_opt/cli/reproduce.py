@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..studies.reproduce import Study, run_study
+from ._options import add_progress_flags, check_outputs
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,19 +32,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="per solver run, s (default 300; quick 30)")
     p.add_argument("--workers", type=int, help="local processes "
                    "(default: all cores)")
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bars")
+    add_progress_flags(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    out = args.output
+    check_outputs([out / "results.csv", out / "results.md", out / "run.json"],
+                  folders=[out, out / "plans"])
     study = Study.quick() if args.quick else Study()
     if args.time_limit is not None:
         from dataclasses import replace
 
         study = replace(study, time_limit=args.time_limit)
     info = run_study(args.output, study, seed=args.seed,
-                     workers=args.workers, progress=not args.no_progress)
+                     workers=args.workers, progress=not args.quiet)
     for path in info["tables"].values():
         print(f"\n{Path(path).read_text()}")
     print("figures:")

@@ -15,7 +15,8 @@ from pathlib import Path
 from ..engine.scenario import default_scenario_path
 from ..evaluate import score
 from ..exceptions import SolverError
-from ..io import write
+from ..io import write, write_together
+from ._options import check_outputs
 from ._table import table
 from .generate import add_scenario_arguments, scenario_from_args, summary_rows
 
@@ -50,6 +51,9 @@ def run(args: argparse.Namespace) -> int:
 
     path = args.scenario or default_scenario_path()
     scenario = scenario_from_args(args, path)
+    if args.output:
+        check_outputs([], folders=[args.output],
+                      inputs=[args.scenario, args.targets_file])
     timings: dict[str, float] = {}
     inst, ev = generate(scenario, linear=args.linear,
                         scheduler=args.scheduler, workers=args.workers,
@@ -58,8 +62,8 @@ def run(args: argparse.Namespace) -> int:
     print()
     if args.output:
         args.output.mkdir(parents=True, exist_ok=True)
-        write(inst, args.output / f"{inst.name}.npz")
-        write(ev, args.output / f"{inst.name}.eval.npz")
+        write_together([(inst, args.output / f"{inst.name}.npz"),
+                        (ev, args.output / f"{inst.name}.eval.npz")])
     rows = []
     for name in SOLVERS:
         try:

@@ -8,9 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from ..evaluate import score
-from ..exceptions import SolverError
+from ..exceptions import InvalidInstanceError, InvalidPlanError, SolverError
+from ..instance import EvaluationSet, Instance
 from ..io import read_evaluation, read_instance, read_plan, write
+from ..plan import Plan
 from ..solvers import solve
+from ._options import check_outputs
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -21,7 +24,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "'tasking-opt solvers -l'), write the plan as JSON and print a "
         "summary. Options come from --config TOML (keys: solver, "
         "time_limit, seed, threads, gap, and an [options] table), then "
-        "from the flags, which win.",
+        "from the flags, which win. Every input is checked before the "
+        "solve starts: the output may not be an input and must be "
+        "writable, the evaluation set and the warm-start plan must belong "
+        "to INSTANCE.",
     )
     p.add_argument("instance", help="instance .npz")
     p.add_argument("--solver", "-s", help="solver name (default: milp, or "
@@ -66,9 +72,10 @@ def load_config(path: Path) -> dict[str, Any]:
     return data
 
 
-def run(args: argparse.Namespace) -> int:
-    cfg = load_config(args.config) if args.config else {}
-    solver = args.solver or cfg.get("solver") or "milp"
+def solver_kwargs(args: argparse.Namespace,
+                  cfg: dict[str, Any]) -> dict[str, Any]:
+    """The options for :func:`tasking_opt.solvers.solve`: the config's,
+    then the flags'."""
     kw: dict[str, Any] = dict(cfg.get("options", {}))
     for key in ("time_limit", "seed", "threads", "gap"):
         if key in cfg:
@@ -80,12 +87,53 @@ def run(args: argparse.Namespace) -> int:
         if not sep or not key:
             raise SolverError(f"--option {item!r} must look like KEY=VALUE")
         kw[key.strip().replace("-", "_")] = value.strip()
-    if args.warm_start:
-        kw["initial_plan"] = read_plan(args.warm_start)
     if args.verbose_solver:
         kw["verbose"] = True
+    return kw
+
+
+def read_evaluation_for(path: Path, inst: Instance) -> EvaluationSet:
+    """The evaluation set at ``path``, refused unless it belongs to
+    ``inst``."""
+    ev = read_evaluation(path)
+    try:
+        ev.check_matches(inst)
+    except InvalidInstanceError as exc:
+        raise exc.with_file(path) from None
+    return ev
+
+
+def read_warm_start(path: Path, inst: Instance) -> Plan:
+    """The plan at ``path``, refused unless it was made for ``inst``: the
+    fingerprint it names (if any) is the instance's and every collect index
+    is one of its collects."""
+    plan = read_plan(path)
+    fp = plan.instance_fingerprint
+    if fp is not None and fp != inst.fingerprint:
+        raise InvalidPlanError(
+            "instance_fingerprint", f"plan was made for another instance "
+            f"({fp[:12]}, not {inst.fingerprint[:12]})", path)
+    idx = plan.collects
+    bad = (idx < 0) | (idx >= inst.num_collects)
+    if bad.any():
+        raise InvalidPlanError(
+            "collects", f"collect {int(idx[bad][0])} is not one of the "
+            f"instance's {inst.num_collects} collects (plan made for "
+            f"another instance?)", path)
+    return plan
+
+
+def run(args: argparse.Namespace) -> int:
+    check_outputs([args.output], create=False, inputs=[
+        args.instance, args.evaluation, args.warm_start, args.config])
+    cfg = load_config(args.config) if args.config else {}
+    solver = args.solver or cfg.get("solver") or "milp"
+    kw = solver_kwargs(args, cfg)
     inst = read_instance(args.instance)
-    ev = read_evaluation(args.evaluation) if args.evaluation else None
+    ev = (read_evaluation_for(args.evaluation, inst) if args.evaluation
+          else None)
+    if args.warm_start:
+        kw["initial_plan"] = read_warm_start(args.warm_start, inst)
     res = solve(inst, solver=solver, **kw)
     write(res.plan, args.output)
     print(res.summary())

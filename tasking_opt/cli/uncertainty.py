@@ -17,9 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InvalidScenarioError
+from ._options import add_ensemble_flags, add_progress_flags, check_outputs
 from ._table import table
 
 __all__ = ["add_parser", "run"]
+
+#: What ``write_study`` puts into the output folder.
+OUTPUT_FILES = ("start_spread.csv", "start_spread_windows.csv",
+                "figure1.png", "figure2.png")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,15 +50,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "scenario's evaluation count)")
     p.add_argument("--seed", type=int, help="seed (default: the "
                    "scenario's)")
-    p.add_argument("--nonlinear", action="store_true",
-                   help="propagate every sample with the full force model "
-                   "(default: the linearised STM ensemble)")
+    add_ensemble_flags(p, linear=True)
     p.add_argument("--workers", type=int, metavar="N",
                    help="processes for --nonlinear (default: all cores)")
     p.add_argument("--bin-hours", type=float, default=1.0, metavar="H",
                    help="width of the time bins, h (default: 1)")
-    p.add_argument("--quiet", "-q", action="store_true",
-                   help="no progress bars")
+    add_progress_flags(p)
     p.set_defaults(func=run)
 
 
@@ -71,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.bin_hours > 0:
         raise InvalidScenarioError("--bin-hours: must be > 0")
     base = load_scenario(args.scenario)
+    check_outputs([args.output / f for f in OUTPUT_FILES],
+                  folders=[args.output], inputs=[args.scenario])
     for c in args.cases or ():
         if c not in base.cases:
             known = ", ".join(base.cases) or "none"
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results = spread_study(
         args.scenario, cases=args.cases, targets=args.targets,
-        samples=args.samples, seed=args.seed, linear=not args.nonlinear,
+        samples=args.samples, seed=args.seed, linear=args.linear,
         workers=args.workers, progress=not args.quiet,
     )
     paths = write_study(results, args.output, base.horizon, args.bin_hours)
@@ -107,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
          f"{len(r0.spread)} ({int(r0.spread.complete.sum())})"),
         ("mean window duration", f"{r0.mean_duration:.1f} s"),
         ("samples per case", r0.spread.num_samples),
-        ("ensemble", "nonlinear" if args.nonlinear else "linearised (STM)"),
+        ("ensemble", "linearised (STM)" if args.linear else "nonlinear"),
         ("time", f"{time.perf_counter() - t0:.1f} s"),
     ]
     print(table(rows))

@@ -32,11 +32,21 @@ def test_evaluate(tmp_path: Path, capsys):
     assert f"({s.num_evaluation} evaluation scenarios)" in lines
 
 
-def test_evaluate_infeasible_plan_exits_1(tmp_path: Path, capsys):
-    io.write(Plan([0, 0]), tmp_path / "p.json")
+def test_evaluate_infeasible_plan_says_why_and_prints_no_rewards(
+        tmp_path: Path, capsys):
+    io.write(Plan([0, 0]), tmp_path / "bad.json")
+    io.write(Plan([0]), tmp_path / "good.json")
     assert main(["evaluate", str(DATA / "random8.npz"),
-                 str(DATA / "random8.eval.npz"), str(tmp_path / "p.json")]) == 1
-    assert "taken twice" in capsys.readouterr().out
+                 str(DATA / "random8.eval.npz"), str(tmp_path / "bad.json"),
+                 str(tmp_path / "good.json")]) == 1
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert err == [f"error: {tmp_path / 'bad.json'}: plan: infeasible on "
+                   "the instance, not scored: collect 0 taken twice"]
+    rows = {r[0]: r for r in map(str.split, captured.out.splitlines())
+            if r and r[0].endswith(".json")}
+    assert rows["bad.json"][2:] == ["no", "2"] + ["-"] * 6
+    assert rows["good.json"][2] == "yes" and "-" not in rows["good.json"][3:]
 
 
 def test_evaluate_mismatched_eval(tmp_path: Path, capsys):

@@ -32,3 +32,16 @@ def test_console_error_has_no_traceback():
     assert proc.returncode == 1
     assert proc.stderr.startswith("error: ")
     assert "Traceback" not in proc.stderr
+
+
+def test_info_goes_on_past_a_bad_file(capsys):
+    code = main(["info", str(DATA / "bad" / "not_a_zip.npz"),
+                 str(DATA / "chain3.plan.json"),
+                 str(DATA / "bad" / "missing_header.npz")])
+    captured = capsys.readouterr()
+    assert code == 1
+    err = captured.err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("error: ") for e in err)
+    assert "not_a_zip.npz" in err[0] and "missing_header.npz" in err[1]
+    assert captured.out.startswith(f"{DATA / 'chain3.plan.json'}\n")
+    assert "kind      plan" in captured.out
