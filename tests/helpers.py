@@ -14,6 +14,7 @@ from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tasking_opt import io
 from tasking_opt.engine.agility import physical_may_follow
@@ -29,6 +30,11 @@ EXACT = "exact"
 BRUTE_FORCE = "brute-force"
 #: too large for brute force: feasibility, rescoring and determinism only
 SMALL = "small"
+#: days where a solver returned less than its warm start or an empty plan
+#: (issue 19): every solver's plan is checked against its floor on these
+FLOOR = "floor"
+#: a set member that runs only with ``-m slow`` (see :func:`params`)
+SLOW = "slow"
 
 
 @lru_cache
@@ -103,6 +109,16 @@ _SAMPLES = [
     Sample("random60", "60 random targets in 6 h (seed 7)",
            lambda: random_instance(60, horizon=6 * 3600.0, seed=7)[0],
            (SMALL,)),
+    Sample("dense60", "60 targets in 30 min with random rewards (seed 0, "
+           "1,412 collects): mdp and mcts end below greedy, milp-cvxpy "
+           "returned an empty plan",
+           lambda: random_instance(60, horizon=1800.0, seed=0,
+                                   reward="random")[0], (FLOOR,)),
+    Sample("dense200", "200 targets in 2 h with random rewards (seed 2, "
+           "4,582 collects): milp overran its limit, milp-cvxpy returned "
+           "an empty plan",
+           lambda: random_instance(200, horizon=7200.0, seed=2,
+                                   reward="random")[0], (FLOOR, SLOW)),
 ]
 #: name -> entry, for every registered test instance
 SAMPLES: dict[str, Sample] = {s.name: s for s in _SAMPLES}
@@ -111,6 +127,13 @@ SAMPLES: dict[str, Sample] = {s.name: s for s in _SAMPLES}
 def names(group: str) -> list[str]:
     """Sorted names of the registered instances in set ``group``."""
     return sorted(s.name for s in _SAMPLES if group in s.sets)
+
+
+def params(group: str) -> list:
+    """:func:`names` for ``pytest.mark.parametrize``, the members also in
+    :data:`SLOW` marked slow."""
+    return [pytest.param(n, marks=pytest.mark.slow)
+            if SLOW in SAMPLES[n].sets else n for n in names(group)]
 
 
 @lru_cache

@@ -4,7 +4,9 @@ Every registered solver (or those named with ``--solvers a,b``) runs on the
 brute-force and small instances of the registry in tests/helpers.py. Its
 plan must pass the shared scorer; a solver that claims optimality must match
 brute-force enumeration; a bound must never be below the true optimum; and
-the same seed must give the same plan.
+the same seed must give the same plan. On the dense days where solvers
+once returned less (``FLOOR``), every plan is at least the solver's warm
+start, and a run cut by its limit at least the greedy plan.
 """
 
 from __future__ import annotations
@@ -13,10 +15,13 @@ import numpy as np
 import pytest
 
 from tasking_opt.evaluate import is_feasible, score
+from tasking_opt.plan import Plan
 from tasking_opt.solvers import get_solver, solve, solver_names
-from tasking_opt.solvers.base import SolutionStatus, objective_of
+from tasking_opt.solvers.base import SolutionStatus, Termination, objective_of
+from tasking_opt.solvers.heuristics.greedy import greedy_plan
+from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
 
-from ..helpers import BRUTE_FORCE, SMALL, instance, names
+from ..helpers import BRUTE_FORCE, FLOOR, SMALL, instance, names, params
 
 
 def _cases() -> list[tuple[str, dict]]:
@@ -37,16 +42,23 @@ def _cases() -> list[tuple[str, dict]]:
 
 
 def pytest_generate_tests(metafunc):
-    if "case" in metafunc.fixturenames:
+    for fixture, make in (("case", _cases), ("default_case", _defaults)):
+        if fixture not in metafunc.fixturenames:
+            continue
         chosen = metafunc.config.getoption("--solvers")
-        cases = _cases()
+        cases = make()
         if chosen:
             keep = set(chosen.split(","))
             cases = [c for c in cases if c[0] in keep]
         metafunc.parametrize(
-            "case", cases,
+            fixture, cases,
             ids=[n + "".join(f"-{v}" for v in o.values()) for n, o in cases],
         )
+
+
+def _defaults() -> list[tuple[str, dict]]:
+    """Every solver once, with its default options."""
+    return [(name, {}) for name in solver_names()]
 
 
 _BEST: dict[tuple[str, str], float] = {}
@@ -116,3 +128,57 @@ def test_same_seed_same_plan(case):
     inst = instance("random60")
     a, b = _solve(inst, case), _solve(inst, case)
     assert np.array_equal(a.plan.collects, b.plan.collects)
+
+
+#: the solvers whose plan starts from a warm start, and that start
+_WARM = {
+    # the milp's start: greedy (both rules) and the repaired chain at the
+    # least (the paper's graph and the polish only raise it)
+    "milp": lambda inst, kind: heuristic_plan(inst, kind, polish_time=0.0,
+                                              paper_graph=False),
+    # graph's default warm start holds the probability greedy plan
+    "graph": lambda inst, kind: greedy_plan(inst, "probability"),
+    "greedy": lambda inst, kind: greedy_plan(inst),
+}
+
+
+def _floor_marks(request, name: str) -> None:
+    if name == "milp-cvxpy":
+        request.applymarker(pytest.mark.xfail(
+            strict=False, reason="issue 19: milp-cvxpy returned empty plans "
+            "('Solution may be inaccurate') on dense days; being fixed"))
+
+
+def _value(inst, plan: Plan, kind: str) -> float:
+    return objective_of(score(plan, inst), kind)
+
+
+@pytest.mark.parametrize("inst_name", params(FLOOR))
+def test_plan_is_at_least_its_warm_start(default_case, inst_name, request):
+    """milp-cvxpy returned 0 collects (objective 0, "feasible") where its
+    warm start held hundreds; no plan may be worse than its start."""
+    name, opts = default_case
+    warm = _WARM.get(name.split("-")[0])
+    if warm is None:
+        pytest.skip(f"{name} plans without a warm start")
+    _floor_marks(request, name)
+    inst = instance(inst_name)
+    res = solve(inst, solver=name, time_limit=1.0, threads=1, seed=0, **opts)
+    floor = _value(inst, warm(inst, res.objective_kind), res.objective_kind)
+    assert res.objective >= floor - 1e-9
+    assert len(res.plan) > 0
+
+
+@pytest.mark.parametrize("inst_name", params(FLOOR))
+def test_plan_cut_by_its_limit_is_at_least_greedy(default_case, inst_name):
+    """mcts returned one collect for a whole day when its limit cut it;
+    a cut run of any solver holds at least the greedy plan."""
+    name, opts = default_case
+    inst = instance(inst_name)
+    res = solve(inst, solver=name, time_limit=0.01, threads=1, seed=0,
+                **opts)
+    rule = "earliest" if name == "greedy" else "probability"
+    floor = _value(inst, greedy_plan(inst, rule), res.objective_kind)
+    if res.termination is not Termination.TIME_LIMIT:
+        pytest.skip(f"{name} finished within 0.01 s")
+    assert res.objective >= floor - 1e-9
