@@ -180,3 +180,20 @@ def test_a_good_output_passes_the_checks(command, tmp_path, no_work):
     """The control: a fresh path in a writable folder reaches the work."""
     with pytest.raises(WorkStarted):
         main(argv(command, tmp_path / "out", tmp_path))
+
+
+def test_a_write_that_fails_after_the_checks_is_one_error_line(
+        tmp_path, capsys, monkeypatch):
+    """The disk fills or a folder's rights change during the solve: the
+    operating system's error is one line too, not a traceback."""
+    import tasking_opt.cli.solve as solve
+
+    out = tmp_path / "p.json"
+
+    def full(obj, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(solve, "write", full)
+    assert main(["solve", str(DATA / "random8.npz"), "-s", "greedy", "-o",
+                 str(out)]) == 1
+    assert one_error(capsys) == f"error: {out}: No space left on device"
