@@ -110,7 +110,7 @@ def test_export_mps(tmp_path):
         ({"objective": "profit"}, "objective"),
         ({"frontend": "gurobi"}, "frontend"),
         ({"method": "magic"}, "method"),
-        ({"time_limit": -1}, "time limit"),
+        ({"time_limit": -1}, "'time_limit' of solver 'milp' must be > 0"),
         ({"block": 0}, "block"),
         ({"export": "model.txt"}, ".lp or .mps"),
         ({"method": "lns", "frontend": "pyomo"}, "needs frontend"),
