@@ -92,6 +92,10 @@ class RunSpec:
 def parse_solver_spec(text: str) -> tuple[str, dict[str, str], str]:
     """Parse ``name[:key=value...][@label]`` into (name, options, label).
 
+    Values stay strings; :func:`tasking_opt.solvers.make_params` converts
+    and checks them, common options (``gap``, ``seed``...) included, as it
+    does for ``-O key=value``. Dashes in keys become underscores.
+
     Examples
     --------
     >>> parse_solver_spec("milp:formulation=strong:objective=scenario@milp-s")
