@@ -43,8 +43,9 @@ AUTO_DIRECT_MAX = 80_000
 #: ... lagrangian-fixing up to this many (bigger days ran out of memory
 #: in its LNS rounds), else lns.
 FIX_AUTO_MAX = 200_000
-#: auto, other front ends (one model only): direct up to this many
-#: collects, else lns.
+#: Other front ends solve one model only (the decompositions call highspy
+#: directly): auto picks direct for them at every size, and above this
+#: many collects cvxpy's and Pyomo's model builds take minutes.
 DIRECT_MAX_COLLECTS = 60_000
 #: lagrangian-fixing decides the day by one MILP up to this many surviving
 #: collects (beyond, HiGHS's presolve alone can outlast the limit).
@@ -69,14 +70,15 @@ def auto_method(frontend: str, num_collects: int) -> str:
     >>> auto_method("highs", 1_000), auto_method("highs", 100_000)
     ('direct', 'lagrangian-fixing')
     >>> auto_method("highs", 300_000), auto_method("cvxpy", 70_000)
-    ('lns', 'lns')
+    ('lns', 'direct')
     """
     n = num_collects
     if frontend == "highs":
         return ("direct" if n <= AUTO_DIRECT_MAX
                 else "lagrangian-fixing" if n <= FIX_AUTO_MAX
                 else "lns")
-    return "direct" if n <= DIRECT_MAX_COLLECTS else "lns"
+    # the only method these front ends run: one model through them
+    return "direct"
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ method (:mod:`.methods.direct`, :mod:`.methods.fixing` or
 from __future__ import annotations
 
 import importlib.util
+import math
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -23,6 +24,7 @@ from ..base import (
     SolverBase,
     Termination,
     Timer,
+    collect_weights,
     make_result,
     register,
 )
@@ -65,16 +67,23 @@ __all__ = [
 #: (whose bound and passes need the time).
 POLISH_SHARE_DIRECT = 0.25
 POLISH_SHARE_DECOMPOSED = 0.1
+#: Seconds per collect that the conflict components (every conflicting
+#: pair) and the paper's graph (its label matrices) take at the least;
+#: neither calls a clock, so with less time left they are left out.
+SPLIT_S_PER_COLLECT = 3e-5
+PAPER_GRAPH_S_PER_COLLECT = 4e-5
 
 
 def _warm_start(instance: Instance, opts: MilpOptions,
-                split: Split | None, cold: bool) -> Plan:
+                split: Split | None, cold: bool, timer: Timer) -> Plan:
     """The heuristic warm start: greedy, the paper's graph and the
     repaired longest chain, polished by iterated ejection search.
 
     Where the day splits for real (``cold``), HiGHS starts each component
     cold, so the polish is short, works on the components too big for a
-    MILP in the limit only, and the paper's graph is left out.
+    MILP in the limit only, and the paper's graph is left out; it is left
+    out too where the time left cannot pay for its label matrices. The
+    polish never gets more than the time left.
     """
     share = (POLISH_SHARE_DIRECT if opts.method == "direct"
              else POLISH_SHARE_DECOMPOSED)
@@ -83,10 +92,42 @@ def _warm_start(instance: Instance, opts: MilpOptions,
         assert split is not None
         share = SPLIT_POLISH_SHARE
         focus = polish_focus(instance, split, opts.time_limit)
+    paper = not cold and (
+        timer.remaining >= PAPER_GRAPH_S_PER_COLLECT * instance.num_collects)
     return heuristic_plan(
-        instance, opts.objective, polish_time=share * opts.time_limit,
+        instance, opts.objective,
+        polish_time=max(min(share * opts.time_limit, timer.remaining), 0.0),
         kicks=opts.polish_kicks, seed=opts.highs.seed,
-        paper_graph=not cold, focus=focus)
+        paper_graph=paper, focus=focus)
+
+
+def _split(instance: Instance, opts: MilpOptions,
+           timer: Timer) -> Split | None:
+    """The conflict components where ``direct`` solves them one by one
+    (None: one model), unless the time left cannot pay for them."""
+    if not (opts.method == "direct" and opts.frontend == "highs"
+            and opts.components):
+        return None
+    if timer.remaining < SPLIT_S_PER_COLLECT * instance.num_collects:
+        return None
+    return target_components(instance)
+
+
+def _not_below_start(
+    instance: Instance, opts: MilpOptions, plan: Plan, init: Plan | None,
+    term: Termination, status: SolutionStatus, details: dict[str, Any],
+) -> tuple[Plan, Termination, SolutionStatus]:
+    """The method's plan, or the warm start where that is worth more (a
+    backend cut by its limit or inaccurate can return less)."""
+    if init is None:
+        return plan, term, status
+    w = collect_weights(instance, opts.objective)
+    if float(w[plan.collects].sum()) >= float(w[init.collects].sum()) - 1e-9:
+        return plan, term, status
+    details["fallback"] = "warm start (the method's plan was worth less)"
+    if term == Termination.OPTIMAL:
+        term = Termination.UNKNOWN
+    return init, term, SolutionStatus.FEASIBLE
 
 
 def _run_method(
@@ -141,8 +182,10 @@ class MilpSolver(SolverBase):
             str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
             f"(auto, highs front end: direct up to {AUTO_DIRECT_MAX}, "
             f"lagrangian-fixing up to {FIX_AUTO_MAX} "
-            f"collects, else lns; other front ends: direct up to "
-            f"{DIRECT_MAX_COLLECTS}, else lns)", choices=METHODS),
+            f"collects, else lns; other front ends: always direct, one "
+            f"model through them, whose build alone takes minutes above "
+            f"{DIRECT_MAX_COLLECTS:,} collects; the other methods need the "
+            f"highs front end)", choices=METHODS),
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "components": Option(
@@ -205,17 +248,15 @@ class MilpSolver(SolverBase):
         return importlib.util.find_spec("highspy") is not None
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
+        # one clock from the call to the Result: every stage watches it
         timer = Timer(params.time_limit)
         opts = MilpOptions.from_params(params, self.default_frontend,
                                        instance.num_collects)
-        split = None
-        if (opts.method == "direct" and opts.frontend == "highs"
-                and opts.components):
-            split = target_components(instance)
+        split = _split(instance, opts, timer)
         cold = split is not None and real_split(instance, split)
         init = params.initial_plan
         if init is None and opts.warm_start:
-            init = _warm_start(instance, opts, split, cold)
+            init = _warm_start(instance, opts, split, cold, timer)
         details: dict[str, Any] = {
             "formulation": opts.formulation, "objective": opts.objective,
             "frontend": opts.frontend, "method": opts.method,
@@ -229,6 +270,13 @@ class MilpSolver(SolverBase):
         if plan is None:
             plan = Plan([])
             status = SolutionStatus.NONE if init is None else status
+        plan, term, status = _not_below_start(instance, opts, plan, init,
+                                              term, status, details)
+        if bound is not None and (
+                not math.isfinite(bound) or bound
+                < float(collect_weights(instance, opts.objective)[
+                    plan.collects].sum()) - 1e-6 * max(1.0, abs(bound))):
+            bound = None  # a bound below the plan is no bound
         return make_result(
             self.name, instance, plan,
             objective_kind=opts.objective, termination=term, status=status,

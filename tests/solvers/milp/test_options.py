@@ -73,7 +73,7 @@ def test_options_are_frozen():
     ("highs", FIX_AUTO_MAX, "lagrangian-fixing"),
     ("highs", FIX_AUTO_MAX + 1, "lns"),
     ("pyomo", DIRECT_MAX_COLLECTS, "direct"),
-    ("cvxpy", DIRECT_MAX_COLLECTS + 1, "lns"),
+    ("cvxpy", DIRECT_MAX_COLLECTS + 1, "direct"),
 ])
 def test_auto_method_by_size(frontend, n, method):
     assert auto_method(frontend, n) == method

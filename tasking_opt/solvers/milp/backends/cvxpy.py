@@ -17,9 +17,9 @@ import numpy as np
 from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
 from ..options import HighsSettings
-from .highs import HighsOutcome
+from .highs import HighsOutcome, run_by
 
-__all__ = ["solve_cvxpy", "to_cvxpy"]
+__all__ = ["cvxpy_status", "solve_cvxpy", "to_cvxpy"]
 
 
 def to_cvxpy(model: LinearModel) -> tuple[Any, Any, Any]:
@@ -71,25 +71,87 @@ def solve_cvxpy(
     threads, seed and verbosity of ``settings``, within ``time_limit`` s.
 
     cvxpy reports no dual bound of a MILP; the bound is the objective when
-    HiGHS proved optimality and None otherwise.
+    HiGHS proved optimality and None otherwise. cvxpy's canonicalisation
+    cannot be interrupted, so with a finite limit the build and the solve
+    run on a worker thread (:func:`~.highs.run_by`): at the deadline the
+    outcome is ``TIME_LIMIT`` without a solution. An inaccurate or unknown
+    cvxpy status is ``UNKNOWN``; its values may be neither optimal nor
+    feasible, and the caller checks them.
     """
     import cvxpy as cp
 
     t0 = time.perf_counter()
+    deadline = time.monotonic() + time_limit
+
+    def work() -> HighsOutcome:
+        return _solve(model, settings, time_limit, t0)
+
+    if not math.isfinite(time_limit):
+        return work()
+    try:
+        finished, out = run_by(work, deadline)
+    except cp.error.SolverError:
+        finished, out = True, _failed(t0)
+    if not finished or out is None:
+        return HighsOutcome(
+            Termination.TIME_LIMIT, SolutionStatus.NONE, None, None, None,
+            time.perf_counter() - t0, {"cvxpy_status": "abandoned at the "
+                                       "deadline (canonicalising or "
+                                       "solving)"})
+    return out
+
+
+def _failed(t0: float) -> HighsOutcome:
+    return HighsOutcome(
+        Termination.ERROR, SolutionStatus.NONE, None, None, None,
+        time.perf_counter() - t0, {"cvxpy_status": "solver_error"},
+    )
+
+
+def cvxpy_status(status: str) -> Termination:
+    """cvxpy's problem status in our terms.
+
+    Only a clean ``optimal`` is :attr:`Termination.OPTIMAL`; a limit is
+    ``TIME_LIMIT``; ``optimal_inaccurate`` and anything unknown are
+    ``UNKNOWN`` (cvxpy's HiGHS interface reports a stop at the time limit
+    that way too).
+
+    Examples
+    --------
+    >>> [cvxpy_status(s).value for s in ("optimal", "optimal_inaccurate",
+    ...                                  "user_limit", "infeasible")]
+    ['optimal', 'unknown', 'time_limit', 'infeasible']
+    """
+    import cvxpy as cp
+
+    if status == cp.OPTIMAL:
+        return Termination.OPTIMAL
+    if status == cp.USER_LIMIT:
+        return Termination.TIME_LIMIT
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return Termination.INFEASIBLE
+    return Termination.UNKNOWN
+
+
+def _solve(model: LinearModel, settings: HighsSettings, time_limit: float,
+           t0: float) -> HighsOutcome:
+    """Build and solve (the work :func:`solve_cvxpy` may run on a
+    thread)."""
+    import cvxpy as cp
+
     prob, (xi, ii), (xc, cc) = to_cvxpy(model)
     opts: dict[str, Any] = {"mip_rel_gap": settings.gap,
                             "random_seed": int(settings.seed)}
     if math.isfinite(time_limit):
-        opts["time_limit"] = max(float(time_limit), 0.01)
+        # the build counts against the limit
+        left = time_limit - (time.perf_counter() - t0)
+        opts["time_limit"] = max(float(left), 0.01)
     if settings.threads is not None:
         opts["threads"] = int(settings.threads)
     try:
         prob.solve(solver=cp.HIGHS, verbose=settings.verbose, **opts)
     except cp.error.SolverError:
-        return HighsOutcome(
-            Termination.ERROR, SolutionStatus.NONE, None, None, None,
-            time.perf_counter() - t0, {"cvxpy_status": "solver_error"},
-        )
+        return _failed(t0)
     st = prob.status
     values = None
     if st in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.USER_LIMIT) and (
@@ -100,18 +162,12 @@ def solve_cvxpy(
             values[ii] = xi.value
         if xc is not None and xc.value is not None:
             values[cc] = xc.value
-    if st == cp.OPTIMAL:
-        term, status = Termination.OPTIMAL, SolutionStatus.OPTIMAL
-    elif st == cp.USER_LIMIT:
-        term = Termination.TIME_LIMIT
-        status = (SolutionStatus.FEASIBLE if values is not None
-                  else SolutionStatus.NONE)
-    elif st in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        term, status = Termination.INFEASIBLE, SolutionStatus.NONE
-    else:
-        term = Termination.UNKNOWN
-        status = (SolutionStatus.FEASIBLE if values is not None
-                  else SolutionStatus.NONE)
+    term = cvxpy_status(st)
+    if term == Termination.INFEASIBLE:
+        values = None
+    status = (SolutionStatus.NONE if values is None
+              else SolutionStatus.OPTIMAL if term == Termination.OPTIMAL
+              else SolutionStatus.FEASIBLE)
     obj = float(prob.value) if values is not None else None
     bound = obj if term == Termination.OPTIMAL else None
     return HighsOutcome(

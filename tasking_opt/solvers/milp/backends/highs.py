@@ -8,6 +8,10 @@ time. It also writes the model as ``.lp``/``.mps`` for other solvers.
 HiGHS checks its own ``time_limit`` between phases only (a root cut round
 can run far past it); its interrupt callbacks fire inside the simplex, IPM
 and MIP loops, so a wall-clock guard (:func:`guard_clock`) stops it there.
+Its presolve calls no callback and on dense models can run for minutes past
+the limit, so a run with a finite limit goes on a worker thread
+(:func:`run_by`): the caller gets its answer at the deadline, keeping its
+own plan, and HiGHS stops on its own at the first callback after presolve.
 """
 
 from __future__ import annotations
@@ -17,9 +21,10 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,11 +33,13 @@ from ....exceptions import SolverError
 from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
 
+T = TypeVar("T")
+
 __all__ = [
     "EXIT_S", "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
     "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "HighsOutcome", "guard_clock",
-    "highs_version", "load_model", "new_highs", "solve_highs", "solve_status",
-    "write_model",
+    "highs_version", "load_model", "new_highs", "run_by", "solve_highs",
+    "solve_status", "valid_bound", "write_model",
 ]
 
 #: ``presolve="auto"`` switches HiGHS's presolve off above this many
@@ -48,6 +55,9 @@ FEASIBILITY_JUMP_S_PER_NONZERO = 1e-5
 #: its limit and the clock guard fire this much before the deadline (at
 #: most 5 % of the limit).
 EXIT_S = 1.0
+#: Seconds past its deadline a guarded run may take to hand back its
+#: answer before the caller stops waiting for it.
+WAIT_S = 0.5
 
 
 @dataclass
@@ -169,6 +179,64 @@ def guard_clock(h: Any, deadline: float) -> None:
     h.cbSimplexInterrupt += check
     h.cbIpmInterrupt += check
     h.cbMipInterrupt += check
+
+
+def run_by(work: Callable[[], T], deadline: float) -> tuple[bool, T | None]:
+    """Run ``work`` on a daemon thread until ``deadline`` (monotonic s)
+    plus :data:`WAIT_S`; ``(finished, its value)``.
+
+    For calls that cannot be interrupted (HiGHS's presolve, cvxpy's and
+    Pyomo's model builds): past the deadline the caller goes on without
+    the answer, and the thread ends by itself (a HiGHS run at its clock
+    guard's first callback). An exception in ``work`` is raised here.
+    """
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = work()
+        except BaseException as e:  # re-raised in the caller's thread
+            box["error"] = e
+
+    t = threading.Thread(target=target, daemon=True, name="tasking-opt-run")
+    t.start()
+    t.join(max(deadline + WAIT_S - time.monotonic(), 0.0))
+    if t.is_alive():
+        return False, None
+    if "error" in box:
+        raise box["error"]
+    return True, box["value"]
+
+
+def valid_bound(termination: Termination, bound: float | None,
+                objective: float | None) -> float | None:
+    """``bound`` where it can be trusted as an upper bound, else None.
+
+    A run that ended in an unknown state or an error reports no bound
+    (HiGHS then can hand back a dual bound of 0), and a bound below the
+    objective of the plan it came with is no bound of a maximisation.
+
+    Examples
+    --------
+    >>> valid_bound(Termination.TIME_LIMIT, 12.0, 10.0)
+    12.0
+    >>> valid_bound(Termination.UNKNOWN, 0.0, None) is None
+    True
+    >>> valid_bound(Termination.TIME_LIMIT, 9.0, 10.0) is None
+    True
+    >>> valid_bound(Termination.OPTIMAL, 9.0, 10.0)
+    10.0
+    """
+    if termination in (Termination.UNKNOWN, Termination.ERROR):
+        return None
+    if bound is None or not math.isfinite(bound):
+        return None
+    if objective is not None and (
+            bound < objective - 1e-6 * max(1.0, abs(objective))):
+        # a proven optimum is its own bound
+        return (float(objective) if termination == Termination.OPTIMAL
+                else None)
+    return float(bound)
 
 
 def _mip_settings(h: Any, model: LinearModel, time_limit: float,
@@ -324,7 +392,11 @@ def solve_highs(
         _set_start(h, warm_start)
     if math.isfinite(time_limit):
         _set_clock(h, deadline, time_limit)
-    h.run()
+        finished, _ = run_by(h.run, deadline)
+        if not finished:
+            return _abandoned(model, time_limit)
+    else:
+        h.run()
     ms = h.getModelStatus()
     info = h.getInfo()
     has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
@@ -334,7 +406,12 @@ def solve_highs(
                                                           obj):
         # HiGHS can improve a MIP start inside presolve and report the
         # better objective while handing back the start vector: solve
-        # again without the start so that value and vector agree
+        # again without the start so that value and vector agree (with no
+        # time left for that, the vector's own value stands)
+        if deadline - time.monotonic() < 0.5:
+            obj = float(model.objective() @ values) + model.offset
+            return _outcome(h, model, ms, info, values, obj, relax, gap,
+                            presolve_used)
         return solve_highs(
             model, time_limit=max(deadline - time.monotonic(), 0.5),
             gap=gap, threads=threads, seed=seed, verbose=verbose,
@@ -343,6 +420,17 @@ def solve_highs(
         )
     return _outcome(h, model, ms, info, values, obj, relax, gap,
                     presolve_used)
+
+
+def _abandoned(model: LinearModel, time_limit: float) -> HighsOutcome:
+    """A run still in a phase without callbacks (presolve) at its
+    deadline: no solution, no bound."""
+    return HighsOutcome(
+        Termination.TIME_LIMIT, SolutionStatus.NONE, None, None, None,
+        float(time_limit),
+        {"highs_status": "Abandoned at the deadline (in presolve)",
+         "rows": model.num_rows, "cols": model.num_cols,
+         "nonzeros": int(model.matrix().nnz)})
 
 
 def _disagree(model: LinearModel, values: NDArray[np.float64] | None,
@@ -370,6 +458,7 @@ def _outcome(
             bound = None
     term, status = solve_status(ms, values is not None, relax, gap,
                                 info.mip_gap, obj, bound)
+    bound = valid_bound(term, bound, obj)
     details: dict[str, Any] = {
         "highs_status": h.modelStatusToString(ms),
         "rows": model.num_rows, "cols": model.num_cols,

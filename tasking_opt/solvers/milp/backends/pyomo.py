@@ -21,7 +21,7 @@ import numpy as np
 from ...base import SolutionStatus, Termination
 from ..formulations.model import LinearModel
 from ..options import HighsSettings
-from .highs import HighsOutcome
+from .highs import HighsOutcome, run_by
 
 __all__ = ["solve_pyomo", "to_pyomo"]
 
@@ -106,7 +106,28 @@ def solve_pyomo(
     ``time_limit`` s.
 
     Pyomo's HiGHS interface has no warm-start hook, so none is passed.
+    Pyomo's model build cannot be interrupted, so with a finite limit the
+    build and the solve run on a worker thread (:func:`~.highs.run_by`):
+    at the deadline the outcome is ``TIME_LIMIT`` without a solution.
     """
+    t0 = time.perf_counter()
+    if not math.isfinite(time_limit):
+        return _solve(model, settings, time_limit, t0)
+    finished, out = run_by(
+        lambda: _solve(model, settings, time_limit, t0),
+        time.monotonic() + time_limit)
+    if not finished or out is None:
+        return HighsOutcome(
+            Termination.TIME_LIMIT, SolutionStatus.NONE, None, None, None,
+            time.perf_counter() - t0,
+            {"pyomo_termination": "abandoned at the deadline"})
+    return out
+
+
+def _solve(model: LinearModel, settings: HighsSettings, time_limit: float,
+           t0: float) -> HighsOutcome:
+    """Build and solve (the work :func:`solve_pyomo` may run on a
+    thread)."""
     from pyomo.contrib.solver.common.results import (
         SolutionStatus as PS,
     )
@@ -115,7 +136,6 @@ def solve_pyomo(
     )
     from pyomo.contrib.solver.solvers.highs import Highs
 
-    t0 = time.perf_counter()
     pm = to_pyomo(model)
     build = time.perf_counter() - t0
     opt = Highs()
@@ -126,7 +146,8 @@ def solve_pyomo(
         "solver_options": {"random_seed": int(settings.seed)},
     }
     if math.isfinite(time_limit):
-        kw["time_limit"] = max(float(time_limit), 0.01)
+        # the build counts against the limit
+        kw["time_limit"] = max(float(time_limit - build), 0.01)
     if settings.threads is not None:
         kw["threads"] = int(settings.threads)
     res = opt.solve(pm, **kw)
@@ -139,6 +160,8 @@ def solve_pyomo(
     bound = res.objective_bound
     bound = None if bound is None or not math.isfinite(bound) else bound
     obj = res.incumbent_objective if has else None
+    if tc not in (TC.convergenceCriteriaSatisfied, TC.maxTimeLimit):
+        bound = None  # an unknown end proves nothing
     if tc == TC.convergenceCriteriaSatisfied:
         exact = bound is not None and obj is not None and (
             bound - obj <= 1e-6 * max(1.0, abs(bound))

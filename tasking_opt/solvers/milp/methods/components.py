@@ -236,7 +236,10 @@ def _solve_part(
         got = b.plan(out.values).collects
         if float(w[got].sum()) > part.value:
             part.plan, part.value = got, float(w[got].sum())
-    if out.bound is not None and math.isfinite(out.bound):
+    if out.bound is not None and math.isfinite(out.bound) and (
+            out.bound >= part.value - 1e-9 * max(1.0, abs(part.value))):
+        # a bound below a plan the part holds is no bound (HiGHS's dual
+        # bound of a run that ended in an unknown state can be 0)
         part.bound = min(part.bound, float(out.bound))
     part.optimal = out.termination == Termination.OPTIMAL or (
         part.bound - part.value <= 1e-9 * max(1.0, part.bound))

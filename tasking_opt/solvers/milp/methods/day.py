@@ -22,7 +22,7 @@ from ..backends.highs import solve_highs
 from ..formulations.build import build
 from ..options import HighsSettings
 
-__all__ = ["MAX_SUB_COLLECTS", "MIN_BLOCK_S", "SUB_COLLECTS", "Day"]
+__all__ = ["MAX_SUB_COLLECTS", "MIN_BLOCK_S", "NO_TIME_S", "SUB_COLLECTS", "Day"]
 
 log = logging.getLogger("tasking_opt")
 
@@ -35,6 +35,9 @@ MIN_BLOCK_S = 1.0
 #: A subproblem with more candidates is not built (its model alone would
 #: take minutes): the warm start is kept there.
 MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
+#: A subproblem given no more than this many seconds (its caller's clock
+#: has run out) is not built: the warm start stands.
+NO_TIME_S = 0.05
 
 
 class Day:
@@ -121,6 +124,8 @@ class Day:
         """
         if idx.size == 0:
             return np.zeros(0, dtype=np.int64)
+        if time_limit <= NO_TIME_S:
+            return warm  # the caller's clock has run out
         if idx.size > MAX_SUB_COLLECTS:
             log.info("subproblem: %d candidates, above %d: warm start kept",
                      idx.size, MAX_SUB_COLLECTS)

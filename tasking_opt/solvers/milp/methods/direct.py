@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ....evaluate import is_feasible
 from ....exceptions import SolverError
 from ....instance import Instance
 from ....plan import Plan
@@ -39,7 +40,7 @@ from ...paths.lagrangian import (
 from ...paths.values import PathValues, meets
 from ..backends.highs import EXIT_S, FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
 from ..backends.select import solve_model
-from ..formulations.build import build
+from ..formulations.build import Built, build
 from ..options import MilpOptions
 from .components import (
     ComponentSettings,
@@ -68,6 +69,9 @@ NG_DIRECT_SHARE = 0.25
 #: cuts, which call no interrupt callback): with less time left, ejection
 #: kicks improve the warm start instead.
 ROOT_S_PER_NONZERO = 4e-6
+#: Seconds per collect a whole-day model's build takes at the least (it
+#: calls no clock): with less time left the warm start is kicked instead.
+BUILD_S_PER_COLLECT = 1e-4
 #: Polish share of the warm start where the day splits for real: each
 #: component's first MILP starts cold, so the polish is only the floor.
 SPLIT_POLISH_SHARE = 0.05
@@ -218,6 +222,11 @@ def _one_milp(
     w: NDArray[np.float64], lag: Multipliers,
 ) -> tuple[Plan | None, HighsOutcome]:
     """One MILP over the whole day (or kicks, where its root cannot end)."""
+    if init is not None and (
+            timer.remaining < BUILD_S_PER_COLLECT * instance.num_collects):
+        # not even the model's build fits in the time left
+        return kicks_instead(instance, w, init, opts.highs.seed,
+                             max(timer.remaining, 0.0), lag)
     b = build(instance, opts.formulation, opts.objective)
     build_s = timer.elapsed
     left = timer.remaining
@@ -234,15 +243,42 @@ def _one_milp(
     out = solve_model(opts.frontend, b.model, opts.highs, left, warm)
     out.details["build_s"] = round(build_s, 3)
     out.details.update(_lagrangian_details(lag))
-    plan = b.plan(out.values) if out.values is not None else None
-    if plan is None and init is not None and warm is not None:
-        # the backend found nothing better in time: keep the warm start
-        plan = init
-        out.status = SolutionStatus.FEASIBLE
+    plan = _backend_plan(instance, b, out, w, init)
     _choose_bound(out, trivial_bound(instance, opts.objective), lag)
     if out.termination == Termination.INFEASIBLE:
         raise SolverError("MILP reported infeasible (model bug)")
     return plan, out
+
+
+def _backend_plan(
+    instance: Instance, b: Built, out: HighsOutcome,
+    w: NDArray[np.float64], init: Plan | None,
+) -> Plan | None:
+    """The backend's plan, or the warm start where that is better.
+
+    A backend stopped by its limit, or one whose status is inaccurate
+    (cvxpy's ``optimal_inaccurate``), can hand back a vector worth less
+    than the start it was given, or not feasible at all: the result is
+    never worse than the warm start.
+    """
+    plan = b.plan(out.values) if out.values is not None else None
+    if plan is not None and not is_feasible(plan, instance).ok:
+        plan = None
+        out.details["backend_plan"] = "infeasible (warm start kept)"
+    if init is None:
+        return plan
+    if plan is None or (float(w[plan.collects].sum())
+                        < float(w[init.collects].sum()) - 1e-9):
+        if plan is not None:
+            out.details["backend_plan"] = "worse than the warm start (kept)"
+        plan = init
+        out.objective = float(w[init.collects].sum())
+        if out.termination == Termination.OPTIMAL:
+            # a proof for a worse plan does not hold: the start is better
+            out.termination = Termination.UNKNOWN
+            out.bound = None
+        out.status = SolutionStatus.FEASIBLE
+    return plan
 
 
 def _choose_bound(out: HighsOutcome, trivial: float,

@@ -92,6 +92,12 @@ ROUND_SHARE = 0.5
 LEVEL_SHARE = 0.25
 #: LNS rounds after which a stuck search gives up.
 MAX_ROUNDS = 8
+#: Seconds per collect the stages that call no clock take at the least
+#: (a subgradient's first steps and repairs, the ng relaxation's, a
+#: model's build): a stage is not started with less time left.
+SUBGRADIENT_S_PER_COLLECT = 5e-5
+NG_S_PER_COLLECT = 1e-4
+BUILD_S_PER_COLLECT = 1e-4
 
 
 def collect_upper_bounds(
@@ -266,6 +272,29 @@ class _Fixing:
         self.cap = opts.fixing.collects
         self.level_cap = min(self.cap, opts.fixing.level_collects)
         self.levelling = True
+        self.stopped = ""  # why the clock ended the search early
+
+    def fits(self, s_per_collect: float, collects: int,
+             stage: str) -> bool:
+        """Whether a stage that calls no clock fits in the time left
+        (``s_per_collect`` x ``collects``, and half a second); if not,
+        the search stops there."""
+        if not math.isfinite(self.opts.time_limit) or (
+                self.timer.remaining >= s_per_collect * collects + 0.5):
+            return True
+        self.stopped = stage
+        return False
+
+    def no_multipliers(self) -> None:
+        """No time for multipliers: the trivial bound (every target at
+        its best collect), nothing fixed."""
+        from ...base import target_best
+
+        self.lam = np.zeros(self.instance.num_targets)
+        self.bound = float(target_best(self.tgt, self.w,
+                                       self.instance.num_targets).sum())
+        self.tol = VALUE_TOL * max(1.0, abs(self.bound))
+        self.keep = np.ones(self.instance.num_collects, dtype=bool)
 
     def take(self, plan: NDArray[np.int64], value: float,
              margin: float = 1e-9) -> bool:
@@ -290,16 +319,23 @@ class _Fixing:
         """Multipliers by subgradient (from the flow LP's duals with
         ``multipliers="lp"``), the bound and the first survivors."""
         fx, inst = self.opts.fixing, self.instance
+        n = inst.num_collects
         lam0 = None
-        if fx.multipliers == "lp":
-            lam0 = lp_multipliers(inst, LP_SHARE * self.limit,
+        if fx.multipliers == "lp" and self.fits(BUILD_S_PER_COLLECT, n,
+                                                "lp multipliers"):
+            lam0 = lp_multipliers(inst, min(LP_SHARE * self.limit,
+                                            self.timer.remaining),
                                   self.opts.highs.threads)
             self.details["lp_multipliers"] = lam0 is not None
             self.details["lp_s"] = round(self.timer.elapsed, 3)
+        if not self.fits(SUBGRADIENT_S_PER_COLLECT, n, "multipliers"):
+            self.no_multipliers()
+            return
         mult = subgradient(
             self.pv, self.w, self.tgt, inst.num_targets, self.inc,
             iterations=int(fx.iterations),
-            time_limit=SUBGRADIENT_SHARE * self.limit, lam0=lam0,
+            time_limit=min(SUBGRADIENT_SHARE * self.limit,
+                           self.timer.remaining), lam0=lam0,
             theta=1.0 if lam0 is None else 0.05, instance=inst,
         )
         self.its = mult.iterations
@@ -313,6 +349,8 @@ class _Fixing:
         the converged multipliers (a tighter bound and, repaired, better
         plans), or HiGHS's heuristics on the whole day."""
         n = self.instance.num_collects
+        if NG_SHARE > 0 and not self.fits(NG_S_PER_COLLECT, n, "ng"):
+            return
         if NG_SHARE > 0:
             ngm = ng_subgradient(self.instance, self.pv, self.w, self.lam,
                                  self.inc, NG_SHARE * self.timer.remaining)
@@ -324,7 +362,8 @@ class _Fixing:
                 self.details["ng_value"] = self.inc
                 self.kept()
             self.bound = min(self.bound, ngm.bound)
-        elif n <= HARVEST_MAX_COLLECTS:
+        elif n <= HARVEST_MAX_COLLECTS and self.fits(
+                BUILD_S_PER_COLLECT, n, "harvest"):
             got, hb = _harvest(self.instance, self.kind, self.opts.highs,
                                HARVEST_SHARE * self.timer.remaining)
             self.details["harvest_s"] = round(self.timer.elapsed, 3)
@@ -340,6 +379,8 @@ class _Fixing:
         """MILP over ``keep`` (and the incumbent) until ``until`` s; None
         if it has more than :data:`MAX_ROWS` rows."""
         idx = np.flatnonzero(keep).astype(np.int64)
+        if not self.fits(BUILD_S_PER_COLLECT, int(idx.size), "reduced MILP"):
+            return None, int(idx.size)
         b = build(self.instance, self.opts.formulation, self.kind, idx)
         if b.model.num_rows > MAX_ROWS:
             return None, int(idx.size)
@@ -371,6 +412,8 @@ class _Fixing:
             return False
         lk[self.plan] = True
         out, k = self.reduced_milp(lk, self.timer.elapsed + LEVEL_SHARE * left)
+        if self.stopped:
+            return True
         if out is None:
             self.levelling = False
             return True  # the next turn decides at the incumbent
@@ -396,6 +439,8 @@ class _Fixing:
         incumbent lies in them. Whether it ran (False: too many rows, LNS
         from here on)."""
         out, k = self.reduced_milp(keep, self.opts.time_limit)
+        if self.stopped:
+            return True
         if out is None:
             self.cap = 0
             self.details["reduced_too_big"] = k
@@ -442,6 +487,9 @@ class _Fixing:
 
     def refine(self) -> None:
         """A few more subgradient steps aimed at the incumbent."""
+        if not self.fits(SUBGRADIENT_S_PER_COLLECT,
+                         self.instance.num_collects, "refine"):
+            return
         more = subgradient(
             self.pv, self.w, self.tgt, self.instance.num_targets, self.inc,
             iterations=max(20, self.its // 4),
@@ -456,7 +504,7 @@ class _Fixing:
 
     def search(self) -> None:
         """Levels, the exact MILP, or LNS rounds, until the gap closes."""
-        while self.bound - self.inc > self.tol:
+        while self.bound - self.inc > self.tol and not self.stopped:
             left = self.timer.remaining
             if left <= 0.5:
                 break
@@ -487,6 +535,8 @@ class _Fixing:
             kept=int(self.keep.sum()), collects=self.instance.num_collects,
             value=self.inc,
         )
+        if self.stopped:
+            self.details["stopped_before"] = self.stopped
         return Fixed(Plan(self.plan), term, status, float(bound),
                      self.details)
 
@@ -529,7 +579,7 @@ def solve_lagrangian_fixing(
     """
     fx = _Fixing(instance, opts, init, timer)
     fx.first_multipliers()
-    if int(fx.keep.sum()) > opts.fixing.collects:
+    if int(fx.keep.sum()) > opts.fixing.collects and not fx.stopped:
         fx.too_many()
     fx.details["lagrangian_bound"] = fx.bound
     fx.details["multiplier_s"] = round(timer.elapsed, 3)

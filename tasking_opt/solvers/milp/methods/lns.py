@@ -54,6 +54,8 @@ F_LAGRANGIAN = 0.5
 F_ROLLING = 0.4
 #: The budget shares' base when there is no time limit, s.
 NO_LIMIT_S = 600.0
+#: Seconds per collect the flow LP's build takes at the least.
+LP_BUILD_S_PER_COLLECT = 1e-4
 
 
 @dataclass
@@ -156,13 +158,14 @@ def lns(
 
 def _lagrangian_stage(
     instance: Instance, day: Day, base: NDArray[np.int64], limit: float,
-    details: dict[str, Any],
+    details: dict[str, Any], timer: Timer,
 ) -> tuple[float, NDArray[np.int64]]:
     """The Lagrangian bound, and the start: its best repaired path where
-    that beats ``base``."""
+    that beats ``base`` (no more than the time left)."""
     lag = lagrangian_bound(
         instance, day.w, lower=float(day.w[base].sum()),
-        iterations=10_000, time_limit=F_LAGRANGIAN * limit,
+        iterations=10_000,
+        time_limit=max(min(F_LAGRANGIAN * limit, timer.remaining), 0.0),
     )
     details.update(bound_iterations=lag.iterations,
                    bound_source="lagrangian",
@@ -188,8 +191,11 @@ def _rolling_budget(opts: MilpOptions, has_start: bool, limit: float,
 def _lp_bound(instance: Instance, kind: str, limit: float, timer: Timer,
               threads: int | None, details: dict[str, Any]) -> float:
     """The flow LP's value by IPM with the time left (or the trivial bound
-    if it does not finish)."""
+    if it does not finish, or the time left cannot pay for its build)."""
     left = max(limit - timer.elapsed, 1.0)
+    if timer.remaining < 1.0 + LP_BUILD_S_PER_COLLECT * instance.num_collects:
+        details["bound_source"] = "targets (no time for the LP)"
+        return trivial_bound(instance, kind)
     b = build(instance, "flow", kind)
     out = solve_highs(b.model, relax=True, lp_solver="ipm",
                       time_limit=left, threads=threads)
@@ -233,7 +239,8 @@ def solve_decomposed(
     details: dict[str, Any] = {}
     bound = None
     if opts.bound == "lagrangian":
-        bound, base = _lagrangian_stage(instance, day, base, limit, details)
+        bound, base = _lagrangian_stage(instance, day, base, limit, details,
+                                        timer)
     roll = _rolling_budget(opts, init is not None, limit, timer)
     plan = (rolling_horizon(day, base, opts.lns.block, opts.lns.overlap,
                             timer, roll) if roll > 0 else base)

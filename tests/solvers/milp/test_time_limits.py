@@ -1,0 +1,134 @@
+"""The milp family keeps its time limits and never answers below its start.
+
+Each test is named after a defect of issue 19: runs past the limit (HiGHS's
+presolve, cvxpy's build, the fixing stages), empty plans from cvxpy, a
+bound of 0 taken from a HiGHS run that ended in an unknown state, and
+milp-cvxpy refusing big days with its defaults.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from tasking_opt.cli import main
+from tasking_opt.engine.synthetic import random_instance
+from tasking_opt.evaluate import is_feasible
+from tasking_opt.solvers import make_params, solve
+from tasking_opt.solvers.base import SolutionStatus, Termination, collect_weights
+from tasking_opt.solvers.heuristics.greedy import greedy_plan
+from tasking_opt.solvers.milp.backends import cvxpy as cvxpy_backend
+from tasking_opt.solvers.milp.backends.cvxpy import cvxpy_status
+from tasking_opt.solvers.milp.backends.highs import (
+    HighsOutcome,
+    run_by,
+    valid_bound,
+)
+from tasking_opt.solvers.milp.methods import components
+from tasking_opt.solvers.milp.options import MilpOptions
+
+
+def _value(res, inst, kind="expected"):
+    return float(collect_weights(inst, kind)[res.plan.collects].sum())
+
+
+def test_uninterruptible_call_does_not_hold_the_caller_past_its_deadline():
+    # HiGHS's presolve calls no callback: the caller stops waiting
+    t0 = time.monotonic()
+    finished, value = run_by(lambda: time.sleep(5.0) or 1, t0 + 0.2)
+    assert not finished and value is None
+    assert time.monotonic() - t0 < 2.0
+    assert run_by(lambda: 7, time.monotonic() + 5.0) == (True, 7)
+
+
+def test_unknown_termination_gives_no_bound():
+    # HiGHS ended UNKNOWN with a dual bound of 0.0: not a bound
+    assert valid_bound(Termination.UNKNOWN, 0.0, 12.0) is None
+    assert valid_bound(Termination.ERROR, 20.0, 12.0) is None
+    assert valid_bound(Termination.TIME_LIMIT, 0.0, 12.0) is None
+    assert valid_bound(Termination.TIME_LIMIT, 20.0, 12.0) == 20.0
+
+
+def test_component_bound_below_its_plan_is_not_taken(monkeypatch):
+    # a component run that hands back a bound below the part's warm start
+    # made the part "optimal" with bound < objective
+    def bad_run(model, **kw):
+        return HighsOutcome(Termination.TIME_LIMIT, SolutionStatus.NONE,
+                            None, None, 0.0, 0.01, {})
+
+    monkeypatch.setattr(components, "solve_highs", bad_run)
+    inst, _ = random_instance(60, horizon=86400.0, seed=0)
+    res = solve(inst, solver="milp", method="direct", threads=1,
+                time_limit=5.0)
+    assert res.bound is None or res.bound >= res.objective - 1e-6
+    assert res.termination != Termination.OPTIMAL or (
+        res.bound is not None and res.bound <= res.objective + 1e-6)
+
+
+def test_cvxpy_inaccurate_status_is_not_called_optimal():
+    assert cvxpy_status("optimal_inaccurate") == Termination.UNKNOWN
+    assert cvxpy_status("user_limit") == Termination.TIME_LIMIT
+    assert cvxpy_status("solver_error") == Termination.UNKNOWN
+    assert cvxpy_status("optimal") == Termination.OPTIMAL
+
+
+def test_cvxpy_empty_answer_falls_back_to_the_warm_start(monkeypatch):
+    # cvxpy said "feasible" with an all-zero vector: 0 collects, objective 0
+    def empty(model, settings, time_limit=float("inf")):
+        return HighsOutcome(Termination.UNKNOWN, SolutionStatus.FEASIBLE,
+                            np.zeros(model.num_cols), 0.0, None, 0.01,
+                            {"cvxpy_status": "optimal_inaccurate"})
+
+    monkeypatch.setattr(cvxpy_backend, "solve_cvxpy", empty)
+    inst, _ = random_instance(30, horizon=1800.0, seed=0, reward="random")
+    res = solve(inst, solver="milp-cvxpy", threads=1, time_limit=10.0)
+    greedy = float(collect_weights(inst, "expected")[
+        greedy_plan(inst).collects].sum())
+    assert len(res.plan.collects) > 0
+    assert _value(res, inst) >= greedy - 1e-9
+    assert res.termination != Termination.OPTIMAL
+    assert res.status == SolutionStatus.FEASIBLE
+
+
+def test_milp_cvxpy_defaults_handle_a_big_day():
+    # "method 'lns' needs frontend 'highs', got 'cvxpy'" on 66,000 collects
+    o = MilpOptions.from_params(make_params("milp-cvxpy"), "cvxpy", 66_000)
+    assert o.method == "direct"
+
+
+def test_solvers_list_says_what_milp_cvxpy_does_with_big_days(capsys):
+    assert main(["solvers", "-l"]) == 0
+    out = capsys.readouterr().out
+    assert "other front ends: always direct" in out
+
+
+def test_fixing_with_no_time_for_its_stages_returns_the_warm_start():
+    # milp-fixing ran 221 s for a 1-s limit: each stage now checks the
+    # clock first, and the answer is the start with a valid bound
+    inst, _ = random_instance(100, horizon=6 * 3600.0, seed=2)
+    t0 = time.perf_counter()
+    res = solve(inst, solver="milp-fixing", threads=1, time_limit=0.01)
+    assert time.perf_counter() - t0 < 5.0
+    assert res.termination == Termination.TIME_LIMIT
+    assert res.details["stopped_before"] == "multipliers"
+    assert res.bound is not None and res.bound >= res.objective - 1e-6
+    assert is_feasible(res.plan, inst).ok and len(res.plan.collects) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver,limit", [
+    ("milp", 10.0), ("milp-fixing", 10.0), ("milp-cvxpy", 10.0)])
+def test_milp_family_returns_by_its_limit_on_a_dense_day(solver, limit):
+    # random_instance(200, horizon=7200, seed=2, reward="random"): HiGHS's
+    # presolve of the whole day runs for minutes past any limit
+    inst, _ = random_instance(200, horizon=7200.0, seed=2, reward="random")
+    t0 = time.perf_counter()
+    res = solve(inst, solver=solver, threads=1, time_limit=limit)
+    wall = time.perf_counter() - t0
+    assert wall <= limit + 5.0, wall  # loose: the machine is shared
+    greedy = float(collect_weights(inst, "expected")[
+        greedy_plan(inst).collects].sum())
+    assert _value(res, inst) >= greedy - 1e-9
+    assert res.bound is None or res.bound >= res.objective - 1e-6
