@@ -182,3 +182,17 @@ def test_plan_cut_by_its_limit_is_at_least_greedy(default_case, inst_name):
     if res.termination is not Termination.TIME_LIMIT:
         pytest.skip(f"{name} finished within 0.01 s")
     assert res.objective >= floor - 1e-9
+
+
+def test_solver_returns_near_its_time_limit(default_case):
+    """With --time-limit 1 graph returned after 98 s; a loose bound (the
+    machine is shared) on a dense day: a 2 s limit, back within 12 s."""
+    import time
+
+    name, opts = default_case
+    inst = instance("dense60")
+    solve(instance("chain5"), solver=name, time_limit=10.0, threads=1,
+          **opts)  # imports and compiled code loaded before the clock
+    t0 = time.perf_counter()
+    solve(inst, solver=name, time_limit=2.0, threads=1, seed=0, **opts)
+    assert time.perf_counter() - t0 < 2.0 + 10.0

@@ -12,9 +12,9 @@ from ...evaluate import score
 from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
-from ..base import collect_weights, objective_of
+from ..base import Timer, collect_weights, objective_of
 from ..paths.chains import repair
-from ..paths.paper import paper_longest_path
+from ..paths.paper import paper_path_in_time
 from ..paths.values import PathValues
 from .greedy import greedy_plan
 from .local_search import iterated_ejection
@@ -25,7 +25,7 @@ __all__ = ["heuristic_plan"]
 def heuristic_plan(
     instance: Instance, kind: str, polish_time: float = math.inf,
     kicks: int = 0, seed: int = 0, paper_graph: bool = True,
-    focus: NDArray[np.bool_] | None = None,
+    focus: NDArray[np.bool_] | None = None, timer: Timer | None = None,
 ) -> Plan:
     """The best of the fast heuristics, as the MILP's first incumbent.
 
@@ -39,7 +39,9 @@ def heuristic_plan(
     HiGHS alone can spend its whole budget in presolve or the root LP.
     ``paper_graph=False`` leaves the paper's graph out (its label matrices
     take seconds on dense days); ``focus`` (per target) limits the polish
-    to those targets.
+    to those targets. With a ``timer``, the paper's graph is left out if
+    the clock stops its walk, and the polish ends when the clock expires
+    at the latest.
 
     Examples
     --------
@@ -51,8 +53,9 @@ def heuristic_plan(
     plans = [greedy_plan(instance), greedy_plan(instance, "probability")]
     if paper_graph:
         try:
-            _, path = paper_longest_path(instance, w)
-            plans.append(Plan(np.asarray(path, dtype=np.int64)))
+            _, path, finished = paper_path_in_time(instance, w, timer)
+            if finished:
+                plans.append(Plan(np.asarray(path, dtype=np.int64)))
         except (ImportError, SolverError):  # too big for its label matrices
             pass
     # the longest no-return chain with repeated targets dropped: one pass
@@ -66,6 +69,8 @@ def heuristic_plan(
 
     values = [value(pl) for pl in plans]
     best = plans[int(np.argmax(values))]
+    if timer is not None:
+        polish_time = min(polish_time, max(timer.remaining, 0.0))
     polished = iterated_ejection(instance, best, w, kicks=kicks, seed=seed,
                                  time_limit=polish_time, focus=focus)
     return polished if value(polished) > max(values) else best

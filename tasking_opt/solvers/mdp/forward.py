@@ -137,9 +137,11 @@ class ForwardSearch:
 
     def _valid(self, st: NDArray[np.int64], act: NDArray[np.int64],
                ce: NDArray[np.int64], taken: NDArray[np.bool_]) -> NDArray:
-        keep = ~taken[self.target[act]]
-        if ce.shape[1]:
-            keep &= ~(ce[st] == self.target[act][:, None]).any(axis=1)
+        t = self.target[act]
+        keep = ~taken[t]
+        # one column of E at a time: no (elements x |E|) temporary
+        for j in range(ce.shape[1]):
+            keep &= ce[st, j] != t
         return keep
 
     def _expand(
@@ -202,8 +204,7 @@ class ForwardSearch:
         key = coll.copy()
         for j in range(rows.shape[1]):
             key = key * self.nt1 + (rows[:, j] + 1)
-        _, first, kinv = np.unique(key, return_index=True,
-                                    return_inverse=True)
+        first, kinv = _first_and_inverse(key)
         return coll[first], rows[first], kinv[:m], kinv[m:]
 
     def _level_breadth(self, cb: NDArray[np.int64]) -> int:
@@ -362,6 +363,33 @@ LEVEL_ELEMENTS = 1_000_000
 #: Share of the time limit a paced plan may run ahead of its share of the
 #: day before steps fall back to depth 1.
 PACE_SLACK = 0.05
+
+
+def _first_and_inverse(
+    key: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """``np.unique(key, return_index=True, return_inverse=True)`` without
+    the unique values, by an unstable sort: the index of *an* element of
+    each distinct key (in increasing key order), and each element's rank.
+
+    Equal keys are equal states, so any element of a key stands for it;
+    the stable sort that a first occurrence needs costs several times
+    more on the millions of keys of a dense day.
+
+    Examples
+    --------
+    >>> first, inv = _first_and_inverse(np.array([7, 3, 7, 5]))
+    >>> np.array([7, 3, 7, 5])[first].tolist(), inv.tolist()
+    ([3, 5, 7], [2, 0, 2, 1])
+    """
+    perm = np.argsort(key)
+    srt = key[perm]
+    new = np.empty(key.size, dtype=bool)
+    new[:1] = True
+    np.not_equal(srt[1:], srt[:-1], out=new[1:])
+    inv = np.empty(key.size, dtype=np.int64)
+    inv[perm] = np.cumsum(new) - 1
+    return perm[new], inv
 
 
 def _segment_max(st: NDArray[np.int64], q: NDArray, ns: int) -> NDArray:

@@ -1,0 +1,170 @@
+"""How far past its time limit each solver returns (issue 19: a limit is a
+promise: within max(5 %, 2 s) of it on an idle machine).
+
+Runs every registered solver (defaults, one thread, seed 0) with each time
+limit on synthetic days of several sizes and on any engine-made instance
+given with ``--instance``, and prints the wall time of each ``solve()``
+call minus its limit, then the worst and the median overrun per solver.
+Each solver first solves a tiny day once, so that imports and the loading
+of compiled code (about 1-2 s in a fresh process) are not counted.
+
+Usage::
+
+    python benchmarks/bench_overrun.py                       # 60/400/1200, 1 5 30 s
+    python benchmarks/bench_overrun.py --limits 1 5 --targets 60 400 \\
+        --instance /tmp/e1200g.npz -o benchmarks/results/bench_overrun.json
+
+Timings are wall-clock on whatever machine runs it: say what else ran.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+from datetime import date
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from tasking_opt.engine.synthetic import chain_instance, random_instance
+from tasking_opt.solvers import get_solver, solve, solver_names
+
+#: synthetic day per size: the 60-target day is the dense 30-minute one
+#: where solvers returned less than greedy; the others are whole days
+HORIZON = {60: 1800.0}
+
+
+def machine() -> dict[str, Any]:
+    """CPU, cores, memory and OS of this machine (from /proc)."""
+    cpu = "-"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        mem = Path("/proc/meminfo").read_text().split()[1]
+        mem_gib = round(int(mem) / 2**20)
+    except OSError:
+        mem_gib = None
+    return {"cores": os.cpu_count(), "memory_gib": mem_gib, "cpu": cpu,
+            "os": f"{platform.system()} {platform.release()}",
+            "load_average_at_start": [round(x, 2) for x in os.getloadavg()]}
+
+
+def versions() -> dict[str, str]:
+    """Python and the packages the solvers use."""
+    out = {"python": platform.python_version()}
+    for pkg in ("numpy", "scipy", "networkx", "highspy", "pyomo", "cvxpy",
+                "numba", "tasking_opt"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "-"
+    return out
+
+
+def days(targets: list[int], paths: list[str]) -> list[tuple[str, Any]]:
+    """(label, instance) of every day to run on."""
+    out = []
+    for nt in targets:
+        h = HORIZON.get(nt, 86400.0)
+        inst, _ = random_instance(nt, horizon=h, seed=0, reward="random")
+        out.append((f"random_instance({nt}, horizon={h:.0f}, seed=0, "
+                    f"reward='random')", inst))
+    for p in paths:
+        from tasking_opt.io import read_instance
+
+        out.append((p, read_instance(p)))
+    return out
+
+
+def run(inst: Any, solver: str, limit: float) -> dict[str, Any]:
+    """One timed solve; the row of the table."""
+    t0 = time.perf_counter()
+    try:
+        res = solve(inst, solver=solver, time_limit=limit, threads=1, seed=0)
+    except Exception as exc:  # report and go on
+        return {"solver": solver, "limit_s": limit,
+                "error": f"{type(exc).__name__}: {exc}"}
+    wall = time.perf_counter() - t0
+    return {"solver": solver, "limit_s": limit, "wall_s": round(wall, 2),
+            "overrun_s": round(wall - limit, 2),
+            "termination": res.termination.value,
+            "objective": round(res.objective, 4), "collects": len(res.plan)}
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Worst and median overrun per solver, and the worst share of the
+    allowance max(5 % of the limit, 2 s)."""
+    out = {}
+    for s in sorted({r["solver"] for r in rows}):
+        mine = [r for r in rows if r["solver"] == s and "overrun_s" in r]
+        if not mine:
+            continue
+        over = [r["overrun_s"] for r in mine]
+        allow = [r["overrun_s"] / max(0.05 * r["limit_s"], 2.0) for r in mine]
+        out[s] = {"worst_s": max(over), "median_s": statistics.median(over),
+                  "worst_of_allowance": round(max(allow), 2),
+                  "runs": len(mine)}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--targets", type=int, nargs="*", default=[60, 400, 1200])
+    ap.add_argument("--instance", nargs="*", default=[],
+                    help="engine-made instance .npz files")
+    ap.add_argument("--limits", type=float, nargs="+", default=[1, 5, 30])
+    ap.add_argument("--solvers", nargs="+", default=None,
+                    help="default: every registered, available solver")
+    ap.add_argument("-o", "--output", type=Path, default=None,
+                    help="write the JSON record here")
+    args = ap.parse_args(argv)
+    solvers = args.solvers or [s for s in solver_names()
+                               if get_solver(s)().available()]
+    for s in solvers:  # imports and compiled code loaded before timing
+        solve(chain_instance(3), solver=s, time_limit=10.0, threads=1)
+    rows = []
+    for label, inst in days(args.targets, args.instance):
+        print(f"\n{label}: {inst.num_collects:,} collects", flush=True)
+        for limit in args.limits:
+            for s in solvers:
+                row = {"case": label, "collects": inst.num_collects,
+                       **run(inst, s, limit)}
+                rows.append(row)
+                print(f"  {s:<12} limit {limit:>5.0f} s  " + (
+                    row["error"] if "error" in row else
+                    f"wall {row['wall_s']:>7.2f} s  overrun "
+                    f"{row['overrun_s']:>+6.2f} s  {row['termination']}"),
+                    flush=True)
+    table = summary(rows)
+    print(f"\n{'solver':<12} {'worst s':>8} {'median s':>9} "
+          f"{'worst/allowance':>16}")
+    for s, v in table.items():
+        print(f"{s:<12} {v['worst_s']:>+8.2f} {v['median_s']:>+9.2f} "
+              f"{v['worst_of_allowance']:>16.2f}")
+    if args.output is not None:
+        record = {
+            "benchmark": "bench_overrun.py: wall time of solve() minus the "
+            "time limit, every solver, defaults, one thread, seed 0",
+            "command": "python benchmarks/bench_overrun.py "
+            + " ".join(sys.argv[1:] if argv is None else argv),
+            "machine": machine(), "versions": versions(),
+            "date": date.today().isoformat(),
+            "notes": ["each solver solved a 3-collect day first (imports "
+                      "and compiled code not counted)",
+                      "allowance = max(5 % of the limit, 2 s)"],
+            "summary": table, "rows": rows,
+        }
+        args.output.write_text(json.dumps(record, indent=2) + "\n")
+    return 0 if all(math.isfinite(r.get("wall_s", 0)) for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
