@@ -178,7 +178,8 @@ def _make_instances(
     base = load_scenario(paper_scenario_path(), seed=seed, **study.overrides)
     _, _, target_ss = scenario_streams(seed)
     wrs = load_targets(base.replace(targets=replace(base.targets,
-                                                    count=None)), target_ss)
+                                                    count=None)), target_ss,
+                       progress=progress)
     sets = _nested_targets(wrs, study.targets, seed)
     for case in study.cases:
         sc = load_scenario(paper_scenario_path(), case=case, seed=seed,
