@@ -98,7 +98,7 @@ def _warm_start(instance: Instance, opts: MilpOptions,
         instance, opts.objective,
         polish_time=max(min(share * opts.time_limit, timer.remaining), 0.0),
         kicks=opts.polish_kicks, seed=opts.highs.seed,
-        paper_graph=paper, focus=focus)
+        paper_graph=paper, focus=focus, timer=timer)
 
 
 def _split(instance: Instance, opts: MilpOptions,
@@ -144,6 +144,17 @@ def _run_method(
         return fx.plan, fx.termination, fx.status, fx.bound, fx.details
     dec = solve_decomposed(instance, opts, init, timer)
     return dec.plan, dec.termination, dec.status, dec.bound, dec.details
+
+
+def _checked_bound(instance: Instance, opts: MilpOptions, plan: Plan,
+                   bound: float | None) -> float | None:
+    """``bound``, or None where it is not finite or lies below ``plan``
+    (no bound of a maximisation)."""
+    if bound is None or not math.isfinite(bound):
+        return None
+    value = float(collect_weights(instance, opts.objective)[
+        plan.collects].sum())
+    return bound if bound >= value - 1e-6 * max(1.0, abs(bound)) else None
 
 
 @register
@@ -272,11 +283,7 @@ class MilpSolver(SolverBase):
             status = SolutionStatus.NONE if init is None else status
         plan, term, status = _not_below_start(instance, opts, plan, init,
                                               term, status, details)
-        if bound is not None and (
-                not math.isfinite(bound) or bound
-                < float(collect_weights(instance, opts.objective)[
-                    plan.collects].sum()) - 1e-6 * max(1.0, abs(bound))):
-            bound = None  # a bound below the plan is no bound
+        bound = _checked_bound(instance, opts, plan, bound)
         return make_result(
             self.name, instance, plan,
             objective_kind=opts.objective, termination=term, status=status,

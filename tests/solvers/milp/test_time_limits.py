@@ -59,12 +59,32 @@ def test_component_bound_below_its_plan_is_not_taken(monkeypatch):
                             None, None, 0.0, 0.01, {})
 
     monkeypatch.setattr(components, "solve_highs", bad_run)
-    inst, _ = random_instance(60, horizon=86400.0, seed=0)
+    inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
     res = solve(inst, solver="milp", method="direct", threads=1,
                 time_limit=5.0)
+    assert res.details["components_by_milp"] > 0
     assert res.bound is None or res.bound >= res.objective - 1e-6
     assert res.termination != Termination.OPTIMAL or (
         res.bound is not None and res.bound <= res.objective + 1e-6)
+
+
+def test_component_run_ending_unknown_is_not_optimal(monkeypatch):
+    # HiGHS ended UNKNOWN with a dual bound of 0.0 (threads=2, day of 300
+    # targets): the part was called optimal with bound < objective; with
+    # no limit the part gets one more run, then keeps its plan
+    calls = []
+
+    def unknown(model, **kw):
+        calls.append(1)
+        return HighsOutcome(Termination.UNKNOWN, SolutionStatus.NONE, None,
+                            None, None, 0.01, {})
+
+    monkeypatch.setattr(components, "solve_highs", unknown)
+    inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
+    res = solve(inst, solver="milp", method="direct", threads=1)
+    assert res.termination != Termination.OPTIMAL
+    assert res.bound is None or res.bound >= res.objective - 1e-6
+    assert 0 < len(calls) <= 2 * res.details["components_by_milp"]
 
 
 def test_cvxpy_inaccurate_status_is_not_called_optimal():
@@ -132,3 +152,17 @@ def test_milp_family_returns_by_its_limit_on_a_dense_day(solver, limit):
         greedy_plan(inst).collects].sum())
     assert _value(res, inst) >= greedy - 1e-9
     assert res.bound is None or res.bound >= res.objective - 1e-6
+
+
+@pytest.mark.slow
+def test_milp_cvxpy_answers_no_empty_plan_on_a_short_dense_day():
+    # a 60-target, 30-minute day: 0 collects, objective 0, "feasible",
+    # after 95 s for a 5-s limit
+    inst, _ = random_instance(60, horizon=1800.0, seed=0, reward="random")
+    t0 = time.perf_counter()
+    res = solve(inst, solver="milp-cvxpy", threads=1, time_limit=5.0)
+    assert time.perf_counter() - t0 <= 10.0
+    greedy = float(collect_weights(inst, "expected")[
+        greedy_plan(inst).collects].sum())
+    assert len(res.plan.collects) > 0
+    assert _value(res, inst) >= greedy - 1e-9

@@ -150,6 +150,7 @@ class _Part:
     optimal: bool = False
     final: bool = False  # no more runs (proven, within the gap, or spent)
     within_gap: bool = False  # HiGHS stopped at the relative gap
+    failed: bool = False  # HiGHS ended twice in an unknown state or error
     built: Built | None = None
     runs: list[dict[str, Any]] = field(default_factory=list)
 
@@ -244,7 +245,13 @@ def _solve_part(
     part.optimal = out.termination == Termination.OPTIMAL or (
         part.bound - part.value <= 1e-9 * max(1.0, part.bound))
     part.within_gap = out.termination == Termination.GAP
-    part.final = part.optimal or part.within_gap
+    # a run that ended in an unknown state or an error proves nothing; one
+    # more from the part's best plan may, a second such end stops the part
+    failed = sum(r.get("termination") in ("unknown", "error")
+                 for r in part.runs) + (out.termination in (
+                     Termination.UNKNOWN, Termination.ERROR))
+    part.failed = not part.optimal and failed >= 2
+    part.final = part.optimal or part.within_gap or part.failed
     if part.final:
         part.built = None  # its model is not needed again
     run.update({"termination": out.termination.value,
@@ -429,6 +436,7 @@ def _outcome(
     within_gap = all(p.optimal or p.within_gap for p in parts)
     term = (Termination.OPTIMAL if all_optimal
             else Termination.GAP if within_gap
+            else Termination.UNKNOWN if any(p.failed for p in parts)
             else Termination.TIME_LIMIT)
     status = (SolutionStatus.OPTIMAL if all_optimal
               else SolutionStatus.FEASIBLE)

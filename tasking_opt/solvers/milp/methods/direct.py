@@ -332,8 +332,10 @@ def _by_components(
                  if init is not None and finite else 0.0))
     co = solve_components(instance, split, w, init, settings, timer)
     plan, bound, details = co.plan, co.bound, co.details
+    # moves and kicks fill the time a limit leaves (with none, the
+    # components ran to their end)
     if (co.termination == Termination.TIME_LIMIT and init is not None
-            and timer.remaining > 2 * EXIT_S):
+            and finite and timer.remaining > 2 * EXIT_S):
         t0 = timer.elapsed
         plan, moved = _target_moves(instance, opts, plan, timer, bound,
                                     co.open_targets)
