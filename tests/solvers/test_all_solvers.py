@@ -142,26 +142,18 @@ _WARM = {
 }
 
 
-def _floor_marks(request, name: str) -> None:
-    if name == "milp-cvxpy":
-        request.applymarker(pytest.mark.xfail(
-            strict=False, reason="issue 19: milp-cvxpy returned empty plans "
-            "('Solution may be inaccurate') on dense days; being fixed"))
-
-
 def _value(inst, plan: Plan, kind: str) -> float:
     return objective_of(score(plan, inst), kind)
 
 
 @pytest.mark.parametrize("inst_name", params(FLOOR))
-def test_plan_is_at_least_its_warm_start(default_case, inst_name, request):
+def test_plan_is_at_least_its_warm_start(default_case, inst_name):
     """milp-cvxpy returned 0 collects (objective 0, "feasible") where its
     warm start held hundreds; no plan may be worse than its start."""
     name, opts = default_case
     warm = _WARM.get(name.split("-")[0])
     if warm is None:
         pytest.skip(f"{name} plans without a warm start")
-    _floor_marks(request, name)
     inst = instance(inst_name)
     res = solve(inst, solver=name, time_limit=1.0, threads=1, seed=0, **opts)
     floor = _value(inst, warm(inst, res.objective_kind), res.objective_kind)
