@@ -37,15 +37,36 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InvalidInstanceError
 
-__all__ = ["SlewModel", "Transitions", "ranges", "window_ptr"]
+__all__ = ["SlewModel", "Transitions", "follows", "ranges", "window_ptr"]
+
+
+@numba.njit(cache=True, nogil=True)
+def follows(x, y, far, ptr, window, first, window_of):  # pragma: no cover
+    """Collect ``y`` may follow collect ``x`` (compiled, one pair): in the
+    suffix ``>= far[x]``, or at or past the first collect of its window in
+    ``x``'s row (binary search there). The arrays are those of a
+    :class:`Transitions`; compiled planners call it directly."""
+    if y >= far[x]:
+        return True
+    wb = window_of[y]
+    lo = ptr[x]
+    end = ptr[x + 1]
+    hi = end
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if window[mid] < wb:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo < end and window[lo] == wb and y >= first[lo]
 
 
 @numba.njit(cache=True, nogil=True)
 def _may_follow(a, b, far, ptr, window, first, window_of):  # pragma: no cover
-    """``b[i]`` may follow ``a[i]``: in the suffix ``>= far``, or at or past
-    the first collect of its window in ``a``'s row (binary search there).
-    Compiled: the planners ask millions of small questions, where numpy's
-    per-call overhead would dominate."""
+    """:func:`follows` pair by pair. Compiled: the planners ask millions
+    of small questions, where numpy's per-call overhead dominates. The
+    rule is written out here: a call of :func:`follows` per pair makes
+    this loop two to three times slower."""
     out = np.empty(a.shape[0], dtype=np.bool_)
     for i in range(a.shape[0]):
         x = a[i]

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from ...exceptions import SolverError
 from ...instance import Instance
+from ...transitions import follows
 from ..base import Timer
 
 __all__ = ["paper_longest_path", "paper_path_in_time"]
@@ -228,7 +229,7 @@ def _best_released(j, best, k, by_end, far, ptr, window, first,
     i = by_end[k]
     # after the slew horizon every transition is possible, so this check
     # only guards against a structure that dropped some
-    if best > 0 and _follows(i, j, far, ptr, window, first, window_of):
+    if best > 0 and follows(i, j, far, ptr, window, first, window_of):
         return best, i
     return 0.0, -1
 
@@ -246,29 +247,9 @@ def _best_in_band(j, best, arg, lo_t, hi_t, t, by_end, end_sorted, val,
     top, ctop = -np.inf, -1
     for k in range(lo, hi):
         c = by_end[k]
-        if (bits[c, byte] & bit) == 0 and val[c] > top and _follows(
+        if (bits[c, byte] & bit) == 0 and val[c] > top and follows(
                 c, j, far, ptr, window, first, window_of):
             top, ctop = val[c], c
     if ctop >= 0 and top > best:
         return top, ctop
     return best, arg
-
-
-@numba.njit(cache=True, nogil=True)
-def _follows(x, y, far, ptr, window, first, window_of):  # pragma: no cover
-    """Collect ``y`` may follow ``x``: the rule of
-    :meth:`~tasking_opt.transitions.Transitions.may_follow` for one pair
-    (in the suffix ``>= far``, or at or past the first collect of its
-    window in ``x``'s row)."""
-    if y >= far[x]:
-        return True
-    wb = window_of[y]
-    lo, end = ptr[x], ptr[x + 1]
-    hi = end
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if window[mid] < wb:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo < end and window[lo] == wb and y >= first[lo]
