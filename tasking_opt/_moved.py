@@ -98,6 +98,8 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
 
 def install() -> None:
-    """Put the alias finder on ``sys.meta_path`` (once)."""
+    """Put the alias finder first on ``sys.meta_path`` (once): a module
+    below a moved package (``tasking_opt.orbit.linear``) would otherwise be
+    found through the package's path and loaded a second time."""
     if not any(isinstance(f, _Alias) for f in sys.meta_path):
-        sys.meta_path.append(_Alias())
+        sys.meta_path.insert(0, _Alias())

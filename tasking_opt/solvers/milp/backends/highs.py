@@ -331,6 +331,31 @@ def solve_status(
     return term, status
 
 
+def _set_options(h: Any, gap: float, seed: int, threads: int | None,
+                 relax: bool, lp_solver: str | None) -> None:
+    """Gap, seed, threads and, for a relaxation, the LP algorithm."""
+    h.setOptionValue("mip_rel_gap", float(gap))
+    h.setOptionValue("random_seed", int(seed))
+    if threads is not None:
+        h.setOptionValue("threads", int(threads))
+    if relax and lp_solver is not None:
+        h.setOptionValue("solver", lp_solver)
+        if lp_solver == "ipm":
+            h.setOptionValue("run_crossover", "off")
+
+
+def _solution(h: Any) -> tuple[Any, Any, NDArray[np.float64] | None,
+                               float | None]:
+    """Model status, info, column values and objective of a finished run
+    (values and objective None without a feasible solution)."""
+    ms = h.getModelStatus()
+    info = h.getInfo()
+    has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+    values = np.asarray(h.getSolution().col_value) if has else None
+    obj = float(info.objective_function_value) if has else None
+    return ms, info, values, obj
+
+
 def solve_highs(
     model: LinearModel,
     *,
@@ -380,14 +405,7 @@ def solve_highs(
     h.setOptionValue("output_flag", bool(verbose))
     presolve_used = (None if relax
                      else _mip_settings(h, model, time_limit, presolve))
-    h.setOptionValue("mip_rel_gap", float(gap))
-    h.setOptionValue("random_seed", int(seed))
-    if threads is not None:
-        h.setOptionValue("threads", int(threads))
-    if relax and lp_solver is not None:
-        h.setOptionValue("solver", lp_solver)
-        if lp_solver == "ipm":
-            h.setOptionValue("run_crossover", "off")
+    _set_options(h, gap, seed, threads, relax, lp_solver)
     if warm_start is not None and not relax:
         _set_start(h, warm_start)
     if math.isfinite(time_limit):
@@ -397,11 +415,7 @@ def solve_highs(
             return _abandoned(model, time_limit)
     else:
         h.run()
-    ms = h.getModelStatus()
-    info = h.getInfo()
-    has = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
-    values = np.asarray(h.getSolution().col_value) if has else None
-    obj = float(info.objective_function_value) if has else None
+    ms, info, values, obj = _solution(h)
     if warm_start is not None and not relax and _disagree(model, values,
                                                           obj):
         # HiGHS can improve a MIP start inside presolve and report the
