@@ -15,6 +15,7 @@ import logging
 import multiprocessing as mp
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -156,6 +157,23 @@ def _worker_init() -> None:
     bh.set_num_threads(1)
 
 
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in this process for the block (main thread only).
+
+    The pool's workers start during the submits; started with SIGINT
+    ignored, a worker still importing when Ctrl-C comes prints no
+    traceback (Python keeps an inherited SIG_IGN)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _chunk(scenario: Scenario, states: NDArray) -> NDArray:
     """Worker entry point (module level so spawn and Dask can import it)."""
     brahe()
@@ -215,7 +233,8 @@ def _run_local(scenario: Scenario, states: NDArray, workers: int,
     pool = ProcessPoolExecutor(workers, mp_context=ctx,
                                initializer=_worker_init)
     try:
-        futs = {pool.submit(_chunk, scenario, states[i]): i for i in idx}
+        with _sigint_ignored():
+            futs = {pool.submit(_chunk, scenario, states[i]): i for i in idx}
         for f in as_completed(futs):
             out[futs[f]] = f.result()
             bar.update(futs[f].size)
