@@ -81,7 +81,7 @@ def _target(fullname: str) -> str | None:
 class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     """Finds an old module name and loads it as the new module itself."""
 
-    def find_spec(self, fullname, path, target=None):  # noqa: ANN001
+    def find_spec(self, fullname, path, target=None):
         new = _target(fullname)
         if new is None:
             return None
@@ -89,7 +89,7 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         spec.submodule_search_locations = None
         return spec
 
-    def create_module(self, spec) -> ModuleType:  # noqa: ANN001
+    def create_module(self, spec) -> ModuleType:
         # the module object is the new one: one module, two names
         return importlib.import_module(_target(spec.name))
 

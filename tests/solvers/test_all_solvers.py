@@ -136,6 +136,9 @@ _WARM = {
     # least (the paper's graph and the polish only raise it)
     "milp": lambda inst, kind: heuristic_plan(inst, kind, polish_time=0.0,
                                               paper_graph=False),
+    # cpsat's hint: the same warm start, with a shorter polish
+    "cpsat": lambda inst, kind: heuristic_plan(inst, kind, polish_time=0.0,
+                                               paper_graph=False),
     # graph's default warm start holds the probability greedy plan
     "graph": lambda inst, kind: greedy_plan(inst, "probability"),
     "greedy": lambda inst, kind: greedy_plan(inst),

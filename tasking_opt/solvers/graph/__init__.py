@@ -55,8 +55,8 @@ from .longest import DagArrays, available_memory, longest_path, longest_path_nx
 __all__ = [
     "DagArrays",
     "GraphSolver",
-    "check_memory",
     "ReducedDag",
+    "check_memory",
     "collect_weights",
     "fill_gaps",
     "lagrangian",

@@ -28,13 +28,15 @@ from ...exceptions import SolverError
 from ..base import SolveParams
 
 __all__ = [
-    "AUTO_DIRECT_MAX", "DIRECT_MAX_COLLECTS", "FIX_AUTO_MAX",
+    "AUTO_DIRECT_MAX", "DIRECT_MAX_COLLECTS", "ENGINES", "FIX_AUTO_MAX",
     "FIX_MAX_COLLECTS", "FRONTENDS", "LNS_COLLECTS", "LNS_FLOW_SUB_S",
     "LNS_GROWTH", "LNS_SUB_S", "METHODS", "FixingOptions", "HighsSettings",
     "LnsOptions", "MilpOptions", "auto_method",
 ]
 
-FRONTENDS = ("highs", "pyomo", "cvxpy")
+FRONTENDS = ("highs", "cpsat", "pyomo", "cvxpy")
+#: Engines of the sub-problem MILPs (components, windows).
+ENGINES = ("auto", "highs", "cpsat")
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
 #: auto, highs front end: one MILP up to this many collects (with the
@@ -186,7 +188,10 @@ class MilpOptions:
 
     ``frontend`` and ``method`` are concrete (no ``""`` or ``"auto"``);
     ``lns`` holds the window defaults of that method. ``time_limit`` is
-    the solve's limit, s (``inf``: none).
+    the solve's limit, s (``inf``: none). ``engine`` solves the
+    sub-problem MILPs (components, windows): ``"highs"``, ``"cpsat"`` or
+    ``"auto"`` (each by its traits); the ``cpsat`` front end makes it
+    ``"cpsat"``.
     """
 
     formulation: str = "clique"
@@ -199,6 +204,7 @@ class MilpOptions:
     export: str = ""
     bound: str = "lagrangian"
     time_limit: float = math.inf
+    engine: str = "highs"
     lns: LnsOptions = field(default_factory=LnsOptions)
     fixing: FixingOptions = field(default_factory=FixingOptions)
     highs: HighsSettings = field(default_factory=HighsSettings)
@@ -211,6 +217,9 @@ class MilpOptions:
             raise SolverError(
                 f"method {self.method!r} needs frontend 'highs', got "
                 f"{self.frontend!r}")
+        if self.engine not in ENGINES:
+            raise SolverError(f"engine must be one of {ENGINES}, "
+                              f"got {self.engine!r}")
 
     @classmethod
     def from_params(
@@ -248,7 +257,11 @@ class MilpOptions:
         highs = HighsSettings(
             gap=params.gap, threads=params.threads, seed=params.seed,
             verbose=params.verbose, presolve=o["presolve"])
+        engine = o.get("engine", "highs")
+        if frontend == "cpsat":
+            engine = "cpsat"
         return cls(
+            engine=engine,
             formulation=o["formulation"], objective=o["objective"],
             frontend=frontend, method=method, components=o["components"],
             warm_start=o["warm_start"], polish_kicks=o["polish_kicks"],

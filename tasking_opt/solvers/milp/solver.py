@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import importlib.util
 import math
+from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -29,12 +31,14 @@ from ..base import (
     register,
 )
 from ..heuristics.warm_start import heuristic_plan
+from .backends.cpsat import cpsat_available, cpsat_version
 from .backends.highs import (
     PRESOLVE_MAX_NONZEROS,
     PRESOLVE_MAX_NONZEROS_PER_COLUMN,
     highs_version,
     write_model,
 )
+from .backends.select import CPSAT_MAX_COLLECTS, CPSAT_MIN_DENSITY
 from .formulations.build import FORMULATIONS, build
 from .methods.components import Split, target_components
 from .methods.direct import (
@@ -48,6 +52,7 @@ from .methods.lns import solve_decomposed
 from .options import (
     AUTO_DIRECT_MAX,
     DIRECT_MAX_COLLECTS,
+    ENGINES,
     FIX_AUTO_MAX,
     FIX_MAX_COLLECTS,
     FRONTENDS,
@@ -59,7 +64,8 @@ from .options import (
 )
 
 __all__ = [
-    "DIRECT_MAX_COLLECTS", "MilpCvxpySolver", "MilpFixingSolver", "MilpSolver",
+    "DIRECT_MAX_COLLECTS", "CpsatSolver", "MilpCvxpySolver",
+    "MilpFixingSolver", "MilpSolver",
 ]
 
 #: Share of the time limit the warm start's polish may take: for one MILP
@@ -67,6 +73,9 @@ __all__ = [
 #: (whose bound and passes need the time).
 POLISH_SHARE_DIRECT = 0.25
 POLISH_SHARE_DECOMPOSED = 0.1
+#: ... and for CP-SAT, whose own search workers (feasibility jump, LNS)
+#: find good plans within seconds: the warm start is the floor and a hint.
+POLISH_SHARE_CPSAT = 0.05
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
@@ -85,7 +94,8 @@ def _warm_start(instance: Instance, opts: MilpOptions,
     out too where the time left cannot pay for its label matrices. The
     polish never gets more than the time left.
     """
-    share = (POLISH_SHARE_DIRECT if opts.method == "direct"
+    share = (POLISH_SHARE_CPSAT if opts.frontend == "cpsat"
+             else POLISH_SHARE_DIRECT if opts.method == "direct"
              else POLISH_SHARE_DECOMPOSED)
     focus = None
     if cold:
@@ -105,7 +115,7 @@ def _split(instance: Instance, opts: MilpOptions,
            timer: Timer) -> Split | None:
     """The conflict components where ``direct`` solves them one by one
     (None: one model), unless the time left cannot pay for them."""
-    if not (opts.method == "direct" and opts.frontend == "highs"
+    if not (opts.method == "direct" and opts.frontend in ("highs", "cpsat")
             and opts.components):
         return None
     if timer.remaining < SPLIT_S_PER_COLLECT * instance.num_collects:
@@ -157,6 +167,20 @@ def _checked_bound(instance: Instance, opts: MilpOptions, plan: Plan,
     return bound if bound >= value - 1e-6 * max(1.0, abs(bound)) else None
 
 
+def _version(opts: MilpOptions, details: Mapping[str, Any]) -> str:
+    """The versions of the engines that ran (HiGHS, CP-SAT or both)."""
+    used = {r.get("engine", "highs")
+            for r in details.get("component_runs", ())
+            if r.get("termination") != "skipped"}
+    if not used:
+        engine = details.get("engine", opts.frontend)
+        used.add("cpsat" if engine == "cpsat" else "highs")
+    names = [highs_version()] if "highs" in used else []
+    if "cpsat" in used:
+        names.append(cpsat_version())
+    return " + ".join(names)
+
+
 @register
 class MilpSolver(SolverBase):
     """MILP planner (HiGHS): pairwise, clique or flow formulation."""
@@ -186,9 +210,15 @@ class MilpSolver(SolverBase):
             f"{PRESOLVE_MAX_NONZEROS_PER_COLUMN} per column) | on | off",
             choices=("auto", "on", "off")),
         "frontend": Option(
-            str, "", "highs (matrix to highspy) | pyomo | cvxpy "
-            "(default: highs; cvxpy for milp-cvxpy)",
+            str, "", "highs (matrix to highspy) | cpsat (OR-Tools CP-SAT) "
+            "| pyomo | cvxpy (default: highs; cvxpy for milp-cvxpy)",
             choices=("", *FRONTENDS)),
+        "engine": Option(
+            str, "auto", "engine of the component and window MILPs with "
+            "the highs front end: auto (CP-SAT for components of at most "
+            f"{CPSAT_MAX_COLLECTS:,} collects with {CPSAT_MIN_DENSITY:g} or "
+            "more conflict pairs per collect, else HiGHS) | highs | cpsat",
+            choices=ENGINES),
         "method": Option(
             str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "
             f"(auto, highs front end: direct up to {AUTO_DIRECT_MAX}, "
@@ -258,11 +288,24 @@ class MilpSolver(SolverBase):
     def available(self) -> bool:
         return importlib.util.find_spec("highspy") is not None
 
+    #: Options this solver does not offer, at these values.
+    fixed: ClassVar[Mapping[str, Any]] = {}
+
+    def milp_options(self, instance: Instance,
+                     params: SolveParams) -> MilpOptions:
+        """The resolved options of one solve: ``params``'s own, then the
+        class's fixed ones, then the milp table's defaults."""
+        full = {k: o.default for k, o in MilpSolver.options.items()}
+        full.update(params.options)
+        full.update(self.fixed)
+        return MilpOptions.from_params(replace(params, options=full),
+                                       self.default_frontend,
+                                       instance.num_collects)
+
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         # one clock from the call to the Result: every stage watches it
         timer = Timer(params.time_limit)
-        opts = MilpOptions.from_params(params, self.default_frontend,
-                                       instance.num_collects)
+        opts = self.milp_options(instance, params)
         split = _split(instance, opts, timer)
         cold = split is not None and real_split(instance, split)
         init = params.initial_plan
@@ -288,7 +331,7 @@ class MilpSolver(SolverBase):
             self.name, instance, plan,
             objective_kind=opts.objective, termination=term, status=status,
             bound=bound, runtime=timer.elapsed, params=params,
-            solver_version=highs_version(), details=details,
+            solver_version=_version(opts, details), details=details,
         )
 
 
@@ -322,3 +365,41 @@ class MilpFixingSolver(MilpSolver):
             str, "lagrangian-fixing", MilpSolver.options["method"].help,
             choices=METHODS),
     }
+
+
+@register
+class CpsatSolver(MilpSolver):
+    """The milp models solved by OR-Tools CP-SAT: one model per conflict
+    component, from the same warm start and Lagrangian bound."""
+
+    name = "cpsat"
+    description = (
+        "CP-SAT (OR-Tools): the milp models (clique by default) solved "
+        "by constraint programming with clause learning; one model per "
+        "conflict component; threads are its search workers"
+    )
+    default_frontend: ClassVar[str] = "cpsat"
+    fixed: ClassVar[Mapping[str, Any]] = {
+        "frontend": "cpsat", "method": "direct", "engine": "cpsat"}
+    options = {
+        "formulation": Option(
+            str, "clique", "pairwise (the paper's pair rows) | clique "
+            "(window-pair cliques, as at_most_one constraints) | strong "
+            "(= clique) | flow (unit flow on the compact network)",
+            choices=FORMULATIONS),
+        "objective": MilpSolver.options["objective"],
+        "components": Option(
+            bool, True, "one model per component of the conflict graph "
+            "between targets (exact)"),
+        "warm_start": Option(
+            bool, True, "start from the best of greedy, the paper's "
+            "graph plan and the repaired longest chain, polished by "
+            "iterated ejection search (at most a quarter of the time "
+            "limit), given to CP-SAT as its solution hint, when no "
+            "initial_plan"),
+        "polish_kicks": MilpSolver.options["polish_kicks"],
+        "export": MilpSolver.options["export"],
+    }
+
+    def available(self) -> bool:
+        return cpsat_available()

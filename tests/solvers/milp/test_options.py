@@ -24,7 +24,8 @@ from tasking_opt.solvers.milp.options import (
 #: solvers listing and models/solvers/*.toml depend on it
 TABLE = {
     "formulation": "clique", "objective": "expected", "presolve": "auto",
-    "frontend": "", "method": "auto", "export": "", "components": True,
+    "frontend": "", "engine": "auto", "method": "auto", "export": "",
+    "components": True,
     "warm_start": True, "polish_kicks": 200, "block": 5700.0,
     "lns_formulation": "", "lns_collects": 600, "lns_time": 0.0,
     "overlap": 600.0, "bound": "lagrangian", "fix_iterations": 200,

@@ -54,11 +54,11 @@ def test_unknown_termination_gives_no_bound():
 def test_component_bound_below_its_plan_is_not_taken(monkeypatch):
     # a component run that hands back a bound below the part's warm start
     # made the part "optimal" with bound < objective
-    def bad_run(model, **kw):
+    def bad_run(engine, model, highs, time_limit, warm=None):
         return HighsOutcome(Termination.TIME_LIMIT, SolutionStatus.NONE,
                             None, None, 0.0, 0.01, {})
 
-    monkeypatch.setattr(components, "solve_highs", bad_run)
+    monkeypatch.setattr(components, "solve_model", bad_run)
     inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
     res = solve(inst, solver="milp", method="direct", threads=1,
                 time_limit=5.0)
@@ -74,12 +74,12 @@ def test_component_run_ending_unknown_is_not_optimal(monkeypatch):
     # no limit the part gets one more run, then keeps its plan
     calls = []
 
-    def unknown(model, **kw):
+    def unknown(engine, model, highs, time_limit, warm=None):
         calls.append(1)
         return HighsOutcome(Termination.UNKNOWN, SolutionStatus.NONE, None,
                             None, None, 0.01, {})
 
-    monkeypatch.setattr(components, "solve_highs", unknown)
+    monkeypatch.setattr(components, "solve_model", unknown)
     inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
     res = solve(inst, solver="milp", method="direct", threads=1)
     assert res.termination != Termination.OPTIMAL

@@ -31,7 +31,8 @@ from scipy.sparse.csgraph import connected_components
 from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
-from ..backends.highs import EXIT_S, solve_highs
+from ..backends.highs import EXIT_S
+from ..backends.select import pick_engine, solve_model
 from ..formulations.build import Built, build
 from ..formulations.conflicts import conflict_pairs
 from ..options import HighsSettings
@@ -154,6 +155,10 @@ class _Part:
     built: Built | None = None
     runs: list[dict[str, Any]] = field(default_factory=list)
 
+    def engine(self, choice: str) -> str:
+        """The engine of its MILPs under ``choice``."""
+        return pick_engine(choice, int(self.idx.shape[0]), self.pairs)
+
     def seconds(self) -> list[float]:
         """Durations of its HiGHS runs so far (skips left out)."""
         return [r["seconds"] for r in self.runs if "seconds" in r]
@@ -187,6 +192,10 @@ class ComponentSettings:
     reserve
         Seconds of the clock kept back from the MILPs (for the caller's
         moves after them).
+    engine
+        ``"highs"``, ``"cpsat"`` or ``"auto"`` (each component by its size
+        and conflict density, :func:`~..backends.select.pick_engine`). A
+        CP-SAT component runs alone with every thread as a search worker.
     """
 
     formulation: str
@@ -195,6 +204,7 @@ class ComponentSettings:
     root_s_per_nonzero: float
     cold_first: bool = True
     reserve: float = 0.0
+    engine: str = "highs"
 
 
 def _solve_part(
@@ -227,12 +237,12 @@ def _solve_part(
              if part.plan.size and (part.seconds()
                                     or not settings.cold_first)
              else None)
+    engine = part.engine(settings.engine)
     run: dict[str, Any] = {"targets": part.targets, "nonzeros": nnz,
-                           "start": round(part.value, 6)}
+                           "start": round(part.value, 6), "engine": engine}
     part.runs.append(run)
     highs = replace(settings.highs, threads=threads)
-    out = solve_highs(b.model, time_limit=max(budget, 0.01),
-                      warm_start=start, **highs.kwargs())
+    out = solve_model(engine, b.model, highs, max(budget, 0.01), start)
     if out.values is not None:
         got = b.plan(out.values).collects
         if float(w[got].sum()) > part.value:
@@ -369,10 +379,14 @@ class _Runner:
                 lambda j: self.run(j, self.remaining(), 1), todo))
 
     def run_all(self) -> None:
-        """Passes over the parts until none is left or none ran."""
+        """Passes over the parts until none is left or none ran: side by
+        side where there are threads for it and every part goes to HiGHS,
+        else one by one (a CP-SAT part gets every thread as a worker)."""
         while self.remaining() > 2 * EXIT_S:
             todo = self.todo()
-            if self.workers > 1 and len(todo) > 1:
+            cpsat = any(self.parts[j].engine(self.settings.engine)
+                        == "cpsat" for j in todo)
+            if self.workers > 1 and len(todo) > 1 and not cpsat:
                 ran = self.side_by_side(todo)
             else:
                 ran = self.one_by_one(todo)

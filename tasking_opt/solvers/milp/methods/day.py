@@ -11,6 +11,7 @@ use, and the HiGHS settings of the subproblems.
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,7 +19,7 @@ from numpy.typing import NDArray
 from ....instance import Instance
 from ....plan import Plan
 from ...base import collect_weights, target_best
-from ..backends.highs import solve_highs
+from ..backends.select import pick_engine, solve_model
 from ..formulations.build import build
 from ..options import HighsSettings
 
@@ -58,6 +59,10 @@ class Day:
     allowed
         ``(num_collects,)`` bool: the collects subproblems may use
         (lagrangian-fixing: the survivors); None for all.
+    engine
+        Engine of the subproblem MILPs: ``"highs"``, ``"cpsat"`` or
+        ``"auto"`` (:func:`~..backends.select.pick_engine`; windows carry
+        no conflict count, so HiGHS).
 
     Attributes
     ----------
@@ -81,8 +86,10 @@ class Day:
     def __init__(
         self, instance: Instance, kind: str, formulation: str,
         highs: HighsSettings, allowed: NDArray[np.bool_] | None = None,
+        engine: str = "highs",
     ) -> None:
         self.inst = instance
+        self.engine = engine
         self.allowed = allowed
         self.kind = kind
         self.formulation = formulation
@@ -133,16 +140,14 @@ class Day:
         b = build(self.inst, formulation or self.formulation, self.kind, idx)
         ws = b.warm_start(Plan(warm))
         limit = max(time_limit, 0.5)
-        h = self.highs
-        out = solve_highs(
-            b.model, time_limit=limit, gap=h.gap, threads=h.threads,
-            seed=h.seed, warm_start=ws, presolve=h.presolve,
-        )
+        engine = pick_engine(self.engine, int(idx.size), None)
+        out = solve_model(engine, b.model, replace(self.highs, verbose=False),
+                          limit, ws)
         self.subsolves += 1
         if out.runtime > limit + 5.0:
-            log.info("subproblem: HiGHS ran %.1f s for a %.1f-s limit "
-                     "(%d collects, %d nonzeros, %s)", out.runtime, limit,
-                     idx.size, out.details.get("nonzeros", -1),
+            log.info("subproblem: %s ran %.1f s for a %.1f-s limit "
+                     "(%d collects, %d nonzeros, %s)", engine, out.runtime,
+                     limit, idx.size, out.details.get("nonzeros", -1),
                      out.details.get("highs_status", "?"))
         if out.values is None:
             return warm

@@ -39,7 +39,7 @@ from ...paths.lagrangian import (
 )
 from ...paths.values import PathValues, meets
 from ..backends.highs import EXIT_S, FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
-from ..backends.select import solve_model
+from ..backends.select import pick_engine, solve_model
 from ..formulations.build import Built, build
 from ..options import MilpOptions
 from .components import (
@@ -214,14 +214,20 @@ def solve_direct(
     if split is not None and split[0] > 1:
         return _by_components(instance, opts, init, timer, w, lag, split,
                               cold)
-    return _one_milp(instance, opts, init, timer, w, lag)
+    pairs = int(split.pairs.sum()) if split is not None else None
+    return _one_milp(instance, opts, init, timer, w, lag, pairs)
 
 
 def _one_milp(
     instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
-    w: NDArray[np.float64], lag: Multipliers,
+    w: NDArray[np.float64], lag: Multipliers, pairs: int | None = None,
 ) -> tuple[Plan | None, HighsOutcome]:
-    """One MILP over the whole day (or kicks, where its root cannot end)."""
+    """One MILP over the whole day (or kicks, where its root cannot end).
+
+    With the highs front end, ``opts.engine`` picks HiGHS or CP-SAT by
+    the day's size and its ``pairs`` conflict pairs
+    (:func:`~..backends.select.pick_engine`).
+    """
     if init is not None and (
             timer.remaining < BUILD_S_PER_COLLECT * instance.num_collects):
         # not even the model's build fits in the time left
@@ -240,8 +246,12 @@ def _one_milp(
         return plan, out
     warm = b.warm_start(init) if init is not None else None
     left = max(timer.remaining, 0.01)  # the warm start took time too
-    out = solve_model(opts.frontend, b.model, opts.highs, left, warm)
+    frontend = opts.frontend
+    if frontend == "highs":
+        frontend = pick_engine(opts.engine, instance.num_collects, pairs)
+    out = solve_model(frontend, b.model, opts.highs, left, warm)
     out.details["build_s"] = round(build_s, 3)
+    out.details["engine"] = frontend
     out.details.update(_lagrangian_details(lag))
     plan = _backend_plan(instance, b, out, w, init)
     _choose_bound(out, trivial_bound(instance, opts.objective), lag)
@@ -306,7 +316,8 @@ def _target_moves(
     """Target LNS on the ``focus`` targets until the plan meets ``bound``,
     the passes end or half the time left is spent (the rest goes to
     kicks)."""
-    day = Day(instance, opts.objective, opts.formulation, opts.highs)
+    day = Day(instance, opts.objective, opts.formulation, opts.highs,
+              engine=opts.engine)
     got, moved = target_lns(
         day, np.asarray(plan.collects, dtype=np.int64), timer,
         timer.elapsed + 0.5 * (timer.remaining - EXIT_S),
@@ -326,7 +337,7 @@ def _by_components(
     settings = ComponentSettings(
         opts.formulation, opts.objective, opts.highs,
         ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
-        cold_first=cold,
+        cold_first=cold, engine=opts.engine,
         # with no limit every component is solved to the end
         reserve=(TARGET_MOVE_SHARE * opts.time_limit
                  if init is not None and finite else 0.0))

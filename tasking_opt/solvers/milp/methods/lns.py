@@ -232,7 +232,8 @@ def solve_decomposed(
         A feasible plan, and an upper bound when ``bound != "none"``.
     """
     kind = opts.objective
-    day = Day(instance, kind, opts.formulation, opts.highs)
+    day = Day(instance, kind, opts.formulation, opts.highs,
+              engine=opts.engine)
     base = (init.collects if init is not None
             else np.zeros(0, dtype=np.int64))
     limit = opts.time_limit if math.isfinite(opts.time_limit) else NO_LIMIT_S
