@@ -20,17 +20,14 @@ Timings are wall-clock on whatever machine runs it: say what else ran.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import platform
 import statistics
 import sys
 import time
-from datetime import date
-from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from record import header, write
 
 from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.solvers import get_solver, solve, solver_names
@@ -38,35 +35,6 @@ from tasking_opt.solvers import get_solver, solve, solver_names
 #: synthetic day per size: the 60-target day is the dense 30-minute one
 #: where solvers returned less than greedy; the others are whole days
 HORIZON = {60: 1800.0}
-
-
-def machine() -> dict[str, Any]:
-    """CPU, cores, memory and OS of this machine (from /proc)."""
-    cpu = "-"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-        mem = Path("/proc/meminfo").read_text().split()[1]
-        mem_gib = round(int(mem) / 2**20)
-    except OSError:
-        mem_gib = None
-    return {"cores": os.cpu_count(), "memory_gib": mem_gib, "cpu": cpu,
-            "os": f"{platform.system()} {platform.release()}",
-            "load_average_at_start": [round(x, 2) for x in os.getloadavg()]}
-
-
-def versions() -> dict[str, str]:
-    """Python and the packages the solvers use."""
-    out = {"python": platform.python_version()}
-    for pkg in ("numpy", "scipy", "networkx", "highspy", "pyomo", "cvxpy",
-                "numba", "tasking_opt"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "-"
-    return out
 
 
 def days(targets: list[int], paths: list[str]) -> list[tuple[str, Any]]:
@@ -151,18 +119,15 @@ def main(argv: list[str] | None = None) -> int:
               f"{v['worst_of_allowance']:>16.2f}")
     if args.output is not None:
         record = {
-            "benchmark": "bench_overrun.py: wall time of solve() minus the "
-            "time limit, every solver, defaults, one thread, seed 0",
-            "command": "python benchmarks/bench_overrun.py "
-            + " ".join(sys.argv[1:] if argv is None else argv),
-            "machine": machine(), "versions": versions(),
-            "date": date.today().isoformat(),
+            **header("bench_overrun.py: wall time of solve() minus the "
+                     "time limit, every solver, defaults, one thread, "
+                     "seed 0"),
             "notes": ["each solver solved a 3-collect day first (imports "
                       "and compiled code not counted)",
                       "allowance = max(5 % of the limit, 2 s)"],
             "summary": table, "rows": rows,
         }
-        args.output.write_text(json.dumps(record, indent=2) + "\n")
+        write(args.output, record)
     return 0 if all(math.isfinite(r.get("wall_s", 0)) for r in rows) else 1
 
 

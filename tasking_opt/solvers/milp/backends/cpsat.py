@@ -44,9 +44,9 @@ from ..formulations.model import LinearModel
 from .highs import WAIT_S, HighsOutcome
 
 __all__ = [
-    "COST_RESOLUTION", "MAX_EXACT_VALUES", "MAX_MULTIPLIER", "CpsatModel",
-    "cpsat_available", "cpsat_version", "exact_multiplier",
-    "solve_cpsat", "to_cpsat",
+    "COST_RESOLUTION", "DEFAULT_WORKERS", "MAX_EXACT_VALUES",
+    "MAX_MULTIPLIER", "CpsatModel", "cpsat_available", "cpsat_version",
+    "exact_multiplier", "solve_cpsat", "to_cpsat",
 ]
 
 #: The largest cost becomes this integer: with about 60 collects in a plan
@@ -60,6 +60,11 @@ MAX_EXACT_VALUES = 20_000
 #: Seconds kept back from CP-SAT's own time limit for the caller to read
 #: the answer (CP-SAT stops within a few milliseconds of its limit).
 CPSAT_EXIT_S = 0.05
+#: Search workers where the caller names no thread count: CP-SAT's full
+#: portfolio (LNS, feasibility jump, core search, LP) needs about eight;
+#: on two cores eight workers proved a dense 60-target day in 10 s where
+#: two took 37 s (they time-share the cores).
+DEFAULT_WORKERS = 8
 #: Relative tolerance under which a CP-SAT optimum counts as closed on the
 #: unscaled objective.
 CLOSED_TOL = 1e-6
@@ -242,8 +247,7 @@ def _set_parameters(solver: Any, time_limit: float, gap: float,
         p.max_time_in_seconds = max(time_limit - CPSAT_EXIT_S, 0.01)
     p.relative_gap_limit = float(gap)
     p.random_seed = int(seed)
-    if threads is not None:
-        p.num_workers = int(threads)
+    p.num_workers = int(threads) if threads is not None else DEFAULT_WORKERS
     p.log_search_progress = bool(verbose)
     # Ctrl-C stays Python's: the waiting thread stops the search
     p.catch_sigint_signal = False
@@ -327,8 +331,10 @@ def solve_cpsat(
         CP-SAT's ``relative_gap_limit``: it stops once its bound is within
         this share of its plan.
     threads
-        CP-SAT search workers (None: CP-SAT's default, one per core and
-        at least its base portfolio).
+        CP-SAT search workers (None: :data:`DEFAULT_WORKERS`). One worker
+        is deterministic; with several, a proven optimum has the same
+        value on every run but can be another plan of that value, and a
+        cut run depends on the timing.
     seed, verbose
         CP-SAT's random seed and search log.
     warm_start
