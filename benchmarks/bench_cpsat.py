@@ -46,9 +46,11 @@ CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
     "milp (auto)": ("milp", {}),
     "cpsat": ("cpsat", {}),
 }
+#: windows: CP-SAT on clique windows (its flow models solve poorly)
 WINDOW_CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
     "milp engine=highs": ("milp", {"engine": "highs"}),
-    "milp engine=cpsat": ("milp", {"engine": "cpsat"}),
+    "milp engine=cpsat": ("milp", {"engine": "cpsat",
+                                   "lns_formulation": "clique"}),
 }
 
 

@@ -45,6 +45,18 @@ SYNTHETIC: dict[str, dict[str, Any]] = {
                    "reward": "random"},
     "dense60-s2": {"num_targets": 60, "horizon": 1800.0, "seed": 2,
                    "reward": "random"},
+    # the density of the engine's 5,000-target day (5,000 / 24 h)
+    "d100-0.48h": {"num_targets": 100, "horizon": 1728.0, "seed": 0},
+    "d156-0.75h": {"num_targets": 156, "horizon": 2700.0, "seed": 0},
+    # half and a quarter of the dense days' density
+    "r60-1h-s0": {"num_targets": 60, "horizon": 3600.0, "seed": 0,
+                  "reward": "random"},
+    "r60-1h-s1": {"num_targets": 60, "horizon": 3600.0, "seed": 1,
+                  "reward": "random"},
+    "r60-2h-s0": {"num_targets": 60, "horizon": 7200.0, "seed": 0,
+                  "reward": "random"},
+    "r120-1h-s0": {"num_targets": 120, "horizon": 3600.0, "seed": 0,
+                   "reward": "random"},
     "r200-2h": {"num_targets": 200, "horizon": 7200.0, "seed": 2,
                 "reward": "random"},
     "r400-6h": {"num_targets": 400, "seed": 0, "reward": "random"},

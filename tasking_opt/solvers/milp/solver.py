@@ -394,9 +394,9 @@ class CpsatSolver(MilpSolver):
         "warm_start": Option(
             bool, True, "start from the best of greedy, the paper's "
             "graph plan and the repaired longest chain, polished by "
-            "iterated ejection search (at most a quarter of the time "
-            "limit), given to CP-SAT as its solution hint, when no "
-            "initial_plan"),
+            "iterated ejection search (at most 5 % of the time limit), "
+            "given to CP-SAT as its solution hint and kept as the floor, "
+            "when no initial_plan"),
         "polish_kicks": MilpSolver.options["polish_kicks"],
         "export": MilpSolver.options["export"],
     }

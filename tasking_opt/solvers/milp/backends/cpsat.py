@@ -30,6 +30,7 @@ variable). Three translations make it exact:
 
 from __future__ import annotations
 
+import atexit
 import math
 import threading
 import time
@@ -253,6 +254,21 @@ def _set_parameters(solver: Any, time_limit: float, gap: float,
     p.catch_sigint_signal = False
 
 
+#: CP-SAT runs still going on their threads (stopped at interpreter exit:
+#: a C++ search thread alive at exit aborts the process).
+_RUNNING: set[tuple[Any, threading.Thread]] = set()
+_RUNNING_LOCK = threading.Lock()
+
+
+@atexit.register
+def _stop_running() -> None:
+    with _RUNNING_LOCK:
+        running = list(_RUNNING)
+    for solver, thread in running:
+        solver.stop_search()
+        thread.join(10.0)
+
+
 def _run(solver: Any, model: Any, deadline: float) -> tuple[bool, Any]:
     """``solver.solve(model)`` on a thread; Ctrl-C stops the search and is
     raised here. ``(finished by deadline + WAIT_S, status)``."""
@@ -263,8 +279,14 @@ def _run(solver: Any, model: Any, deadline: float) -> tuple[bool, Any]:
             box["status"] = solver.solve(model)
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
+        finally:
+            with _RUNNING_LOCK:
+                _RUNNING.discard(entry)
 
     t = threading.Thread(target=work, daemon=True, name="tasking-opt-cpsat")
+    entry = (solver, t)
+    with _RUNNING_LOCK:
+        _RUNNING.add(entry)
     t.start()
     try:
         while t.is_alive():
@@ -374,7 +396,9 @@ def solve_cpsat(
     solver = cp_model.CpSolver()
     _set_parameters(solver, deadline - time.monotonic(), gap, threads,
                     seed, verbose)
-    finished, status = _run(solver, cm.model, deadline)
+    finished, status = (
+        _run(solver, cm.model, deadline)
+        if deadline - time.monotonic() > CPSAT_EXIT_S else (False, None))
     if not finished:
         return HighsOutcome(
             Termination.TIME_LIMIT, SolutionStatus.NONE, None, None, None,

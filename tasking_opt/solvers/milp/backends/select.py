@@ -26,11 +26,15 @@ __all__ = [
 ENGINES = ("auto", "highs", "cpsat")
 #: ``engine="auto"`` gives a model to CP-SAT when it holds at most this
 #: many collects ...
-CPSAT_MAX_COLLECTS = 3_000
+CPSAT_MAX_COLLECTS = 1_500
 #: ... and at least this many conflict pairs per collect (dense: a collect
 #: conflicts with many others, the LP bound is weak and HiGHS branches
-#: for minutes); else to HiGHS.
-CPSAT_MIN_DENSITY = 40.0
+#: for minutes); else to HiGHS. Cold runs of 30 s (bench_engines.py):
+#: CP-SAT proved the 1,252-collect day (31.6 pairs per collect) in 4.9 s
+#: against HiGHS's 13.1 s and ended the 1,412-collect one (40.5) at
+#: 335.8 / 337.8 against 333.2 / 339.8; HiGHS was as good or better on
+#: every model of 2,268 collects or more and on every sparser one.
+CPSAT_MIN_DENSITY = 30.0
 
 
 def pick_engine(engine: str, collects: int, pairs: int | None) -> str:
