@@ -81,8 +81,9 @@ def run(inst: Any, solver: str, opts: dict[str, Any], limit: float,
     gap = (None if res.bound is None else
            round(100 * (res.bound - res.objective) / max(abs(res.bound),
                                                          1e-9), 3))
-    engines = sorted({r.get("engine", "highs")
-                      for r in res.details.get("component_runs", ())}
+    engines = sorted({r["engine"]
+                      for r in res.details.get("component_runs", ())
+                      if "engine" in r}
                      | ({res.details["engine"]}
                         if "engine" in res.details else set()))
     return {"termination": res.termination.value,

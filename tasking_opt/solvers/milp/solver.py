@@ -38,7 +38,11 @@ from .backends.highs import (
     highs_version,
     write_model,
 )
-from .backends.select import CPSAT_MAX_COLLECTS, CPSAT_MIN_DENSITY
+from .backends.select import (
+    CPSAT_MAX_COLLECTS,
+    CPSAT_MIN_DENSITY,
+    pick_engine,
+)
 from .formulations.build import FORMULATIONS, build
 from .methods.components import Split, target_components
 from .methods.direct import (
@@ -83,6 +87,19 @@ SPLIT_S_PER_COLLECT = 3e-5
 PAPER_GRAPH_S_PER_COLLECT = 4e-5
 
 
+def _one_cpsat_model(instance: Instance, opts: MilpOptions,
+                     split: Split | None) -> bool:
+    """Whether CP-SAT solves the day as one model (its own workers find
+    good plans fast: the warm start's polish is short)."""
+    if opts.frontend == "cpsat":
+        return True
+    if opts.method != "direct" or opts.frontend != "highs" or (
+            split is None or split.count != 1):
+        return False
+    return pick_engine(opts.engine, instance.num_collects,
+                       int(split.pairs.sum())) == "cpsat"
+
+
 def _warm_start(instance: Instance, opts: MilpOptions,
                 split: Split | None, cold: bool, timer: Timer) -> Plan:
     """The heuristic warm start: greedy, the paper's graph and the
@@ -94,7 +111,7 @@ def _warm_start(instance: Instance, opts: MilpOptions,
     out too where the time left cannot pay for its label matrices. The
     polish never gets more than the time left.
     """
-    share = (POLISH_SHARE_CPSAT if opts.frontend == "cpsat"
+    share = (POLISH_SHARE_CPSAT if _one_cpsat_model(instance, opts, split)
              else POLISH_SHARE_DIRECT if opts.method == "direct"
              else POLISH_SHARE_DECOMPOSED)
     focus = None
@@ -187,7 +204,8 @@ class MilpSolver(SolverBase):
 
     name = "milp"
     description = (
-        "MILP (HiGHS): pairwise, clique (strong) or flow formulation; "
+        "MILP (HiGHS; CP-SAT for small dense components): pairwise, "
+        "clique (strong) or flow formulation; "
         "nominal/expected/scenario objective; one MILP per conflict "
         "component; rolling/LNS/Lagrangian fixing for big days"
     )
