@@ -28,7 +28,8 @@ from ...exceptions import SolverError
 from ..base import SolveParams
 
 __all__ = [
-    "AUTO_DIRECT_MAX", "DIRECT_MAX_COLLECTS", "ENGINES", "FIX_AUTO_MAX",
+    "AUTO_DIRECT_MAX", "AUTO_WINDOW_ENGINE", "DIRECT_MAX_COLLECTS",
+    "ENGINES", "FIX_AUTO_MAX",
     "FIX_MAX_COLLECTS", "FRONTENDS", "LNS_COLLECTS", "LNS_FLOW_SUB_S",
     "LNS_GROWTH", "LNS_SUB_S", "METHODS", "FixingOptions", "HighsSettings",
     "LnsOptions", "MilpOptions", "auto_method",
@@ -37,6 +38,11 @@ __all__ = [
 FRONTENDS = ("highs", "cpsat", "pyomo", "cvxpy")
 #: Engines of the sub-problem MILPs (components, windows).
 ENGINES = ("auto", "highs", "cpsat")
+#: ``engine="auto"``: the engine of the LNS windows, by method (HiGHS for
+#: the others). On the synthetic 5,000-target day lagrangian-fixing with
+#: CP-SAT windows ended at 3600.6 / 3744.7 (3.85 %) after 600 s, with
+#: HiGHS windows at 3565.2 / 3744.8 (4.80 %) (bench_cpsat.py --windows).
+AUTO_WINDOW_ENGINE = {"lagrangian-fixing": "cpsat"}
 METHODS = ("auto", "direct", "rolling", "lns", "lagrangian-fixing")
 
 #: auto, highs front end: one MILP up to this many collects (with the
@@ -189,8 +195,10 @@ class MilpOptions:
     ``frontend`` and ``method`` are concrete (no ``""`` or ``"auto"``);
     ``lns`` holds the window defaults of that method. ``time_limit`` is
     the solve's limit, s (``inf``: none). ``engine`` solves the
-    sub-problem MILPs (components, windows): ``"highs"``, ``"cpsat"`` or
-    ``"auto"`` (each by its traits); the ``cpsat`` front end makes it
+    component MILPs: ``"highs"``, ``"cpsat"`` or ``"auto"`` (each by its
+    traits); ``window_engine`` (concrete) the windows of the
+    decompositions and target moves (``auto``: by method,
+    :data:`AUTO_WINDOW_ENGINE`). The ``cpsat`` front end makes both
     ``"cpsat"``.
     """
 
@@ -205,6 +213,7 @@ class MilpOptions:
     bound: str = "lagrangian"
     time_limit: float = math.inf
     engine: str = "highs"
+    window_engine: str = "highs"
     lns: LnsOptions = field(default_factory=LnsOptions)
     fixing: FixingOptions = field(default_factory=FixingOptions)
     highs: HighsSettings = field(default_factory=HighsSettings)
@@ -220,6 +229,9 @@ class MilpOptions:
         if self.engine not in ENGINES:
             raise SolverError(f"engine must be one of {ENGINES}, "
                               f"got {self.engine!r}")
+        if self.window_engine not in ENGINES[1:]:
+            raise SolverError(f"window engine must be one of "
+                              f"{ENGINES[1:]}, got {self.window_engine!r}")
 
     @classmethod
     def from_params(
@@ -239,12 +251,16 @@ class MilpOptions:
         method = o["method"]
         if method == "auto":
             method = auto_method(frontend, num_collects)
+        engine = "cpsat" if frontend == "cpsat" else o.get("engine", "highs")
+        window_engine = (AUTO_WINDOW_ENGINE.get(method, "highs")
+                         if engine == "auto" else engine)
         if method == "lagrangian-fixing":
             # small neighbourhoods: pair or clique rows solve fast there
             default = ("clique" if o["formulation"] in ("clique", "strong")
                        else "pairwise")
         else:
-            default = "flow"
+            # CP-SAT solves flow windows poorly (docs/cpsat.md)
+            default = "clique" if window_engine == "cpsat" else "flow"
         lns = LnsOptions(
             formulation=o["lns_formulation"] or default,
             collects=o["lns_collects"], time=o["lns_time"],
@@ -257,11 +273,8 @@ class MilpOptions:
         highs = HighsSettings(
             gap=params.gap, threads=params.threads, seed=params.seed,
             verbose=params.verbose, presolve=o["presolve"])
-        engine = o.get("engine", "highs")
-        if frontend == "cpsat":
-            engine = "cpsat"
         return cls(
-            engine=engine,
+            engine=engine, window_engine=window_engine,
             formulation=o["formulation"], objective=o["objective"],
             frontend=frontend, method=method, components=o["components"],
             warm_start=o["warm_start"], polish_kicks=o["polish_kicks"],

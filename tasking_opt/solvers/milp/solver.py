@@ -232,10 +232,12 @@ class MilpSolver(SolverBase):
             "| pyomo | cvxpy (default: highs; cvxpy for milp-cvxpy)",
             choices=("", *FRONTENDS)),
         "engine": Option(
-            str, "auto", "engine of the component and window MILPs with "
-            "the highs front end: auto (CP-SAT for components of at most "
-            f"{CPSAT_MAX_COLLECTS:,} collects with {CPSAT_MIN_DENSITY:g} or "
-            "more conflict pairs per collect, else HiGHS) | highs | cpsat",
+            str, "auto", "engine of the component MILPs, of an unsplit "
+            "day's MILP and of the LNS windows, highs front end: auto "
+            f"(models of at most {CPSAT_MAX_COLLECTS:,} collects with "
+            f"{CPSAT_MIN_DENSITY:g} or more conflict pairs per collect: "
+            "CP-SAT, else HiGHS; windows: CP-SAT in lagrangian-fixing, "
+            "else HiGHS) | highs | cpsat",
             choices=ENGINES),
         "method": Option(
             str, "auto", "auto | direct | rolling | lns | lagrangian-fixing "

@@ -192,3 +192,42 @@ def test_day_windows_with_cpsat():
 def test_unknown_engine_is_one_clear_error():
     with pytest.raises(SolverError, match="engine"):
         make_params("milp", engine="gurobi")
+
+
+def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
+    """Ctrl-C during a CP-SAT search without a time limit: the command
+    stops within seconds with the usual message, writes no plan, and no
+    search thread aborts the process at exit."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tasking_opt import io
+
+    inst, _ = random_instance(60, horizon=1800, seed=0, reward="random")
+    day = io.write(inst, tmp_path / "dense.npz")
+    out = tmp_path / "dense.plan.json"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tasking_opt", "solve", str(day),
+         "--solver", "cpsat", "-O", "warm_start=false", "--verbose-solver",
+         "-o", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # CP-SAT's log says when its search has started
+    seen = b""
+    end = time.monotonic() + 120
+    while b"Starting search" not in seen and time.monotonic() < end:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        seen += line
+    assert b"Starting search" in seen, seen[-2000:].decode()
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - t0 < 10.0
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted" in err
+    assert b"terminate called" not in err
+    assert not out.exists()

@@ -254,25 +254,30 @@ def _set_parameters(solver: Any, time_limit: float, gap: float,
     p.catch_sigint_signal = False
 
 
-#: CP-SAT runs still going on their threads (stopped at interpreter exit:
-#: a C++ search thread alive at exit aborts the process).
-_RUNNING: set[tuple[Any, threading.Thread]] = set()
+#: CP-SAT runs still going on their threads, with the event each sets when
+#: it ends: stopped at interpreter exit (a search thread still inside
+#: CP-SAT at exit aborts the process). An event, not ``Thread.join``: a
+#: join interrupted by Ctrl-C can mark a running thread as ended.
+_RUNNING: dict[threading.Event, Any] = {}
 _RUNNING_LOCK = threading.Lock()
+#: Seconds to wait for a stopped search to end (Ctrl-C, exit).
+STOP_WAIT_S = 10.0
 
 
 @atexit.register
 def _stop_running() -> None:
     with _RUNNING_LOCK:
-        running = list(_RUNNING)
-    for solver, thread in running:
+        running = list(_RUNNING.items())
+    for done, solver in running:
         solver.stop_search()
-        thread.join(10.0)
+        done.wait(STOP_WAIT_S)
 
 
 def _run(solver: Any, model: Any, deadline: float) -> tuple[bool, Any]:
     """``solver.solve(model)`` on a thread; Ctrl-C stops the search and is
     raised here. ``(finished by deadline + WAIT_S, status)``."""
     box: dict[str, Any] = {}
+    done = threading.Event()
 
     def work() -> None:
         try:
@@ -281,24 +286,24 @@ def _run(solver: Any, model: Any, deadline: float) -> tuple[bool, Any]:
             box["error"] = e
         finally:
             with _RUNNING_LOCK:
-                _RUNNING.discard(entry)
+                _RUNNING.pop(done, None)
+            done.set()
 
-    t = threading.Thread(target=work, daemon=True, name="tasking-opt-cpsat")
-    entry = (solver, t)
     with _RUNNING_LOCK:
-        _RUNNING.add(entry)
-    t.start()
+        _RUNNING[done] = solver
+    threading.Thread(target=work, daemon=True,
+                     name="tasking-opt-cpsat").start()
     try:
-        while t.is_alive():
+        while not done.is_set():
             wait = deadline + WAIT_S - time.monotonic()
             if wait <= 0:
                 solver.stop_search()
-                t.join(WAIT_S)
+                done.wait(WAIT_S)
                 break
-            t.join(min(wait, 0.25))
+            done.wait(min(wait, 0.25))
     except KeyboardInterrupt:
         solver.stop_search()
-        t.join(1.0)
+        done.wait(STOP_WAIT_S)
         raise
     if "error" in box:
         raise box["error"]
@@ -406,6 +411,15 @@ def solve_cpsat(
     if status == cp_model.MODEL_INVALID:
         raise SolverError(f"CP-SAT calls the model invalid: "
                           f"{cm.model.validate()}")
+    return _outcome(model, cm, solver, status, gap, deadline)
+
+
+def _outcome(model: LinearModel, cm: CpsatModel, solver: Any, status: Any,
+             gap: float, deadline: float) -> HighsOutcome:
+    """What a finished run returned: the vector, its unscaled value, the
+    unscaled bound, the statuses and details."""
+    from ortools.sat.python import cp_model
+
     resp = solver.response_proto
     has = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
     values = (np.asarray(resp.solution, dtype=np.float64) if has else None)

@@ -317,7 +317,7 @@ def _target_moves(
     the passes end or half the time left is spent (the rest goes to
     kicks)."""
     day = Day(instance, opts.objective, opts.formulation, opts.highs,
-              engine=opts.engine)
+              engine=opts.window_engine)
     got, moved = target_lns(
         day, np.asarray(plan.collects, dtype=np.int64), timer,
         timer.elapsed + 0.5 * (timer.remaining - EXIT_S),

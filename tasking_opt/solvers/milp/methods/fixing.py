@@ -464,7 +464,7 @@ class _Fixing:
         self.rounds += 1
         lo, timer = self.opts.lns, self.timer
         day = Day(self.instance, self.kind, lo.formulation, self.opts.highs,
-                  allowed=keep, engine=self.opts.engine)
+                  allowed=keep, engine=self.opts.window_engine)
         end = timer.elapsed + ROUND_SHARE * left
         new, _ = lns(day, self.plan, lo, timer,
                      timer.elapsed + 0.6 * ROUND_SHARE * left,

@@ -233,7 +233,7 @@ def solve_decomposed(
     """
     kind = opts.objective
     day = Day(instance, kind, opts.formulation, opts.highs,
-              engine=opts.engine)
+              engine=opts.window_engine)
     base = (init.collects if init is not None
             else np.zeros(0, dtype=np.int64))
     limit = opts.time_limit if math.isfinite(opts.time_limit) else NO_LIMIT_S
