@@ -136,3 +136,19 @@ def test_highs_settings_are_the_solve_highs_keywords():
     assert kw == {"gap": 0.0, "threads": 2, "seed": 5, "verbose": False,
                   "presolve": "off"}
     assert set(kw) <= set(inspect.signature(solve_highs).parameters)
+
+
+def test_window_engine_follows_the_method():
+    fix = MilpOptions.from_params(make_params("milp-fixing"), "highs", 1000)
+    assert (fix.engine, fix.window_engine) == ("auto", "cpsat")
+    lns = MilpOptions.from_params(make_params("milp", method="lns"),
+                                  "highs", 1000)
+    assert (lns.window_engine, lns.lns.formulation) == ("highs", "flow")
+    cp = MilpOptions.from_params(
+        make_params("milp", method="lns", engine="cpsat"), "highs", 1000)
+    assert (cp.window_engine, cp.lns.formulation) == ("cpsat", "clique")
+    hi = MilpOptions.from_params(make_params("milp-fixing", engine="highs"),
+                                 "highs", 1000)
+    assert hi.window_engine == "highs"
+    with pytest.raises(SolverError, match="window engine"):
+        dataclasses.replace(fix, window_engine="auto")
