@@ -211,22 +211,28 @@ def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "tasking_opt", "solve", str(day),
          "--solver", "cpsat", "-O", "warm_start=false", "--verbose-solver",
-         "-o", str(out)],
+         "--time-limit", "300", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    # CP-SAT's log says when its search has started
-    seen = b""
-    end = time.monotonic() + 120
-    while b"Starting search" not in seen and time.monotonic() < end:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        seen += line
-    assert b"Starting search" in seen, seen[-2000:].decode()
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < 10.0
+    try:
+        # CP-SAT's log says when its search has started
+        seen = b""
+        end = time.monotonic() + 120
+        while b"Starting search" not in seen and time.monotonic() < end:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            seen += line
+        assert b"Starting search" in seen, seen[-2000:].decode()
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert took < 10.0, f"took {took:.1f} s to stop"  # loose: shared machine
     assert proc.returncode == 130, err.decode()
     assert b"interrupted" in err
     assert b"terminate called" not in err
