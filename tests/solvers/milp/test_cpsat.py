@@ -201,6 +201,7 @@ def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
     import signal
     import subprocess
     import sys
+    import threading
     import time
 
     from tasking_opt import io
@@ -213,21 +214,25 @@ def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
          "--solver", "cpsat", "-O", "warm_start=false", "--verbose-solver",
          "--time-limit", "300", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # a thread drains stdout: CP-SAT's log would fill the pipe and block
+    seen: list[bytes] = []
+    reader = threading.Thread(
+        target=lambda: seen.extend(iter(proc.stdout.readline, b"")),
+        daemon=True)
+    reader.start()
     try:
         # CP-SAT's log says when its search has started
-        seen = b""
         end = time.monotonic() + 120
-        while b"Starting search" not in seen and time.monotonic() < end:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            seen += line
-        assert b"Starting search" in seen, seen[-2000:].decode()
+        while (b"Starting search" not in b"".join(seen)
+               and time.monotonic() < end and proc.poll() is None):
+            time.sleep(0.1)
+        assert b"Starting search" in b"".join(seen), proc.poll()
         time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()
-        _, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
         took = time.monotonic() - t0
+        err = proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
