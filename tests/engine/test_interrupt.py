@@ -88,6 +88,9 @@ def test_ctrl_c_stops_the_nonlinear_propagation_and_its_workers(
          "--seed", "0", "--workers", "2", "-o", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         start_new_session=True,  # its own process group, as in a terminal
+        # a shell's background job starts with SIGINT ignored, and the
+        # command would inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     err = _Reader(proc.stderr)
     err.start()

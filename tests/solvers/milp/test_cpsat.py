@@ -213,7 +213,10 @@ def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
         [sys.executable, "-m", "tasking_opt", "solve", str(day),
          "--solver", "cpsat", "-O", "warm_start=false", "--verbose-solver",
          "--time-limit", "300", "-o", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        # a shell's background job starts with SIGINT ignored, and the
+        # command would inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # a thread drains stdout: CP-SAT's log would fill the pipe and block
     seen: list[bytes] = []
     reader = threading.Thread(
