@@ -213,24 +213,30 @@ def to_cpsat(model: LinearModel) -> CpsatModel:
     amax = pos @ hi + neg @ lo
     rlo = np.maximum(np.ceil(model.row_lower - 1e-9), amin)
     rhi = np.minimum(np.floor(model.row_upper + 1e-9), amax)
-    binary = (lo == 0) & (hi == 1)
+    # rows of 0/1 columns with unit coefficients, one nonzero pass
     ptr, ind, dat = a.indptr, a.indices, a.data
+    length = np.diff(ptr)
+    row_of = np.repeat(np.arange(model.num_rows), length)
+    unit_entry = (dat == 1) & (lo[ind] == 0) & (hi[ind] == 1)
+    unit = np.bincount(row_of, weights=unit_entry,
+                       minlength=model.num_rows) == length
+    empty = np.flatnonzero(rlo > rhi)
+    if empty.size:
+        raise SolverError(f"row {int(empty[0])} of the model admits no value")
+    # a row whose activity range lies inside its sides always holds
+    live = np.flatnonzero((rlo > amin) | (rhi < amax))
+    clique = unit & (rhi == 1) & (rlo <= amin)
     ones, lin = 0, 0
-    for i in range(model.num_rows):
+    for i in live:
         cols = ind[ptr[i]:ptr[i + 1]]
-        vals = dat[ptr[i]:ptr[i + 1]]
-        if rlo[i] > rhi[i]:
-            raise SolverError(f"row {i} of the model admits no value")
-        if rlo[i] <= amin[i] and rhi[i] >= amax[i]:
-            continue  # always satisfied
         ct = proto.constraints.add()
-        if (rhi[i] == 1 and rlo[i] <= amin[i] and (vals == 1).all()
-                and binary[cols].all()):
+        if clique[i]:
             ct.at_most_one.literals.extend(cols.tolist())
             ones += 1
         else:
             ct.linear.vars.extend(cols.tolist())
-            ct.linear.coeffs.extend(vals.astype(np.int64).tolist())
+            ct.linear.coeffs.extend(
+                dat[ptr[i]:ptr[i + 1]].astype(np.int64).tolist())
             ct.linear.domain.extend([int(rlo[i]), int(rhi[i])])
             lin += 1
     used = np.flatnonzero(cost)
