@@ -39,6 +39,7 @@ from record import header, write
 from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.io import read_instance
 from tasking_opt.solvers import solve
+from tasking_opt.solvers.milp.solver import engines_used
 
 #: label -> (solver, options)
 CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -81,11 +82,7 @@ def run(inst: Any, solver: str, opts: dict[str, Any], limit: float,
     gap = (None if res.bound is None else
            round(100 * (res.bound - res.objective) / max(abs(res.bound),
                                                          1e-9), 3))
-    engines = sorted({r["engine"]
-                      for r in res.details.get("component_runs", ())
-                      if "engine" in r}
-                     | ({res.details["engine"]}
-                        if "engine" in res.details else set()))
+    engines = sorted(engines_used(res.details))
     return {"termination": res.termination.value,
             "objective": round(res.objective, 4),
             "bound": None if res.bound is None else round(res.bound, 4),

@@ -38,15 +38,12 @@ from .backends.highs import (
     highs_version,
     write_model,
 )
-from .backends.select import (
-    CPSAT_MAX_COLLECTS,
-    CPSAT_MIN_DENSITY,
-    pick_engine,
-)
+from .backends.select import CPSAT_MAX_COLLECTS, CPSAT_MIN_DENSITY
 from .formulations.build import FORMULATIONS, build
 from .methods.components import Split, target_components
 from .methods.direct import (
     SPLIT_POLISH_SHARE,
+    one_model_engine,
     polish_focus,
     real_split,
     solve_direct,
@@ -69,7 +66,7 @@ from .options import (
 
 __all__ = [
     "DIRECT_MAX_COLLECTS", "CpsatSolver", "MilpCvxpySolver",
-    "MilpFixingSolver", "MilpSolver",
+    "MilpFixingSolver", "MilpSolver", "engines_used",
 ]
 
 #: Share of the time limit the warm start's polish may take: for one MILP
@@ -93,11 +90,10 @@ def _one_cpsat_model(instance: Instance, opts: MilpOptions,
     good plans fast: the warm start's polish is short)."""
     if opts.frontend == "cpsat":
         return True
-    if opts.method != "direct" or opts.frontend != "highs" or (
-            split is None or split.count != 1):
+    if opts.method != "direct" or split is None or split.count != 1:
         return False
-    return pick_engine(opts.engine, instance.num_collects,
-                       int(split.pairs.sum())) == "cpsat"
+    return one_model_engine(opts, instance.num_collects,
+                            int(split.pairs.sum())) == "cpsat"
 
 
 def _warm_start(instance: Instance, opts: MilpOptions,
@@ -184,14 +180,30 @@ def _checked_bound(instance: Instance, opts: MilpOptions, plan: Plan,
     return bound if bound >= value - 1e-6 * max(1.0, abs(bound)) else None
 
 
-def _version(opts: MilpOptions, details: Mapping[str, Any]) -> str:
-    """The versions of the engines that ran (HiGHS, CP-SAT or both)."""
+def engines_used(details: Mapping[str, Any]) -> set[str]:
+    """The engines (``"highs"``, ``"cpsat"``) that ran, from a milp
+    Result's details: the component runs, else the one model's engine,
+    else the front end's (pyomo and cvxpy run HiGHS).
+
+    Examples
+    --------
+    >>> sorted(engines_used({"frontend": "highs", "component_runs": [
+    ...     {"engine": "cpsat", "termination": "optimal"},
+    ...     {"termination": "skipped"}]}))
+    ['cpsat']
+    """
     used = {r.get("engine", "highs")
             for r in details.get("component_runs", ())
             if r.get("termination") != "skipped"}
     if not used:
-        engine = details.get("engine", opts.frontend)
+        engine = details.get("engine", details.get("frontend", "highs"))
         used.add("cpsat" if engine == "cpsat" else "highs")
+    return used
+
+
+def _version(details: Mapping[str, Any]) -> str:
+    """The versions of the engines that ran (HiGHS, CP-SAT or both)."""
+    used = engines_used(details)
     names = [highs_version()] if "highs" in used else []
     if "cpsat" in used:
         names.append(cpsat_version())
@@ -351,7 +363,7 @@ class MilpSolver(SolverBase):
             self.name, instance, plan,
             objective_kind=opts.objective, termination=term, status=status,
             bound=bound, runtime=timer.elapsed, params=params,
-            solver_version=_version(opts, details), details=details,
+            solver_version=_version(details), details=details,
         )
 
 

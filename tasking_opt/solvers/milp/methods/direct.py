@@ -53,7 +53,8 @@ from .target_moves import target_lns
 
 __all__ = [
     "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE", "kicks_instead",
-    "lagrangian_dual", "polish_focus", "real_split", "solve_direct",
+    "lagrangian_dual", "one_model_engine", "polish_focus", "real_split",
+    "solve_direct",
 ]
 
 #: Share of the budget (at most LAGRANGIAN_MAX_S) for the Lagrangian dual.
@@ -218,6 +219,16 @@ def solve_direct(
     return _one_milp(instance, opts, init, timer, w, lag, pairs)
 
 
+def one_model_engine(opts: MilpOptions, collects: int,
+                     pairs: int | None) -> str:
+    """What solves a whole day's one model: the front end, or with the
+    highs front end the engine ``opts.engine`` picks for a day of
+    ``collects`` collects and ``pairs`` conflict pairs."""
+    if opts.frontend != "highs":
+        return opts.frontend
+    return pick_engine(opts.engine, collects, pairs)
+
+
 def _one_milp(
     instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
     w: NDArray[np.float64], lag: Multipliers, pairs: int | None = None,
@@ -246,9 +257,7 @@ def _one_milp(
         return plan, out
     warm = b.warm_start(init) if init is not None else None
     left = max(timer.remaining, 0.01)  # the warm start took time too
-    frontend = opts.frontend
-    if frontend == "highs":
-        frontend = pick_engine(opts.engine, instance.num_collects, pairs)
+    frontend = one_model_engine(opts, instance.num_collects, pairs)
     out = solve_model(frontend, b.model, opts.highs, left, warm)
     out.details["build_s"] = round(build_s, 3)
     out.details["engine"] = frontend
