@@ -135,32 +135,64 @@ def trajectories(
     scenario: Scenario,
     *,
     linear: bool = False,
+    evaluation_linear: bool | None = None,
     scheduler: Any = None,
     workers: int | None = None,
     progress: bool = True,
 ) -> Trajectories:
-    """Nominal, K planning and M evaluation trajectories (in that order)."""
+    """Nominal, K planning and M evaluation trajectories (in that order).
+
+    Parameters
+    ----------
+    scenario
+        The scenario (K, M, seed, force model).
+    linear
+        Make the planning trajectories with the linearised (STM) ensemble.
+    evaluation_linear
+        The same for the evaluation trajectories; ``None`` (default):
+        as ``linear``. ``linear=True, evaluation_linear=False`` makes
+        hundreds of planning scenarios cheap while the held-out ones stay
+        fully propagated.
+    scheduler, workers, progress
+        As for :func:`generate`.
+    """
     k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
+    ev_linear = linear if evaluation_linear is None else evaluation_linear
     plan_ss, eval_ss, _ = scenario_streams(scenario.seed)
     x0 = initial_state(scenario)
-    dev = np.vstack([
-        sample_deviations(scenario.uncertainty, x0, k, plan_ss),
-        sample_deviations(scenario.uncertainty, x0, m, eval_ss),
-    ])
+    dev_plan = sample_deviations(scenario.uncertainty, x0, k, plan_ss)
+    dev_eval = sample_deviations(scenario.uncertainty, x0, m, eval_ss)
     rot = grid_rotations(scenario.orbit.epoch,
                          time_grid(scenario.horizon, scenario.grid_step))
-    if not linear:
-        return propagate(scenario, np.vstack([x0, x0 + dev]),
+    if not linear and not ev_linear:
+        return propagate(scenario, np.vstack([x0, x0 + dev_plan,
+                                              x0 + dev_eval]),
                          scheduler=scheduler, workers=workers,
                          progress=progress, rotations=rot)
     with orbit_bar("nominal orbit", scenario.horizon,
                    progress=progress) as tick:
         nominal = propagate_eci(scenario, x0[None], tick=tick)
     nom = to_trajectories(scenario, nominal, rot)
-    ens = linear_ensemble(scenario, x0, dev, nominal_eci=nominal[0],
-                          rotations=rot, progress=progress)
-    return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
-                        np.concatenate([nom.v, ens.v]), rot, nom.epoch)
+    if linear and ev_linear:
+        ens = linear_ensemble(scenario, x0, np.vstack([dev_plan, dev_eval]),
+                              nominal_eci=nominal[0], rotations=rot,
+                              progress=progress)
+        return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
+                            np.concatenate([nom.v, ens.v]), rot, nom.epoch)
+    # mixed: one block linearised, the other propagated in full
+    parts = []
+    for lin, dev in ((linear, dev_plan), (ev_linear, dev_eval)):
+        if lin:
+            parts.append(linear_ensemble(
+                scenario, x0, dev, nominal_eci=nominal[0], rotations=rot,
+                progress=progress))
+        else:
+            parts.append(propagate(scenario, x0 + dev, scheduler=scheduler,
+                                   workers=workers, progress=progress,
+                                   rotations=rot))
+    return Trajectories(nom.t, np.concatenate([nom.r] + [p.r for p in parts]),
+                        np.concatenate([nom.v] + [p.v for p in parts]), rot,
+                        nom.epoch)
 
 
 def instance_from_trajectories(
@@ -169,6 +201,7 @@ def instance_from_trajectories(
     targets: Targets,
     *,
     linear: bool = False,
+    evaluation_linear: bool | None = None,
     progress: bool = True,
     timings: dict[str, float] | None = None,
 ) -> tuple[Instance, EvaluationSet]:
@@ -186,8 +219,10 @@ def instance_from_trajectories(
         (:func:`trajectories`).
     targets
         The targets.
-    linear
-        Whether ``traj`` came from the linearised ensemble (metadata only).
+    linear, evaluation_linear
+        Whether the planning and the evaluation trajectories of ``traj``
+        came from the linearised ensemble (metadata only; see
+        :func:`trajectories`).
     progress, timings
         As for :func:`generate`.
     """
@@ -213,7 +248,9 @@ def instance_from_trajectories(
         trans, dropped = _transitions(traj, targets, collects, len(windows),
                                       slew)
         feas = feasibility(collects, window_sets[1:])
-    meta = _metadata(scenario, len(targets), linear, dropped)
+    meta = _metadata(scenario, len(targets), linear,
+                     linear if evaluation_linear is None
+                     else evaluation_linear, dropped)
     inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
                     meta)
     ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
@@ -248,11 +285,15 @@ def _transitions(traj: Trajectories, targets: Targets, collects: Collects,
 
 
 def _metadata(scenario: Scenario, num_targets: int, linear: bool,
-              dropped: int) -> Metadata:
+              evaluation_linear: bool, dropped: int) -> Metadata:
     """The instance's metadata: the scenario's settings, the ensemble kind
     and what the build dropped."""
     settings = scenario.to_dict()
-    settings["ensemble"] = "linear" if linear else "nonlinear"
+    kind = {True: "linear", False: "nonlinear"}
+    # one word when both blocks agree, as files made before the mixed
+    # ensemble existed say
+    settings["ensemble"] = kind[linear] if linear == evaluation_linear else \
+        f"{kind[linear]} planning, {kind[evaluation_linear]} evaluation"
     settings["num_targets"] = num_targets
     settings["dropped_transitions"] = int(dropped)
     return Metadata(
@@ -271,6 +312,7 @@ def generate(
     *,
     targets: Targets | None = None,
     linear: bool = False,
+    evaluation_linear: bool | None = None,
     scheduler: Any = None,
     workers: int | None = None,
     progress: bool = True,
@@ -287,6 +329,11 @@ def generate(
     linear
         Use the linearised (STM) ensemble for the K + M sampled
         trajectories; the nominal is always propagated in full.
+    evaluation_linear
+        The ensemble of the evaluation trajectories; ``None`` (default):
+        as ``linear``. ``linear=True, evaluation_linear=False`` plans on
+        many cheap linearised scenarios and scores on fully propagated
+        ones.
     scheduler
         Dask scheduler address or client for the propagation.
     workers
@@ -317,7 +364,10 @@ def generate(
         tg = load_targets(scenario, target_ss, progress=progress) \
             if targets is None else targets
     with _stage(timings, "propagation"):
-        traj = trajectories(scenario, linear=linear, scheduler=scheduler,
-                            workers=workers, progress=progress)
+        traj = trajectories(scenario, linear=linear,
+                            evaluation_linear=evaluation_linear,
+                            scheduler=scheduler, workers=workers,
+                            progress=progress)
     return instance_from_trajectories(scenario, traj, tg, linear=linear,
+                                      evaluation_linear=evaluation_linear,
                                       progress=progress, timings=timings)
