@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
 from ..base import (
+    BACKUP_OPTIONS,
     Option,
     Result,
     SolutionStatus,
@@ -23,14 +25,22 @@ from ..base import (
     Timer,
     collect_weights,
     make_result,
+    max_collects_of,
     register,
 )
 from ..heuristics.greedy import at_least_greedy, greedy_completion
 from .actions import ActionModel
 from .forward import ForwardSearch
 from .mcts import Mcts
+from .memory import MemorySearch, ScenarioBits, scenario_value
 
-__all__ = ["ActionModel", "ForwardSearch", "Mcts", "MctsSolver", "MdpSolver"]
+__all__ = ["PAPER_HORIZON", "ActionModel", "ForwardSearch", "Mcts",
+           "MctsSolver", "MdpSolver", "MemorySearch"]
+
+#: The look-ahead of the paper's action generation, s: its
+#: ``mdp_forward_search`` builds the actions with ``horizon=7200.0``
+#: whatever horizon it is given.
+PAPER_HORIZON = 7200.0
 
 
 def _common_options() -> dict[str, Option]:
@@ -57,15 +67,28 @@ def _day_result(
 
     A cut run returns the greedy plan instead where that is better: a
     search cut on a dense day may have taken most of its steps at depth 1
-    or (MCTS) committed only part of the day."""
+    or (MCTS) committed only part of the day. With backups
+    (``max_collects_per_target > 1``) the plan is judged by the scenario
+    objective, which counts a target once per scenario."""
     collects = np.asarray(plan, dtype=np.int64)
+    backups = max_collects_of(params) > 1
     if not finished:
-        collects, used = at_least_greedy(
-            instance, collects, collect_weights(instance, "expected"))
+        if backups:
+            greedy = greedy_completion(instance, []).collects
+            bits = ScenarioBits(instance.feasible)
+            args = (bits, instance.collect_reward,
+                    instance.collects.target.astype(np.int64),
+                    instance.num_targets)
+            used = scenario_value(*args, greedy) > scenario_value(
+                *args, collects)
+            collects = greedy if used else collects
+        else:
+            collects, used = at_least_greedy(
+                instance, collects, collect_weights(instance, "expected"))
         details = {**details, "greedy_floor": used}
     return make_result(
         name, instance, Plan(collects),
-        objective_kind="expected",
+        objective_kind="scenario" if backups else "expected",
         termination=(Termination.HEURISTIC if finished
                      else Termination.TIME_LIMIT),
         status=SolutionStatus.FEASIBLE, bound=None,
@@ -88,15 +111,43 @@ class MdpSolver(SolverBase):
         "breadth": Option(int, 0, "actions kept per state below the root, "
                           "largest p x reward first (0: all)",
                           check=lambda v: v >= 0, check_msg="must be >= 0"),
+        "actions": Option(str, "horizon", "action generation: horizon "
+                          "(collects within `horizon`) | paper (within "
+                          "7200 s, the paper's code)",
+                          choices=("horizon", "paper")),
+        "value": Option(str, "action", "value rule: action (p x reward of "
+                        "the action) | state (the paper's code: reward of "
+                        "the collected targets minus the others)",
+                        choices=("action", "state")),
+        "probability": Option(str, "planning", "success probability: "
+                              "planning (share of planning scenarios) | "
+                              "one (p = 1, the paper's code)",
+                              choices=("planning", "one")),
         **_common_options(),
+        **BACKUP_OPTIONS,
     }
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options
-        model = ActionModel(instance, o["horizon"])
-        fs = ForwardSearch(model, o["depth"], o["discount"],
-                           o["semi_markov"], o["breadth"])
+        horizon = PAPER_HORIZON if o["actions"] == "paper" else o["horizon"]
+        model = ActionModel(instance, horizon)
+        m = max_collects_of(params)
+        if m > 1:
+            if o["value"] != "action":
+                raise SolverError(
+                    "option 'value' of solver 'mdp' must be action with "
+                    "max_collects_per_target > 1; got 'state'")
+            feas = (instance.feasible if o["probability"] == "planning"
+                    else np.ones_like(instance.feasible))
+            fs: ForwardSearch = MemorySearch(
+                model, o["depth"], o["discount"], o["semi_markov"], m,
+                o["breadth"], feasible=feas)
+        else:
+            fs = ForwardSearch(model, o["depth"], o["discount"],
+                               o["semi_markov"], o["breadth"],
+                               value=o["value"],
+                               probability=o["probability"])
         plan, full = fs.plan(timer)
         # the plan always covers the day; under a binding time limit some
         # steps were taken at depth 1 to keep pace

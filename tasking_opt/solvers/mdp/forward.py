@@ -62,6 +62,19 @@ class ForwardSearch:
     cache_elements
         Capacity of the cache of candidates by value
         (:class:`~.actions.IndexCache`).
+    value
+        ``"action"`` (the value above) or ``"state"``, the rule of the
+        paper's code (SatelliteTasking.jl ``mdp_select_action``): a state
+        is worth ``R(s)`` = reward of the collected targets minus that of
+        the others, and ``Q_d(s, a) = R(s) + g p(a) [U_{d-1}(succ) +
+        U_{d-1}(fail)]`` (both outcomes weighted by ``p``), ``U_0 = 0``, a
+        state without actions ``-inf``. At depth 1 every action of a state
+        ties, so the earliest is taken. Equal states are not merged (their
+        ``R`` differs by the targets dropped from ``E``).
+    probability
+        ``"planning"``: ``p`` is the share of planning scenarios where the
+        collect is feasible; ``"one"``: ``p = 1`` for every collect, what
+        the paper's ``compute_collect_probability`` returned.
     """
 
     def __init__(
@@ -73,8 +86,16 @@ class ForwardSearch:
         breadth: int = 0,
         level_elements: int | None = None,
         cache_elements: int = CACHE_ELEMENTS,
+        value: str = "action",
+        probability: str = "planning",
     ) -> None:
         inst = model.instance
+        if value not in ("action", "state"):
+            raise ValueError(f"unknown value rule {value!r}")
+        if probability not in ("planning", "one"):
+            raise ValueError(f"unknown probability rule {probability!r}")
+        self.value = value
+        self.probability = probability
         self.breadth = int(breadth)
         self.level_elements = int(LEVEL_ELEMENTS if level_elements is None
                                   else level_elements)
@@ -82,8 +103,9 @@ class ForwardSearch:
         self.depth = int(depth)
         self.discount = float(discount)
         self.semi_markov = bool(semi_markov)
-        self.p = np.asarray(inst.p, dtype=float)
-        self.pv = np.asarray(inst.collect_reward * inst.p, dtype=float)
+        self.p = (np.asarray(inst.p, dtype=float) if probability == "planning"
+                  else np.ones(inst.num_collects))
+        self.pv = np.asarray(inst.collect_reward * self.p, dtype=float)
         self.target = model.target
         self.nt1 = inst.num_targets + 1
         self.nodes = 0  # tree states evaluated, for the details
@@ -201,6 +223,10 @@ class ForwardSearch:
         # compiled: one binary search per entry and a small sort per row
         # (in numpy these dominate a depth-3 search)
         rows = _relevant_sorted(rows, t0, self.tkeys, span)
+        if self.value == "state":
+            # no merging: R(s) counts the targets dropped from E too
+            kinv = np.arange(2 * m)
+            return coll, rows, kinv[:m], kinv[m:]
         key = coll.copy()
         for j in range(rows.shape[1]):
             key = key * self.nt1 + (rows[:, j] + 1)
@@ -255,6 +281,8 @@ class ForwardSearch:
         """Best root action and its value (-1 if ``root`` is empty)."""
         if root.size == 0:
             return -1, 0.0
+        if self.value == "state":
+            return self._best_action_state(last, root, taken)
         d = self.depth
         t_root = (float(self.model.end[last]) if last >= 0
                   else float(self.model.start[root].min()))
@@ -295,6 +323,59 @@ class ForwardSearch:
         k = int(np.argmax(q))  # root actions are in time order: earliest
         return int(root[k]), float(q[k])
 
+    def _best_action_state(
+        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_]
+    ) -> tuple[int, float]:
+        """:meth:`best_action` under the paper's state-reward rule."""
+        d = self.depth
+        r = np.asarray(self.model.instance.targets.reward, dtype=float)
+        r0 = float(r[taken].sum() - r[~taken].sum())
+        t_root = (float(self.model.end[last]) if last >= 0
+                  else float(self.model.start[root].min()))
+        levels = []
+        st = np.zeros(root.size, dtype=np.int64)
+        act = root
+        e_rows = np.zeros((root.size, 0), dtype=np.int64)
+        st_time = np.full(root.size, t_root)
+        d_state = np.zeros(1)  # R(s) - R(root): twice the tree's reward
+        n_states = 1
+        for k in range(d):
+            if k == d - 1:
+                levels.append((st, act, None, None, st_time, d_state))
+                break
+            cb, ce, fi, si = self._children(act, e_rows, d - k - 1)
+            levels.append((st, act, fi, si, st_time, d_state))
+            won = self.model.target[act]
+            d_state = np.concatenate([
+                d_state[st], d_state[st] + 2.0 * r[won]])
+            n_states = cb.size
+            self.nodes += n_states
+            # a leaf is worth R(s) if it has any action: one suffices
+            need = 1 if k + 1 == d - 1 else self._level_breadth(cb)
+            st, act = self._expand(cb, ce, taken, need)
+            if need > 1:
+                st, act = self._top(st, act, need)
+            e_rows = ce[st]
+            st_time = self.model.end[cb][st]
+        u_next = None
+        q = None
+        for st, act, fi, si, st_time, d_s in reversed(levels):
+            q = r0 + d_s[st]
+            if u_next is not None:
+                with np.errstate(invalid="ignore"):
+                    q = q + self._gain(st_time, act) * self.p[act] * (
+                        u_next[si] + u_next[fi])
+                # p = 0 times a dead end (-inf) is NaN, which the paper's
+                # "v > best" never picks
+                q = np.where(np.isnan(q), -np.inf, q)
+            u_next = np.full(d_s.size, -np.inf)
+            if q.size:
+                starts = np.flatnonzero(np.r_[True, st[1:] != st[:-1]])
+                u_next[st[starts]] = np.maximum.reduceat(q, starts)
+        assert q is not None
+        k = int(np.argmax(q))
+        return int(root[k]), float(q[k])
+
     # -- the whole plan -----------------------------------------------------
     def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
         """Commit actions until none is left.
@@ -322,7 +403,8 @@ class ForwardSearch:
             t0 = float(self.model.start.min())
             span = max(float(self.model.end.max()) - t0, 1e-9)
             greedy = ForwardSearch(self.model, 1, self.discount,
-                                   self.semi_markov)
+                                   self.semi_markov, value=self.value,
+                                   probability=self.probability)
         step_s = 0.0  # longest full-depth step so far
         while True:
             root = self.model.root_actions(last, taken)
