@@ -35,6 +35,8 @@ _COMMANDS = (
     "evaluate",
     "compare",
     "reproduce",
+    "scenarios",
+    "calibration",
 )
 
 
