@@ -180,16 +180,21 @@ class MctsSolver(SolverBase):
         "rollout": Option(str, "greedy", "rollout policy: greedy | random",
                           choices=("greedy", "random")),
         **_common_options(),
+        **BACKUP_OPTIONS,
     }
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options
         model = ActionModel(instance, o["horizon"])
+        m = max_collects_of(params)
+        # with backups the tree's rewards are scenario gains (no sampling)
+        memory = (MemorySearch(model, 1, o["discount"], o["semi_markov"], m)
+                  if m > 1 else None)
         mc = Mcts(model, iterations=o["iterations"], depth=o["depth"],
                   exploration=o["exploration"], rollout=o["rollout"],
                   discount=o["discount"], semi_markov=o["semi_markov"],
-                  seed=params.seed)
+                  seed=params.seed, memory=memory)
         plan, finished = mc.plan(timer)
         if not finished:
             # the rest of the day by the greedy rule: cheap, where one

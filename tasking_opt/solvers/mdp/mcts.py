@@ -14,6 +14,11 @@ best mean value and steps as if it succeeded, like the forward search.
 Tree nodes are identified by the sequence of (action, outcome) from the
 root; the tree is rebuilt at every decision. Seeded, so the same seed gives
 the same plan.
+
+With backups (``memory``, a :class:`~.memory.MemorySearch` holding the
+committed state) an action's reward is its gain in captured scenarios
+(:mod:`.memory`), which is deterministic: there is no outcome to sample,
+and a target may be taken up to ``m`` times, once a window.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from numpy.typing import NDArray
 
 from ..base import Timer
 from .actions import ActionModel
+from .memory import MemorySearch, popcount
 
 __all__ = ["Mcts"]
 
@@ -71,8 +77,10 @@ class Mcts:
         discount: float,
         semi_markov: bool,
         seed: int,
+        memory: MemorySearch | None = None,
     ) -> None:
         inst = model.instance
+        self.memory = memory
         self.model = model
         self.iterations = int(iterations)
         self.depth = int(depth)
@@ -93,14 +101,47 @@ class Mcts:
             return self.discount
         return self.discount ** max(float(self.model.start[a]) - t_from, 0.0)
 
+    def _step(self, a: int, extra: frozenset) -> tuple[float, frozenset]:
+        """Reward of taking ``a`` and the tree's record after it: with
+        memory its scenario gain (the record holds the tree's collects),
+        else a sampled outcome (the record holds the targets won)."""
+        mem = self.memory
+        if mem is None:
+            if self.rng.random() < self.p[a]:
+                return float(self.r[a]), extra | {int(self.target[a])}
+            return 0.0, extra
+        t = int(self.target[a])
+        cap = mem.cap[t].copy()
+        for e in extra:
+            if self.target[e] == t:
+                cap |= mem.bits.words[e]
+        new = int(popcount((mem.bits.words[a] & ~cap)[None])[0])
+        return float(self.r[a]) * new / mem.bits.k, extra | {a}
+
     def _actions(self, last: int, taken: NDArray[np.bool_],
                  extra: frozenset[int]) -> NDArray[np.int64]:
+        if self.memory is not None:
+            return self._memory_actions(last, extra)
         cand = self.model.candidates(last)
         t = self.target[cand]
         ok = ~taken[t]
         for e in extra:
             ok &= t != e
         return cand[ok]
+
+    def _memory_actions(self, last: int,
+                        extra: frozenset[int]) -> NDArray[np.int64]:
+        mem = self.memory
+        assert mem is not None
+        cand = self.model.candidates(last)
+        t = self.target[cand]
+        ok = ~mem.full[t] & ~mem.win_used[mem.window[cand]]
+        held = mem.count[t].copy()
+        for e in extra:
+            same = t == self.target[e]
+            held += same
+            ok &= ~(same & (mem.window[cand] == mem.window[e]))
+        return cand[ok & (held < mem.max_collects)]
 
     def _time(self, last: int, actions: NDArray[np.int64]) -> float:
         if last >= 0:
@@ -119,9 +160,8 @@ class Mcts:
             else:
                 a = int(acts[int(self.rng.integers(acts.size))])
             g = self._gain(self._time(last, acts), a)
-            if self.rng.random() < self.p[a]:
-                total += scale * self.r[a]
-                extra = extra | {int(self.target[a])}
+            r, extra = self._step(a, extra)
+            total += scale * r
             scale *= g
             last = a
         return total
@@ -149,9 +189,8 @@ class Mcts:
             ucb = node.q + self.c * np.sqrt(math.log(node.visits) / node.n)
             k = int(np.argmax(ucb))
         a = int(node.actions[k])
-        ok = bool(self.rng.random() < self.p[a])
-        r = self.r[a] if ok else 0.0
-        nxt = extra | {int(self.target[a])} if ok else extra
+        r, nxt = self._step(a, extra)
+        ok = self.memory is not None or len(nxt) > len(extra)
         g = self._gain(self._time(last, node.actions), a)
         q = r + g * self._simulate(tree, (*key, a, ok), a, taken, nxt,
                                    depth - 1, None)
@@ -196,10 +235,14 @@ class Mcts:
         taken = np.zeros(inst.num_targets, dtype=bool)
         out: list[int] = []
         last = -1
+        if self.memory is not None:
+            self.memory.reset()
         while True:
             if timer is not None and timer.expired():
                 return out, False
-            root = self.model.root_actions(last, taken)
+            root = (self.model.root_actions(last, taken)
+                    if self.memory is None
+                    else self.memory.root_actions(last))
             a = self.best_action(last, root, taken, timer)
             if a == -2:
                 return out, False
@@ -207,6 +250,8 @@ class Mcts:
                 return out, True
             out.append(a)
             taken[self.target[a]] = True
+            if self.memory is not None:
+                self.memory.commit(a)
             last = a
             if len(out) % 256 == 0:
                 self.model.forget_before(float(self.model.start[a]))

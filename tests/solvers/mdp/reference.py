@@ -68,3 +68,30 @@ def q_value(inst: Instance, last: int, a: int, taken: np.ndarray,
     won = taken.copy()
     won[c.target[a]] = True
     return p * r + g * (p * u(won) + (1 - p) * u(taken))
+
+
+def q_state(inst: Instance, a: int, taken: np.ndarray, depth: int,
+            horizon: float, gamma: float, p: np.ndarray) -> float:
+    """Q_d(s, a) of the paper's code (SatelliteTasking.jl
+    ``mdp_select_action``) by plain recursion: R(s) + gamma p(a)
+    [U_{d-1}(success) + U_{d-1}(failure)], R(s) the reward of the
+    collected targets minus that of the others, U_0 = 0, a state without
+    actions -inf (p = 0 times -inf counts as -inf, never picked)."""
+    c = inst.collects
+    r = inst.targets.reward
+    value = float(r[taken].sum() - r[~taken].sum())
+    if depth == 1:
+        return value
+
+    def u(taken2: np.ndarray) -> float:
+        acts = inst.successors(a)
+        acts = acts[~taken2[c.target[acts]]]
+        acts = acts[c.start[acts] <= c.end[a] + horizon]
+        return max((q_state(inst, b, taken2, depth - 1, horizon, gamma, p)
+                    for b in acts.tolist()), default=-np.inf)
+
+    won = taken.copy()
+    won[c.target[a]] = True
+    with np.errstate(invalid="ignore"):
+        term = gamma * p[a] * (u(won) + u(taken))
+    return -np.inf if np.isnan(term) else value + term
