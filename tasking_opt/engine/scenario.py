@@ -10,8 +10,12 @@ line overrides, and checks every value; any problem raises
 field (``orbit.epoch``) and the problem.
 
 Named cases (``[cases.<name>]``) are partial scenarios merged over the base
-settings, so one file holds the paper's six uncertainty levels. Units are SI
-(m, s, kg) and degrees for angles.
+settings, so one file holds the paper's six uncertainty levels. Named
+variants (``[variants.<name>]``) are cases too, loaded by name the same way,
+but they are not the file's own cases: studies that run every case skip
+them, and instance metadata does not list them, so adding a variant leaves
+every existing output unchanged. Units are SI (m, s, kg) and degrees for
+angles.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ __all__ = [
     "Scenario",
     "Sensor",
     "Spacecraft",
+    "SpreadSettings",
     "TargetSource",
     "Uncertainty",
     "default_scenario_path",
@@ -170,6 +175,33 @@ class Sensor:
 
 
 @dataclass(frozen=True)
+class SpreadSettings:
+    """How the window start-time spread study measures a start (``[spread]``).
+
+    Only the spread study (:mod:`tasking_opt.studies.spread`) reads these;
+    instances are made with exact window edges whatever they say.
+
+    Parameters
+    ----------
+    edge_step
+        Grid step, s, on which window starts are read: a start becomes the
+        first grid epoch (multiples of ``edge_step`` since the epoch) at or
+        after it, as a visibility test on a fixed time grid finds it (the
+        paper's authors tested visibility on their 1 s orbit grid). 0
+        (default): the exact edge.
+    statistic
+        ``"window-mean"`` (default): the mean over the windows of a bin of
+        each window's sd across samples. ``"pooled"``: the sd of every
+        (sample window - matched nominal window) start difference whose
+        sample window starts in the bin, pooled, as the authors' code
+        computes it.
+    """
+
+    edge_step: float = 0.0
+    statistic: str = "window-mean"
+
+
+@dataclass(frozen=True)
 class TargetSource:
     """Where the targets come from.
 
@@ -209,11 +241,22 @@ class Scenario:
     case: str | None = None
     cases: tuple[str, ...] = ()
     file: str | None = None
+    spread: SpreadSettings = SpreadSettings()
+    variants: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able settings (stored in every instance's metadata)."""
+        """JSON-able settings (stored in every instance's metadata).
+
+        The file's variants are not listed in ``cases``, and the
+        ``[spread]`` settings appear only when they differ from the
+        defaults, so files made before either existed keep their bytes.
+        """
         out = dataclasses.asdict(self)
         out.pop("file")
+        out.pop("variants")
+        out["cases"] = [c for c in self.cases if c not in self.variants]
+        if self.spread == SpreadSettings():
+            out.pop("spread")
         return _jsonable(out)
 
     def replace(self, **changes: Any) -> Scenario:
@@ -242,7 +285,7 @@ _TOP = {
     "name", "horizon", "grid_step", "planning_scenarios",
     "evaluation_scenarios", "seed", "default_case",
     "orbit", "spacecraft", "force_model", "uncertainty", "sensor",
-    "targets", "cases",
+    "targets", "cases", "spread", "variants",
 }
 _TABLES = {
     "orbit": {
@@ -257,6 +300,7 @@ _TABLES = {
     },
     "sensor": {f.name for f in dataclasses.fields(Sensor)},
     "targets": {"source", "count", "path"},
+    "spread": {f.name for f in dataclasses.fields(SpreadSettings)},
 }
 
 
@@ -534,6 +578,17 @@ def _targets(w: _Where, d: Mapping[str, Any]) -> TargetSource:
     return TargetSource(src, count, path)
 
 
+def _spread(w: _Where, d: Mapping[str, Any]) -> SpreadSettings:
+    _check_keys(w, d, _TABLES["spread"], "spread.")
+    b = SpreadSettings()
+    return SpreadSettings(
+        edge_step=_num(w, d, "edge_step", "spread.edge_step", b.edge_step,
+                       lo=0.0, hi=600.0),
+        statistic=_choice(w, d, "statistic", "spread.statistic",
+                          b.statistic, ("window-mean", "pooled")),
+    )
+
+
 def _check_scenario(s: Scenario, w: _Where) -> None:
     """Cross-field rules (also run after :meth:`Scenario.replace`)."""
     if not (isinstance(s.seed, int) and not isinstance(s.seed, bool)
@@ -587,6 +642,15 @@ def parse_scenario(
         isinstance(v, Mapping) for v in cases.values()
     ):
         raise w.fail("cases", "must hold [cases.<name>] tables")
+    variants = data.get("variants", {})
+    if not isinstance(variants, Mapping) or not all(
+        isinstance(v, Mapping) for v in variants.values()
+    ):
+        raise w.fail("variants", "must hold [variants.<name>] tables")
+    for name in variants:
+        if name in cases:
+            raise w.fail(f"variants.{name}", "is also a case name")
+    cases = {**cases, **variants}
     if case is None:
         case = data.get("default_case")
         if case is not None and not isinstance(case, str):
@@ -594,6 +658,7 @@ def parse_scenario(
     merged = _with_case(w, data, cases, case)
     _override(w, merged, overrides)
     s = _build(w, merged, file, case, tuple(cases))
+    s = dataclasses.replace(s, variants=tuple(variants))
     _check_scenario(s, w)
     return s
 
@@ -601,8 +666,8 @@ def parse_scenario(
 def _with_case(w: _Where, data: Mapping[str, Any],
                cases: Mapping[str, Any], case: str | None) -> dict[str, Any]:
     """The base settings with the named case's tables merged over them."""
-    merged = {k: v for k, v in data.items() if k not in ("cases",
-                                                        "default_case")}
+    merged = {k: v for k, v in data.items()
+              if k not in ("cases", "variants", "default_case")}
     if case is None:
         return merged
     if case not in cases:
@@ -610,7 +675,7 @@ def _with_case(w: _Where, data: Mapping[str, Any],
         raise w.fail("case", f"no case {case!r} (known: {known})")
     ctab = cases[case]
     for k in ctab:
-        if k in ("cases", "default_case") or k not in _TOP:
+        if k in ("cases", "variants", "default_case") or k not in _TOP:
             raise w.fail(f"cases.{case}.{k}", "unknown setting")
     return _merge(merged, ctab)
 
@@ -661,6 +726,7 @@ def _build(w: _Where, merged: Mapping[str, Any], file: str | Path | None,
         case=case,
         cases=cases,
         file=w.file,
+        spread=_spread(w, merged.get("spread", {})),
     )
 
 

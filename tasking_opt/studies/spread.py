@@ -13,6 +13,12 @@ Windows clipped by the grid bounds are left out (their start is not an
 edge), and so are nominal windows missing from some sample (a grazing pass
 that a sample misses has no start time there); the share left out is
 reported per case.
+
+A scenario's ``[spread]`` settings choose how a start is read and which
+statistic a bin reports: :func:`grid_starts` reads starts on a fixed time
+grid, and :func:`pooled_spread` is the statistic of the paper's own code
+(every sample window's start difference in the bin, pooled), instead of
+the mean of the per-window sds (:func:`binned_spread`).
 """
 
 from __future__ import annotations
@@ -21,24 +27,29 @@ import csv
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..engine.access import WindowSet, find_windows
-from ..engine.scenario import Scenario, load_scenario
+from ..engine.scenario import Scenario, SpreadSettings, load_scenario
 from ..instance import Targets
 from ..io import atomic_write
 from .paper import FIGURE1_SD_24H, FIGURE2_RATIO_24H
 
 __all__ = [
+    "PAPER_FIGURE1_24H",
     "CaseSpread",
     "StartSpread",
     "binned_spread",
+    "case_binned",
     "case_sigma",
+    "grid_starts",
     "match_start_times",
+    "pooled_spread",
+    "rms_log_error",
     "spread_study",
     "start_spread",
     "write_study",
@@ -50,6 +61,14 @@ log = logging.getLogger("tasking_opt")
 #: target are at least ~80 min apart in LEO; the 24 h shift at 5 km is
 #: ~1-2 min.
 MAX_SHIFT = 600.0
+
+#: The paper's Figure 1 at 24 h (its 23-24 h bin), s, by position sigma, m:
+#: the plotted values in the authors' repository (sisl/SatelliteTasking.jl,
+#: notebooks/IJCAI/ijcai_figures/window_difference.tex), which the
+#: read-offs in docs/targets-and-access.md round.
+PAPER_FIGURE1_24H: dict[int, float] = {
+    1: 0.0681, 10: 0.568, 100: 2.787, 1000: 21.90, 2500: 33.76, 5000: 76.04,
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,6 +201,141 @@ def start_spread(
     )
 
 
+def grid_starts(windows: WindowSet, step: float) -> WindowSet:
+    """The windows with each start read on a time grid of ``step``.
+
+    A start becomes the first grid epoch (a multiple of ``step`` s since
+    the epoch) at or after it: where a visibility test run only at the grid
+    epochs sees the window open. ``step = 0`` returns the windows as they
+    are.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tasking_opt.engine.access import WindowSet
+    >>> f = np.zeros(2, bool)
+    >>> ws = WindowSet(np.array([0, 1], np.int32), np.array([10.2, 11.0]),
+    ...                np.array([90.0, 99.0]), f, f)
+    >>> grid_starts(ws, 1.0).start.tolist()
+    [11.0, 11.0]
+    """
+    if step < 0 or not math.isfinite(step):
+        raise ValueError(f"grid step must be >= 0, got {step}")
+    if step == 0:
+        return windows
+    # the tolerance keeps a start that is already on the grid (to rounding)
+    # where it is instead of moving it a whole step
+    start = np.ceil(windows.start / step - 1e-9) * step
+    return WindowSet(windows.target, start, np.maximum(windows.end, start),
+                     windows.clipped_start, windows.clipped_end)
+
+
+def pooled_spread(
+    nominal: WindowSet,
+    samples: Sequence[WindowSet],
+    horizon: float,
+    bin_hours: float = 1.0,
+    *,
+    max_shift: float = MAX_SHIFT,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """Pooled sd of the start differences per time bin (the authors' code).
+
+    Every sample window whose start is a true edge is matched to the
+    nominal window of the same target whose mid-time is nearest, within
+    ``max_shift``; its start difference (sample minus nominal) goes to the
+    bin of the sample window's start. A bin's value is the sd (ddof 1) of
+    all its differences, across windows and samples together, so a window
+    whose start moves much weighs as its squared shift, and the windows'
+    mean shifts count as spread.
+
+    Parameters
+    ----------
+    nominal, samples
+        Windows of the nominal and of each sampled trajectory.
+    horizon
+        End of the time span, s.
+    bin_hours
+        Bin width, h.
+    max_shift
+        Largest accepted mid-time difference, s.
+
+    Returns
+    -------
+    hours, sd, count
+        ``(B,)`` bin centres (h since epoch), the pooled sd (NaN with fewer
+        than two differences) and the number of differences.
+    """
+    edges = _bin_edges(horizon, bin_hours)
+    nb = edges.size - 1
+    count = np.zeros(nb, np.int64)
+    total = np.zeros(nb)
+    total2 = np.zeros(nb)
+    ok_n = ~nominal.clipped_start
+    nt = nominal.target[ok_n].astype(np.int64)
+    nmid = 0.5 * (nominal.start[ok_n] + nominal.end[ok_n])
+    nstart = nominal.start[ok_n]
+    if nt.size:
+        span = 2.0 * (float(np.abs(nominal.end).max()) + max_shift) + 1.0
+        key = nt * span + nmid
+        order = np.argsort(key)
+        key, nt, nmid, nstart = key[order], nt[order], nmid[order], \
+            nstart[order]
+    for ws in samples:
+        ok = ~ws.clipped_start
+        if not ok.any() or not nt.size:
+            continue
+        tg = ws.target[ok].astype(np.int64)
+        st = ws.start[ok]
+        mid = 0.5 * (st + ws.end[ok])
+        hi = np.searchsorted(key, tg * span + mid)
+        best = np.full(tg.size, np.inf)
+        diff = np.full(tg.size, np.nan)
+        for cand in (hi - 1, hi):
+            c = np.clip(cand, 0, key.size - 1)
+            valid = (cand >= 0) & (cand < key.size) & (nt[c] == tg)
+            d = np.where(valid, np.abs(nmid[c] - mid), np.inf)
+            better = d < best
+            best = np.where(better, d, best)
+            diff = np.where(better, st - nstart[c], diff)
+        keep = best < max_shift
+        b = np.searchsorted(edges, st[keep] / 3600.0, side="right") - 1
+        inside = (b >= 0) & (b < nb)
+        b, x = b[inside], diff[keep][inside]
+        count += np.bincount(b, minlength=nb)
+        total += np.bincount(b, weights=x, minlength=nb)
+        total2 += np.bincount(b, weights=x * x, minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = total / count
+        var = (total2 - count * mean * mean) / (count - 1)
+    sd = np.where(count >= 2, np.sqrt(np.maximum(var, 0.0)), np.nan)
+    return 0.5 * (edges[:-1] + edges[1:]), sd, count
+
+
+def rms_log_error(values: Sequence[float], paper: Sequence[float]) -> float:
+    """Root mean square of ``log(value / paper)`` (inf if a value is 0).
+
+    Examples
+    --------
+    >>> round(rms_log_error([2.0, 0.5], [1.0, 1.0]), 4)
+    0.6931
+    """
+    v = np.asarray(values, dtype=float)
+    p = np.asarray(paper, dtype=float)
+    if v.shape != p.shape or not v.size:
+        raise ValueError("values and paper must have one equal length")
+    if (v <= 0).any():
+        return math.inf
+    return float(np.sqrt(np.mean(np.log(v / p) ** 2)))
+
+
+def _bin_edges(horizon: float, bin_hours: float) -> NDArray[np.float64]:
+    edges = np.arange(0.0, horizon / 3600.0 + bin_hours, bin_hours)
+    edges = edges[edges <= horizon / 3600.0 + 1e-9]
+    if edges[-1] < horizon / 3600.0:
+        edges = np.append(edges, horizon / 3600.0)
+    return edges
+
+
 def binned_spread(
     spread: StartSpread, horizon: float, bin_hours: float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
@@ -202,10 +356,7 @@ def binned_spread(
         ``(B,)`` bin centres (h since epoch), mean sd of the windows
         starting in the bin (NaN if none) and their number.
     """
-    edges = np.arange(0.0, horizon / 3600.0 + bin_hours, bin_hours)
-    edges = edges[edges <= horizon / 3600.0 + 1e-9]
-    if edges[-1] < horizon / 3600.0:
-        edges = np.append(edges, horizon / 3600.0)
+    edges = _bin_edges(horizon, bin_hours)
     ok = spread.complete & np.isfinite(spread.sd)
     h = spread.start[ok] / 3600.0
     b = np.clip(np.searchsorted(edges, h, side="right") - 1, 0,
@@ -233,6 +384,27 @@ class CaseSpread:
     mean_duration: float
     num_targets: int
     targets_with_window: int
+    #: the case's ``[spread]`` settings
+    settings: SpreadSettings = field(default_factory=SpreadSettings)
+    #: the windows behind ``spread`` (starts read as ``settings`` say),
+    #: kept when the case's statistic is pooled
+    nominal: WindowSet | None = None
+    samples: tuple[WindowSet, ...] = ()
+
+
+def case_binned(
+    res: CaseSpread, horizon: float, bin_hours: float = 1.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The case's binned spread, by the statistic its settings name.
+
+    :func:`binned_spread` of the per-window spreads (``"window-mean"``) or
+    :func:`pooled_spread` of the windows (``"pooled"``).
+    """
+    if res.settings.statistic == "pooled":
+        if res.nominal is None:
+            raise ValueError(f"{res.case}: pooled statistic without windows")
+        return pooled_spread(res.nominal, res.samples, horizon, bin_hours)
+    return binned_spread(res.spread, horizon, bin_hours)
 
 
 def spread_study(
@@ -255,7 +427,8 @@ def spread_study(
     scenario_path
         Scenario TOML with ``[cases.*]`` (e.g. models/paper.toml).
     cases
-        Case names (default: every case of the file).
+        Case names (default: every case of the file; its variants run
+        only when named).
     targets
         Number of targets drawn from the scenario's source (None: the
         scenario's count).
@@ -287,7 +460,8 @@ def spread_study(
     from ..engine.orbit.initial import scenario_streams  # late: brahe
 
     base, over = _study_scenario(scenario_path, targets, seed, overrides)
-    names = list(base.cases) if cases is None else list(cases)
+    names = ([c for c in base.cases if c not in base.variants]
+             if cases is None else list(cases))
     if not names:
         names = [base.case or base.name]
     n = base.evaluation_scenarios if samples is None else int(samples)
@@ -380,19 +554,28 @@ class _Nominal:
                              progress=progress, rotations=self.rotations)
         ws = find_windows(traj, tg.lat, tg.lon, tg.alt, progress=progress,
                           **self.find_kw)
+        mean_duration = float(nom_ws.duration.mean()) if len(nom_ws) \
+            else math.nan
+        step = sc.spread.edge_step
+        if step > 0:
+            nom_ws = grid_starts(nom_ws, step)
+            ws = [grid_starts(w, step) for w in ws]
+        pooled = sc.spread.statistic == "pooled"
         return CaseSpread(
             case=name,
             sigma=case_sigma(sc),
             spread=start_spread(nom_ws, ws, max_shift=max_shift),
-            mean_duration=float(nom_ws.duration.mean()) if len(nom_ws)
-            else math.nan,
+            mean_duration=mean_duration,
             num_targets=len(tg),
             targets_with_window=int(np.unique(nom_ws.target).size),
+            settings=sc.spread,
+            nominal=nom_ws if pooled else None,
+            samples=tuple(ws) if pooled else (),
         )
 
 
 def _final_sd(res: CaseSpread, horizon: float) -> float:
-    _, sd, _ = binned_spread(res.spread, horizon)
+    _, sd, _ = case_binned(res, horizon)
     good = sd[np.isfinite(sd)]
     return float(good[-1]) if good.size else math.nan
 
@@ -427,8 +610,7 @@ def write_study(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    binned = {r.case: binned_spread(r.spread, horizon, bin_hours)
-              for r in results}
+    binned = {r.case: case_binned(r, horizon, bin_hours) for r in results}
     table = out / "start_spread.csv"
     with atomic_write(table, "w") as fh:
         w = csv.writer(fh, lineterminator="\n")

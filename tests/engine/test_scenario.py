@@ -30,8 +30,38 @@ def test_paper_scenario_encodes_the_paper():
     assert s.sensor.max_off_nadir == 50.0
     assert s.sensor.collect_duration == 3.0
     assert s.case == "sigma-1000m"
-    assert set(s.cases) == {f"sigma-{x}m" for x in
-                            (1, 10, 100, 1000, 2500, 5000)}
+    assert set(s.cases) - set(s.variants) == {
+        f"sigma-{x}m" for x in (1, 10, 100, 1000, 2500, 5000)}
+    assert s.variants == ("sigma-1000m-paper-fit",)
+    # instance metadata lists the paper's six cases only
+    assert len(s.to_dict()["cases"]) == 6 and "spread" not in s.to_dict()
+
+
+def test_variant_loads_by_name_with_its_spread_settings():
+    s = load_scenario(ROOT / "models" / "paper.toml",
+                      case="sigma-1000m-paper-fit")
+    assert s.case == "sigma-1000m-paper-fit"
+    assert (s.spread.edge_step, s.spread.statistic) == (1.0, "pooled")
+    base = load_scenario(ROOT / "models" / "paper.toml", case="sigma-1000m")
+    assert s.uncertainty == base.uncertainty
+    assert base.spread.edge_step == 0.0
+    assert s.to_dict()["spread"] == {"edge_step": 1.0,
+                                     "statistic": "pooled"}
+
+
+@pytest.mark.parametrize("table, problem", [
+    ({"spread": {"edge_step": -1.0}}, "spread.edge_step"),
+    ({"spread": {"statistic": "median"}}, "spread.statistic"),
+    ({"spread": {"bins": 3}}, "spread.bins"),
+    ({"variants": {"sigma-1m": {}}, "cases": {"sigma-1m": {}}},
+     "variants.sigma-1m"),
+])
+def test_spread_and_variant_defects_name_the_field(table, problem):
+    data = {"horizon": 3600.0,
+            "orbit": {"epoch": "2024-06-01T00:00:00Z", "altitude": 550e3,
+                      "inclination": 90.0}, **table}
+    with pytest.raises(InvalidScenarioError, match=problem):
+        parse_scenario(data)
 
 
 @pytest.mark.parametrize("sigma", [1, 10, 100, 1000, 2500, 5000])
