@@ -28,7 +28,7 @@ from ..studies.scenario_count import (
     scenario_count_rows,
     scenario_count_study,
 )
-from ._options import add_progress_flags, check_outputs
+from ._options import add_ensemble_flags, add_progress_flags, check_outputs
 from ._table import table
 
 __all__ = ["DEFAULT_PLANNERS", "add_parser", "run"]
@@ -67,8 +67,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "scenario MILP with backup collects and the CVaR MILP)")
     p.add_argument("--evaluation", "-e", type=Path, help="evaluation set "
                    "of an instance source (default: X.eval.npz beside it)")
-    p.add_argument("--nonlinear", action="store_true",
-                   help="propagate the planning scenarios in full too")
+    # the planning scenarios' ensemble; the evaluation ones are always
+    # propagated in full
+    add_ensemble_flags(p, linear=True)
     p.add_argument("--time-limit", type=float, default=120.0,
                    help="per run, s (default 120)")
     p.add_argument("--seed", type=int, default=0,
@@ -199,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
                     "--targets N")
         rows = scenario_count_study(
             args.source, args.case, targets, ks, planners, args.seed,
-            linear=not args.nonlinear, evaluation_linear=False,
+            linear=args.linear, evaluation_linear=False,
             workers=args.workers, progress=not args.quiet,
             cache=out / "instance", say=say, **kw)
     with atomic_write(csv_path, "w") as fh:
