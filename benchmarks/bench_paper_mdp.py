@@ -20,8 +20,10 @@ scorer counts a target once if any of its collects is feasible. Our plans
 allow one collect per window, so that walk is run here by itself
 (``paper_walk``) and scored with the paper's rule.
 
-Each rule runs alone on our ``mdp depth=3``, then together; every plan is
-scored on the evaluation set (mean and sd of realised reward).
+Each rule runs alone on our ``mdp depth=3`` (``actions=paper`` at depths 1
+and 2: its 7200-s look-ahead makes depth 3 cost ~2 s a step), then
+together; every plan is scored on the evaluation set (mean and sd of
+realised reward).
 
     python benchmarks/bench_paper_mdp.py [--instance STEM] [--only "NAME;..."]
 """
@@ -52,14 +54,18 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "depth=1": {"depth": 1},
     "value=state": {"value": "state"},
     "probability=one": {"probability": "one"},
-    "actions=paper": {"actions": "paper"},
+    # the 7200-s look-ahead holds ~2,900 actions a state: depth 3 takes
+    # ~2 s a step with its levels capped, so it runs at depths 1 and 2
+    "actions=paper (depth 1)": {"actions": "paper", "depth": 1},
+    "actions=paper (depth 2)": {"actions": "paper", "depth": 2},
     "value=state + probability=one": {"value": "state",
                                       "probability": "one"},
     "all four (depth 1, the paper's run)": {
         "depth": 1, "value": "state", "probability": "one",
         "actions": "paper"},
-    "all but depth (depth 3)": {"value": "state", "probability": "one",
-                                "actions": "paper"},
+    "value=state + probability=one + actions=paper (depth 2)": {
+        "depth": 2, "value": "state", "probability": "one",
+        "actions": "paper"},
 }
 
 

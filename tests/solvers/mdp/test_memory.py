@@ -11,8 +11,7 @@ import pytest
 from tasking_opt.engine.agility import build_transitions
 from tasking_opt.evaluate import is_feasible, realised_rewards
 from tasking_opt.exceptions import SolverError
-from tasking_opt.instance import Collects, Instance, Metadata, Targets, \
-    Windows
+from tasking_opt.instance import Collects, Instance, Metadata, Targets, Windows
 from tasking_opt.plan import Plan
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.mdp import ActionModel, ForwardSearch, MemorySearch
@@ -74,7 +73,7 @@ def test_memory_value_is_the_exact_scenario_value(revisits: Instance,
         root = fs.root_actions(last)
         if root.size == 0:
             continue
-        a, v = fs.best_action_memory(last, root)
+        _, v = fs.best_action_memory(last, root)
         assert v == pytest.approx(
             _best_gain(revisits, fs, seq, last, depth, m), abs=1e-9)
         checked += 1
