@@ -21,6 +21,7 @@ from ..instance import Instance
 from ..io import atomic_write, read_evaluation, read_instance
 from ..studies.calibration import (
     Calibration,
+    brier_difference,
     calibration,
     compare_p,
     reliability_figure,
@@ -147,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
                                    name=_label(path, other)))
         row: dict[str, Any] = {"a": results[0].name, "b": results[-1].name,
                                **compare_p(inst.p, other.p)}
+        row["brier_difference"] = brier_difference(inst.p, other.p,
+                                                   ev.feasible)
         k = min(inst.num_scenarios, other.num_scenarios)
         if other.meta.seed == inst.meta.seed:
             # same seed: the first k planning scenarios start from the same
@@ -187,9 +190,11 @@ def run(args: argparse.Namespace) -> int:
         extra = (f", cells equal on the first {a['shared_columns']} "
                  f"columns {a['cells_equal']:.6f}"
                  if "cells_equal" in a else "")
+        bd = a["brier_difference"]
         print(f"\np agreement, {a['b']} vs {a['a']}: mean |diff| "
               f"{a['mean_abs_diff']:.5f}, max {a['max_abs_diff']:.3f}, "
               f"differ {100 * a['share_different']:.2f} % of collects"
-              f"{extra}")
+              f"{extra}; Brier difference {bd['difference']:+.5f} "
+              f"(95 % over scenarios {bd['low']:+.5f} .. {bd['high']:+.5f})")
     print(f"wrote {', '.join(str(out / f) for f in FILES)}")
     return 0

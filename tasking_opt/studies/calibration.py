@@ -35,6 +35,8 @@ __all__ = [
     "Calibration",
     "Reliability",
     "bin_edges",
+    "brier_by_scenario",
+    "brier_difference",
     "brier_score",
     "calibration",
     "compare_p",
@@ -301,6 +303,47 @@ def brier_score(p: ArrayLike, feasible_eval: ArrayLike,
     res = float(np.sum(w * (rel.observed[full] - base) ** 2))
     unc = base * (1 - base)
     return Brier(score, r, res, unc, score - (r - res + unc), base, n * m)
+
+
+def brier_by_scenario(p: ArrayLike, feasible_eval: ArrayLike
+                      ) -> NDArray[np.float64]:
+    """``(M,)`` Brier score of ``p`` in each evaluation scenario (the mean
+    over collects); their mean is :func:`brier_score`'s ``score``.
+
+    Examples
+    --------
+    >>> brier_by_scenario([0.5, 1.0], [[1, 0], [1, 1]]).tolist()
+    [0.125, 0.125]
+    """
+    p, f = _check(p, feasible_eval)
+    if p.size == 0:
+        return np.full(f.shape[1], np.nan)
+    # f is 0/1: (p - f)^2 = p^2 - 2 p f + f
+    return (float(p @ p) - 2.0 * (p @ f) + f.sum(axis=0)) / p.size
+
+
+def brier_difference(p_a: ArrayLike, p_b: ArrayLike,
+                     feasible_eval: ArrayLike) -> dict[str, float]:
+    """Brier score of ``p_b`` minus that of ``p_a`` on the same evaluation
+    scenarios, with a 95 % interval over the scenarios.
+
+    The collects of one scenario share its orbit, so the scenarios are the
+    independent draws: the interval is the mean per-scenario difference
+    +- 1.96 of its standard error. An interval that holds 0 says the
+    evaluation set cannot tell the two apart.
+
+    Examples
+    --------
+    >>> d = brier_difference([1.0, 1.0], [0.5, 1.0], [[1, 0], [1, 1]])
+    >>> d["difference"]  # 0.125 - 0.25
+    -0.125
+    """
+    _, f = _check(p_a, feasible_eval)
+    d = brier_by_scenario(p_b, f) - brier_by_scenario(p_a, f)
+    m = d.size
+    half = Z95 * float(d.std(ddof=1)) / np.sqrt(m) if m > 1 else np.nan
+    mean = float(d.mean())
+    return {"difference": mean, "low": mean - half, "high": mean + half}
 
 
 def compare_p(p_a: ArrayLike, p_b: ArrayLike) -> dict[str, float]:

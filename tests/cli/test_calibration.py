@@ -27,6 +27,7 @@ def test_calibration_writes_its_files_and_prints_brier(tmp_path: Path,
     assert a["brier"] == b["brier"]  # the same p twice
     assert info["agreement"][0]["cells_equal"] == 1.0
     assert info["agreement"][0]["share_different"] == 0.0
+    assert info["agreement"][0]["brier_difference"]["difference"] == 0.0
     assert not list(out.glob("*.tmp*"))
 
 

@@ -11,6 +11,8 @@ from tasking_opt.exceptions import InvalidInstanceError
 from tasking_opt.instance import EvaluationSet
 from tasking_opt.studies.calibration import (
     bin_edges,
+    brier_by_scenario,
+    brier_difference,
     brier_score,
     calibration,
     compare_p,
@@ -133,3 +135,19 @@ def test_reliability_figure_writes_a_png(tmp_path):
     r = reliability([0.1, 0.9, 1.0], np.eye(3, dtype=bool), bins=10)
     path = reliability_figure({"a": r, "b": r}, tmp_path / "f" / "r.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_brier_by_scenario_and_difference_by_hand():
+    f = np.array([[1, 0, 1], [1, 1, 0]], bool)
+    a, b = [1.0, 1.0], [0.5, 0.5]
+    # a: scenario 0 both feasible -> 0; scenarios 1, 2: one miss -> 0.5
+    assert brier_by_scenario(a, f).tolist() == [0.0, 0.5, 0.5]
+    assert brier_by_scenario(b, f).tolist() == [0.25, 0.25, 0.25]
+    assert brier_by_scenario(a, f).mean() == pytest.approx(
+        brier_score(a, f).score)
+    d = brier_difference(a, b, f)
+    per = np.array([0.25, -0.25, -0.25])
+    half = 1.959964 * per.std(ddof=1) / np.sqrt(3)
+    assert d["difference"] == pytest.approx(per.mean())
+    assert (d["low"], d["high"]) == pytest.approx(
+        (per.mean() - half, per.mean() + half), rel=1e-6)
