@@ -55,6 +55,9 @@ PLANNERS = [
             {"objective": "scenario", "max_collects_per_target": 2}),
     Planner("CVaR MILP", "milp", {"objective": "cvar", "cvar_alpha": 0.1}),
 ]
+#: ``--baseline``: one collect per target, the expected reward (with one
+#: collect per target the sample average equals it)
+BASELINE = Planner("expected MILP", "milp", {"objective": "expected"})
 
 
 def instance_with_k(n: int, kmax: int, case: str, seed: int, cache: Path,
@@ -93,8 +96,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--evaluation", type=Path)
     ap.add_argument("--cache", type=Path, default=Path("/tmp/scenario-count"))
     ap.add_argument("--figures", type=Path)
+    ap.add_argument("--baseline", action="store_true",
+                    help="also the expected-reward MILP")
     ap.add_argument("-o", "--output", type=Path, required=True)
     args = ap.parse_args(argv)
+    planners = PLANNERS + ([BASELINE] if args.baseline else [])
 
     record: dict[str, Any] = {"days": {}}
     if args.output.is_file():
@@ -127,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['realised_sd']:.1f} CVaR {row['realised_cvar']:.1f}",
               flush=True)
 
-    rows = scenario_count_rows(inst, ev, args.k, PLANNERS,
+    rows = scenario_count_rows(inst, ev, args.k, planners,
                                time_limit=args.time_limit, seed=args.seed,
                                threads=1, done=list(day["rows"]),
                                on_row=on_row)

@@ -343,7 +343,8 @@ def brier_difference(p_a: ArrayLike, p_b: ArrayLike,
     m = d.size
     half = Z95 * float(d.std(ddof=1)) / np.sqrt(m) if m > 1 else np.nan
     mean = float(d.mean())
-    return {"difference": mean, "low": mean - half, "high": mean + half}
+    return {"difference": mean, "low": float(mean - half),
+            "high": float(mean + half)}
 
 
 def compare_p(p_a: ArrayLike, p_b: ArrayLike) -> dict[str, float]:
