@@ -1,22 +1,29 @@
 """The one scorer: every plan from every solver is judged here.
 
-* :func:`is_feasible` -- known collects, each at most once, at most one
-  collect per target, and every consecutive pair an allowed transition
+* :func:`is_feasible` -- known collects, each at most once, at most
+  ``plan.max_collects_per_target`` collects per target (1 unless the plan
+  holds backup collects; backups are in other windows of the target, one
+  collect per window), and every consecutive pair an allowed transition
   (the transition relation is transitive, so consecutive pairs suffice);
 * :func:`nominal_reward` -- reward of the distinct planned targets;
-* :func:`expected_reward` -- sum of reward x p(collect);
+* :func:`expected_reward` -- the mean over the planning scenarios of the
+  realised reward; with one collect per target that is the sum of
+  reward x p(collect);
 * :func:`realised_rewards` -- per scenario of a feasibility matrix, the
-  reward of distinct targets whose planned collect is feasible there;
-* :func:`score` -- all of it, with mean, sd and quantiles over an
-  evaluation set.
+  reward of distinct targets with at least one planned collect feasible
+  there (a target counts once however many backups it has);
+* :func:`cvar` -- mean of the worst ``alpha`` share of scenarios;
+* :func:`score` -- all of it, with mean, sd, quantiles, CVaR and the
+  probability of reaching a threshold over an evaluation set.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .instance import EvaluationSet, Instance
 from .plan import Plan
@@ -24,6 +31,9 @@ from .plan import Plan
 __all__ = [
     "Feasibility",
     "Score",
+    "captures",
+    "check_alpha",
+    "cvar",
     "expected_reward",
     "is_feasible",
     "nominal_reward",
@@ -32,6 +42,8 @@ __all__ = [
 ]
 
 QUANTILES = (0.05, 0.5, 0.95)
+#: Default CVaR level: the mean of the worst 10 % of scenarios.
+CVAR_ALPHA = 0.1
 
 
 @dataclass(frozen=True)
@@ -83,11 +95,25 @@ def is_feasible(plan: Plan, instance: Instance) -> Feasibility:
         )
     tgt = instance.collects.target[idx]
     tu, tc = np.unique(tgt, return_counts=True)
-    if (tc > 1).any():
-        t = int(tu[tc > 1][0])
+    m = plan.max_collects_per_target
+    if (tc > m).any():
+        t = int(tu[tc > m][0])
+        times = "twice" if tc[tc > m][0] == 2 else f"{tc[tc > m][0]} times"
+        allows = "" if m == 1 else f" (the plan allows {m})"
         return Feasibility(
-            False, f"target {instance.targets.id[t]!r} (#{t}) taken twice"
+            False,
+            f"target {instance.targets.id[t]!r} (#{t}) taken {times}{allows}",
         )
+    if m > 1:
+        # backups come from other windows: two collects of one window are
+        # one look at the target, and the models stay exact with it
+        wu, wc = np.unique(instance.collects.window[idx], return_counts=True)
+        if (wc > 1).any():
+            w = int(wu[wc > 1][0])
+            t = int(instance.windows.target[w])
+            return Feasibility(
+                False, f"window {w} of target {instance.targets.id[t]!r} "
+                "holds two collects (backups must be in other windows)")
     if idx.size > 1:
         ok = instance.may_follow(idx[:-1], idx[1:])
         if not ok.all():
@@ -121,8 +147,65 @@ def nominal_reward(plan: Plan, instance: Instance) -> float:
     return float(instance.collect_reward[idx].sum())
 
 
+def _known(plan: Plan, instance: Instance) -> NDArray[np.int64]:
+    return plan.collects[(plan.collects >= 0) &
+                         (plan.collects < instance.num_collects)]
+
+
+def _has_backups(plan: Plan, instance: Instance) -> bool:
+    tgt = instance.collects.target[_known(plan, instance)]
+    return np.unique(tgt).size < tgt.size
+
+
+def captures(
+    plan: Plan, instance: Instance, feasible: NDArray[np.bool_] | None = None
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Which planned targets are captured in which scenario.
+
+    Parameters
+    ----------
+    plan, instance
+        The plan and its instance.
+    feasible
+        ``(num_collects, S)`` feasibility matrix; the planning scenarios of
+        the instance by default.
+
+    Returns
+    -------
+    targets : numpy.ndarray
+        ``(T,)`` the distinct planned targets, ascending.
+    captured : numpy.ndarray
+        ``(T, S)`` bool: at least one planned collect of the target is
+        feasible in the scenario.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> inst = chain_instance(3)
+    >>> t, cap = captures(Plan([0, 2]), inst)
+    >>> t.tolist(), cap.shape
+    ([0, 2], (2, 10))
+    """
+    feas = instance.feasible if feasible is None else feasible
+    idx = _known(plan, instance)
+    tgt = instance.collects.target[idx]
+    order = np.argsort(tgt, kind="stable")
+    targets, first = np.unique(tgt[order], return_index=True)
+    if idx.size == 0:
+        return targets.astype(np.int64), np.zeros((0, feas.shape[1]), bool)
+    cap = np.logical_or.reduceat(feas[idx[order]], first, axis=0)
+    return targets.astype(np.int64), cap
+
+
 def expected_reward(plan: Plan, instance: Instance) -> float:
-    """Sum over planned collects of reward x p(collect)."""
+    """Mean over the planning scenarios of the realised reward.
+
+    With one collect per target this is the sum over planned collects of
+    reward x p(collect), and is computed so; with backups a target counts
+    once in a scenario, so it is the mean of :func:`realised_rewards`.
+    """
+    if _has_backups(plan, instance):
+        return float(realised_rewards(plan, instance).mean())
     idx = _distinct(plan, instance)
     return float((instance.collect_reward[idx] * instance.p[idx]).sum())
 
@@ -145,12 +228,63 @@ def realised_rewards(
     Returns
     -------
     numpy.ndarray
-        ``(S,)`` reward of distinct targets whose planned collect is
-        feasible in each scenario.
+        ``(S,)`` reward of the distinct targets with at least one planned
+        collect feasible in each scenario.
     """
     feas = instance.feasible if feasible is None else feasible
-    idx = _distinct(plan, instance)
-    return instance.collect_reward[idx] @ feas[idx].astype(np.float64)
+    if not _has_backups(plan, instance):
+        # one collect per target: a plain product, as before backups
+        idx = _distinct(plan, instance)
+        return instance.collect_reward[idx] @ feas[idx].astype(np.float64)
+    targets, cap = captures(plan, instance, feas)
+    return instance.targets.reward[targets] @ cap.astype(np.float64)
+
+
+def check_alpha(alpha: float) -> float:
+    """``alpha`` as a float, or ValueError when it is not in (0, 1]."""
+    try:
+        a = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"CVaR level alpha must be a number, got {alpha!r}")\
+            from None
+    if not (0.0 < a <= 1.0):
+        raise ValueError(f"CVaR level alpha must be in (0, 1], got {alpha!r}")
+    return a
+
+
+def cvar(values: ArrayLike, alpha: float = CVAR_ALPHA) -> float:
+    """Conditional value at risk of a reward: the mean of the worst
+    ``alpha`` share of equally likely scenarios.
+
+    When ``alpha x S`` is not whole, the boundary scenario counts with
+    its fraction, so this is the Rockafellar-Uryasev value
+    ``max_eta eta - sum_k max(0, eta - r_k) / (alpha S)`` that the
+    ``cvar`` objectives optimise.
+
+    Parameters
+    ----------
+    values
+        ``(S,)`` reward per scenario.
+    alpha
+        Level in (0, 1]; 1 gives the mean.
+
+    Examples
+    --------
+    >>> cvar([5.0, 1.0, 3.0, 2.0], 0.5)
+    1.5
+    >>> cvar([5.0, 1.0, 3.0, 2.0], 0.3)  # 1.2 scenarios: 1 and 0.2 x 2
+    1.1666666666666667
+    """
+    a = check_alpha(alpha)
+    r = np.sort(np.asarray(values, dtype=np.float64).reshape(-1))
+    if r.size == 0:
+        raise ValueError("CVaR of no scenarios")
+    n = a * r.size
+    whole = int(math.floor(n + 1e-9))
+    total = float(r[:whole].sum())
+    if whole < r.size and n - whole > 1e-9:
+        total += (n - whole) * float(r[whole])
+    return total / n
 
 
 @dataclass(frozen=True)
@@ -169,13 +303,19 @@ class Score:
     realised_q50: float | None = None
     realised_q95: float | None = None
     num_evaluation: int = 0
+    cvar_alpha: float = CVAR_ALPHA
+    planning_cvar: float = 0.0
+    realised_cvar: float | None = None
+    threshold: float | None = None
+    threshold_probability: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
 
 
 def score(
-    plan: Plan, instance: Instance, evaluation: EvaluationSet | None = None
+    plan: Plan, instance: Instance, evaluation: EvaluationSet | None = None,
+    *, alpha: float = CVAR_ALPHA, threshold: float | None = None,
 ) -> Score:
     """Score a plan: feasibility, nominal, expected and realised reward.
 
@@ -186,22 +326,41 @@ def score(
     evaluation
         Held-out scenarios; realised statistics are filled in when given.
         The sd is the sample standard deviation (``ddof=1``).
+    alpha
+        CVaR level, in (0, 1]: ``planning_cvar`` and ``realised_cvar`` are
+        the mean of the worst ``alpha`` share of scenarios.
+    threshold
+        A reward level; ``threshold_probability`` is then the share of
+        evaluation scenarios whose realised reward reaches it.
+
+    Raises
+    ------
+    ValueError
+        ``alpha`` outside (0, 1], or a threshold that is NaN.
     """
+    alpha = check_alpha(alpha)
+    if threshold is not None and not math.isfinite(float(threshold)):
+        raise ValueError(f"reward threshold must be finite, got {threshold!r}")
     verdict = is_feasible(plan, instance)
     planning = realised_rewards(plan, instance)
-    kw: dict[str, object] = {}
+    kw: dict[str, object] = {"cvar_alpha": alpha,
+                             "planning_cvar": cvar(planning, alpha)}
     if evaluation is not None:
         evaluation.check_matches(instance)
         r = realised_rewards(plan, instance, evaluation.feasible)
         q = np.quantile(r, QUANTILES)
-        kw = {
+        kw.update({
             "realised_mean": float(r.mean()),
             "realised_sd": float(r.std(ddof=1)) if r.size > 1 else 0.0,
             "realised_q05": float(q[0]),
             "realised_q50": float(q[1]),
             "realised_q95": float(q[2]),
             "num_evaluation": int(r.size),
-        }
+            "realised_cvar": cvar(r, alpha),
+        })
+        if threshold is not None:
+            kw["threshold"] = float(threshold)
+            kw["threshold_probability"] = float((r >= threshold).mean())
     return Score(
         feasible=verdict.ok,
         reason=verdict.reason,

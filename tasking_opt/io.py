@@ -662,23 +662,34 @@ def plan_from_dict(data: Any) -> Plan:
     fp = data.get("instance_fingerprint")
     if fp is not None and not isinstance(fp, str):
         raise InvalidPlanError("instance_fingerprint", "must be a string")
+    # plans written before backup collects existed allow one per target
+    m = data.get("max_collects_per_target", 1)
+    if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+        raise InvalidPlanError(
+            "max_collects_per_target", f"must be an integer >= 1, got {m!r}")
     return Plan(
         np.asarray(coll, dtype=np.int64),
         solver=str(data.get("solver", "")),
         settings=settings,
         instance_fingerprint=fp,
+        max_collects_per_target=m,
     )
 
 
 def plan_to_dict(plan: Plan) -> dict[str, Any]:
-    return {
+    out: dict[str, Any] = {
         "format": PLAN_FORMAT,
         "format_version": FORMAT_VERSION,
         "solver": plan.solver,
         "settings": dict(plan.settings),
         "instance_fingerprint": plan.instance_fingerprint,
-        "collects": [int(i) for i in plan.collects],
     }
+    # written only when it allows backups, so a one-per-target plan file
+    # keeps the bytes it always had
+    if plan.max_collects_per_target != 1:
+        out["max_collects_per_target"] = plan.max_collects_per_target
+    out["collects"] = [int(i) for i in plan.collects]
+    return out
 
 
 # -- public read/write -------------------------------------------------------

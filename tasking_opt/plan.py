@@ -31,6 +31,10 @@ class Plan:
         The solver's settings (JSON-able).
     instance_fingerprint
         Fingerprint of the instance it was made for, if known.
+    max_collects_per_target
+        How many collects of one target the plan may hold (1: the paper's
+        problem; more: backup collects, of which a scenario counts the
+        target's reward once).
 
     Examples
     --------
@@ -42,6 +46,7 @@ class Plan:
     solver: str = ""
     settings: Mapping[str, Any] = field(default_factory=dict)
     instance_fingerprint: str | None = None
+    max_collects_per_target: int = 1
 
     def __post_init__(self) -> None:
         arr = np.asarray(self.collects)
@@ -57,6 +62,14 @@ class Plan:
         if not isinstance(self.solver, str):
             raise InvalidPlanError("plan.solver", "must be a string")
         object.__setattr__(self, "settings", dict(self.settings))
+        m = self.max_collects_per_target
+        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) \
+                or m < 1:
+            raise InvalidPlanError(
+                "plan.max_collects_per_target",
+                f"must be an integer >= 1, got {m!r}",
+            )
+        object.__setattr__(self, "max_collects_per_target", int(m))
 
     def __len__(self) -> int:
         return int(self.collects.shape[0])
@@ -68,6 +81,8 @@ class Plan:
             and self.solver == other.solver
             and self.settings == other.settings
             and self.instance_fingerprint == other.instance_fingerprint
+            and self.max_collects_per_target
+            == other.max_collects_per_target
         )
 
     __hash__ = None  # type: ignore[assignment]

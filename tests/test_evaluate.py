@@ -10,12 +10,15 @@ from hypothesis import strategies as st
 from tasking_opt.engine.agility import physical_may_follow
 from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import (
+    captures,
+    cvar,
     expected_reward,
     is_feasible,
     nominal_reward,
     realised_rewards,
     score,
 )
+from tasking_opt.exceptions import InvalidPlanError
 from tasking_opt.plan import Plan
 
 SMALL = [random_instance(6, horizon=1800.0, seed=s,
@@ -100,3 +103,78 @@ def test_score_with_evaluation(random8):
 def test_plan_for_other_instance(chain3, two_windows):
     plan = Plan([0], instance_fingerprint=two_windows.fingerprint)
     assert "another instance" in is_feasible(plan, chain3).reason
+
+
+# -- backup collects, CVaR and thresholds -----------------------------------
+def test_backup_counts_the_target_once_per_scenario(two_windows):
+    inst = two_windows
+    # X on both passes: collect 0 fails in scenarios 0-1, collect 3 never
+    one = Plan([0], max_collects_per_target=2)
+    both = Plan([0, 3], max_collects_per_target=2)
+    assert realised_rewards(one, inst).tolist() == [0.0, 0.0, 1.0, 1.0]
+    assert realised_rewards(both, inst).tolist() == [1.0, 1.0, 1.0, 1.0]
+    # the sum of p would say 1.5; the scenario mean says 1
+    assert expected_reward(both, inst) == 1.0
+    assert nominal_reward(both, inst) == 1.0
+    assert is_feasible(both, inst).ok
+
+
+def test_backups_need_the_allowance_and_other_windows(two_windows):
+    inst = two_windows
+    assert "taken twice" in is_feasible(Plan([0, 3]), inst).reason
+    r = is_feasible(Plan([0, 1], max_collects_per_target=2), inst).reason
+    assert "window 0" in r and "other windows" in r
+    r = is_feasible(Plan([0, 3, 4], max_collects_per_target=2), inst).reason
+    assert "3 times" in r and "allows 2" in r
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_bad_backup_count(bad):
+    with pytest.raises(InvalidPlanError, match="max_collects_per_target"):
+        Plan([0], max_collects_per_target=bad)
+
+
+def test_captures(two_windows):
+    targets, cap = captures(Plan([0, 2, 3], max_collects_per_target=2),
+                            two_windows)
+    assert targets.tolist() == [0, 1]
+    assert cap.all()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0, 100), min_size=1, max_size=30),
+       st.floats(0.01, 1.0))
+def test_cvar_is_the_rockafellar_uryasev_maximum(values, alpha):
+    r = np.asarray(values)
+    # the maximum of eta - sum(max(0, eta - r)) / (alpha S) is at an r_k
+    ru = max(e - np.maximum(e - r, 0).sum() / (alpha * r.size) for e in r)
+    assert cvar(r, alpha) == pytest.approx(ru, abs=1e-9)
+    assert r.min() - 1e-9 <= cvar(r, alpha) <= r.mean() + 1e-9
+
+
+def test_cvar_by_hand():
+    assert cvar([4.0, 1.0, 3.0, 2.0], 0.5) == 1.5
+    assert cvar([4.0, 1.0, 3.0, 2.0], 1.0) == 2.5
+    assert cvar([4.0, 1.0, 3.0, 2.0], 0.25) == 1.0
+
+
+@pytest.mark.parametrize("alpha", [0.0, -0.1, 1.5, float("nan")])
+def test_bad_alpha(alpha, random8):
+    inst, ev = random8
+    with pytest.raises(ValueError, match=r"alpha must be in \(0, 1\]"):
+        score(Plan([0]), inst, ev, alpha=alpha)
+
+
+def test_score_reports_cvar_and_threshold(random8):
+    inst, ev = random8
+    plan = Plan([0])
+    r = realised_rewards(plan, inst, ev.feasible)
+    level = float(np.median(r))
+    s = score(plan, inst, ev, alpha=0.2, threshold=level)
+    assert s.cvar_alpha == 0.2
+    assert s.realised_cvar == pytest.approx(cvar(r, 0.2))
+    assert s.planning_cvar == pytest.approx(
+        cvar(realised_rewards(plan, inst), 0.2))
+    assert s.threshold_probability == pytest.approx((r >= level).mean())
+    with pytest.raises(ValueError, match="threshold"):
+        score(plan, inst, ev, threshold=float("nan"))

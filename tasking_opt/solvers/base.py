@@ -20,13 +20,16 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..evaluate import Score, score
+from ..evaluate import CVAR_ALPHA, Score, score
 from ..exceptions import SolverError
 from ..instance import Instance
 from ..plan import Plan
 
 __all__ = [
+    "BACKUP_OPTIONS",
     "COMMON_OPTIONS",
+    "RISK_OPTIONS",
+    "SCENARIO_OBJECTIVES",
     "OBJECTIVES",
     "Option",
     "Result",
@@ -38,12 +41,15 @@ __all__ = [
     "Timer",
     "collect_weights",
     "make_result",
+    "max_collects_of",
     "register",
     "target_best",
     "trivial_bound",
 ]
 
-OBJECTIVES = ("nominal", "expected", "scenario")
+OBJECTIVES = ("nominal", "expected", "scenario", "cvar", "mean-risk")
+#: Objectives that read the planning scenarios themselves, not p alone.
+SCENARIO_OBJECTIVES = ("scenario", "cvar", "mean-risk")
 
 
 class Termination(enum.Enum):
@@ -170,6 +176,26 @@ COMMON_OPTIONS: dict[str, Option] = {
         float, 1e-4, "relative optimality gap at which exact methods stop",
         check=lambda x: 0 <= x < 1, check_msg="must be in [0, 1)"),
     "verbose": Option(bool, False, "print the backend's log"),
+}
+
+
+#: Backup collects, for the solvers that can plan them.
+BACKUP_OPTIONS: dict[str, Option] = {
+    "max_collects_per_target": Option(
+        int, 1, "collects one target may hold (1: the paper's problem; "
+        "more: backups, the reward counts once per scenario)",
+        check=lambda x: x >= 1, check_msg="must be >= 1"),
+}
+
+#: The risk objectives' settings (``cvar`` and ``mean-risk``).
+RISK_OPTIONS: dict[str, Option] = {
+    "cvar_alpha": Option(
+        float, CVAR_ALPHA, "CVaR level: the worst alpha share of the "
+        "planning scenarios",
+        check=lambda x: 0 < x <= 1, check_msg="must be in (0, 1]"),
+    "risk_weight": Option(
+        float, 1.0, "mean-risk: maximise mean + risk_weight x CVaR",
+        check=lambda x: 0 <= x < math.inf, check_msg="must be >= 0 and finite"),
 }
 
 
@@ -362,9 +388,9 @@ class Timer:
 def collect_weights(instance: Instance, kind: str) -> NDArray[np.float64]:
     """Per-collect objective weight: reward (``nominal``), else reward x p.
 
-    ``expected`` and ``scenario`` share the weight: with at most one collect
-    per target the mean realised reward over scenarios is the sum of
-    reward x p.
+    ``expected`` and the scenario objectives share the weight: with at most
+    one collect per target the mean realised reward over scenarios is the
+    sum of reward x p (heuristics use it as their guide for ``cvar`` too).
     """
     r = np.asarray(instance.collect_reward, dtype=np.float64)
     return r if kind == "nominal" else r * instance.p
@@ -393,13 +419,22 @@ def trivial_bound(instance: Instance, kind: str) -> float:
     )
 
 
-def objective_of(s: Score, kind: str) -> float:
-    """The value of objective ``kind`` in a score."""
+def objective_of(s: Score, kind: str, risk_weight: float = 1.0) -> float:
+    """The value of objective ``kind`` in a score (CVaR at the score's
+    level; ``mean-risk`` is mean + ``risk_weight`` x CVaR)."""
     return {
         "nominal": s.nominal,
         "expected": s.expected,
         "scenario": s.planning_mean,
+        "cvar": s.planning_cvar,
+        "mean-risk": s.planning_mean + risk_weight * s.planning_cvar,
     }[kind]
+
+
+def max_collects_of(params: SolveParams) -> int:
+    """The plan's collects-per-target allowance (1 unless the solver takes
+    :data:`BACKUP_OPTIONS` and the user raised it)."""
+    return int(params.options.get("max_collects_per_target", 1))
 
 
 def make_result(
@@ -430,8 +465,10 @@ def make_result(
         solver=name,
         settings=params.settings(),
         instance_fingerprint=instance.fingerprint,
+        max_collects_per_target=max_collects_of(params),
     )
-    s = score(plan, instance)
+    s = score(plan, instance,
+              alpha=float(params.options.get("cvar_alpha", CVAR_ALPHA)))
     if not s.feasible:
         raise SolverError(
             f"solver {name!r} returned an infeasible plan: {s.reason}"
@@ -442,7 +479,8 @@ def make_result(
         status=status,
         plan=plan,
         objective_kind=objective_kind,
-        objective=objective_of(s, objective_kind),
+        objective=objective_of(
+            s, objective_kind, float(params.options.get("risk_weight", 1.0))),
         bound=bound,
         runtime=runtime,
         score=s,

@@ -109,6 +109,13 @@ class GraphSolver(SolverBase):
         "plan by the paper's visited check or a Lagrangian relaxation"
     )
     options = {
+        # a path's value is a sum of collect weights; a backup's worth
+        # depends on the scenarios its target already has, which no edge
+        # weight can say
+        "max_collects_per_target": Option(
+            int, 1, "graph plans one collect per target (no backups: a "
+            "backup's worth is not an edge weight; use milp, greedy "
+            "rule=scenario, mdp or mcts)", choices=(1,)),
         "weights": Option(str, "expected", "edge weights: nominal | expected",
                           choices=("nominal", "expected")),
         "method": Option(str, "lagrangian", "paper | lagrangian",

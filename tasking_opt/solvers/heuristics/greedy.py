@@ -5,6 +5,11 @@
 * ``probability``: at each step, among the collects that may follow and
   image a new target, look ``lookahead`` seconds past the earliest one and
   take the highest reward x p(collect) (ties: earliest end).
+* ``scenario``: as ``probability``, with each collect worth its marginal
+  scenario gain: reward x the share of planning scenarios in which it is
+  feasible and its target is not yet captured. With backups
+  (``max_collects_per_target`` > 1) a target may be taken again in another
+  window while that gain is positive.
 """
 
 from __future__ import annotations
@@ -14,9 +19,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
 from ..base import (
+    BACKUP_OPTIONS,
     Option,
     Result,
     SolutionStatus,
@@ -29,7 +36,7 @@ from ..base import (
 )
 
 __all__ = ["GreedySolver", "at_least_greedy", "greedy_completion",
-           "greedy_plan"]
+           "greedy_plan", "scenario_greedy"]
 
 
 def greedy_plan(
@@ -93,6 +100,54 @@ def greedy_completion(
     return Plan(np.asarray(chosen, dtype=np.int64))
 
 
+def scenario_greedy(
+    instance: Instance, lookahead: float = 60.0, max_per_target: int = 1,
+) -> Plan:
+    """The ``scenario`` greedy plan: by marginal scenario gain, with up to
+    ``max_per_target`` collects of a target (one per window).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> scenario_greedy(chain_instance(3)).collects.tolist()
+    [0, 1, 2]
+    """
+    c = instance.collects
+    k = instance.num_scenarios
+    feas = instance.feasible
+    captured = np.zeros((instance.num_targets, k), dtype=bool)
+    count = np.zeros(instance.num_targets, dtype=np.int64)
+    win_taken = np.zeros(instance.num_windows, dtype=bool)
+    reward = instance.targets.reward
+    chosen: list[int] = []
+    cand = np.arange(instance.num_collects)
+    while True:
+        if chosen:
+            cand = instance.successors(chosen[-1])
+        t = c.target[cand]
+        cand = cand[(count[t] < max_per_target) & ~win_taken[c.window[cand]]]
+        if cand.size == 0:
+            break
+        t = c.target[cand]
+        new = (feas[cand] & ~captured[t]).sum(axis=1)
+        # a backup that captures no new scenario only spends time
+        cand, t, new = (a[(count[t] == 0) | (new > 0)]
+                        for a in (cand, t, new))
+        if cand.size == 0:
+            break
+        t0 = c.start[cand].min()
+        near = c.start[cand] <= t0 + lookahead
+        gain = reward[t[near]] * new[near] / k
+        best = int(cand[near][np.lexsort((c.end[cand[near]], -gain))[0]])
+        chosen.append(best)
+        tb = int(c.target[best])
+        captured[tb] |= feas[best]
+        count[tb] += 1
+        win_taken[c.window[best]] = True
+    return Plan(np.asarray(chosen, dtype=np.int64),
+                max_collects_per_target=max_per_target)
+
+
 def at_least_greedy(
     instance: Instance, collects: NDArray[np.int64],
     weights: NDArray[np.float64],
@@ -119,26 +174,38 @@ def at_least_greedy(
 
 @register
 class GreedySolver(SolverBase):
-    """Greedy plan by earliest end or by highest reward x p."""
+    """Greedy plan by earliest end, highest reward x p or highest
+    marginal scenario gain."""
 
     name = "greedy"
     description = (
-        "greedy baseline: earliest-finishing feasible collect, or highest "
-        "reward x p within a look-ahead"
+        "greedy baseline: earliest-finishing feasible collect, highest "
+        "reward x p, or highest marginal scenario gain (with backups) "
+        "within a look-ahead"
     )
     options = {
-        "rule": Option(str, "earliest", "earliest | probability",
-                       choices=("earliest", "probability")),
+        "rule": Option(str, "earliest", "earliest | probability | scenario "
+                       "(marginal scenario gain; takes backups when "
+                       "max_collects_per_target > 1)",
+                       choices=("earliest", "probability", "scenario")),
         "lookahead": Option(float, 60.0, "look-ahead for rule=probability, s",
                             check=lambda v: v >= 0, check_msg="must be >= 0"),
         "objective": Option(str, "expected", "objective reported",
                             choices=("nominal", "expected", "scenario")),
+        **BACKUP_OPTIONS,
     }
 
     def solve(self, instance: Instance, params: SolveParams) -> Result:
         timer = Timer(params.time_limit)
         o = params.options
-        plan = greedy_plan(instance, o["rule"], o["lookahead"])
+        m = o.get("max_collects_per_target", 1)
+        if m > 1 and o["rule"] != "scenario":
+            raise SolverError(
+                "greedy takes backups (max_collects_per_target > 1) with "
+                "rule=scenario only")
+        plan = (scenario_greedy(instance, o["lookahead"], m)
+                if o["rule"] == "scenario"
+                else greedy_plan(instance, o["rule"], o["lookahead"]))
         return make_result(
             self.name, instance, plan,
             objective_kind=o["objective"],

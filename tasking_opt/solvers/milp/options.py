@@ -199,7 +199,9 @@ class MilpOptions:
     traits); ``window_engine`` (concrete) the windows of the
     decompositions and target moves (``auto``: by method,
     :data:`AUTO_WINDOW_ENGINE`). The ``cpsat`` front end makes both
-    ``"cpsat"``.
+    ``"cpsat"``. ``max_per_target``, ``cvar_alpha`` and ``risk_weight``
+    are the backup and risk settings; :attr:`robust` says whether the
+    day is one capture MILP (:mod:`.methods.robust`).
     """
 
     formulation: str = "clique"
@@ -217,8 +219,23 @@ class MilpOptions:
     lns: LnsOptions = field(default_factory=LnsOptions)
     fixing: FixingOptions = field(default_factory=FixingOptions)
     highs: HighsSettings = field(default_factory=HighsSettings)
+    max_per_target: int = 1
+    cvar_alpha: float = 0.1
+    risk_weight: float = 1.0
+
+    @property
+    def robust(self) -> bool:
+        """Backups or a risk objective: no weight per collect says what a
+        plan is worth, so the day is one capture MILP."""
+        return self.max_per_target > 1 or self.objective in (
+            "cvar", "mean-risk")
 
     def __post_init__(self) -> None:
+        if self.max_per_target > 1 and self.objective == "nominal":
+            raise SolverError(
+                "max_collects_per_target > 1 needs a scenario objective "
+                "(expected, scenario, cvar or mean-risk): on the nominal "
+                "trajectory a backup adds nothing")
         if self.method not in METHODS[1:]:
             raise SolverError(f"method must be one of {METHODS[1:]}, "
                               f"got {self.method!r}")
@@ -249,7 +266,12 @@ class MilpOptions:
         o = params.options
         frontend = o["frontend"] or default_frontend
         method = o["method"]
-        if method == "auto":
+        robust = o.get("max_collects_per_target", 1) > 1 or o[
+            "objective"] in ("cvar", "mean-risk")
+        if robust:
+            # one capture MILP (methods.robust), whatever the method
+            method = "direct"
+        elif method == "auto":
             method = auto_method(frontend, num_collects)
         engine = "cpsat" if frontend == "cpsat" else o.get("engine", "highs")
         window_engine = (AUTO_WINDOW_ENGINE.get(method, "highs")
@@ -280,4 +302,7 @@ class MilpOptions:
             warm_start=o["warm_start"], polish_kicks=o["polish_kicks"],
             export=o["export"], bound=o["bound"],
             time_limit=params.time_limit, lns=lns, fixing=fixing,
-            highs=highs)
+            highs=highs,
+            max_per_target=o.get("max_collects_per_target", 1),
+            cvar_alpha=o.get("cvar_alpha", 0.1),
+            risk_weight=o.get("risk_weight", 1.0))

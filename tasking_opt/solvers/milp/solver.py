@@ -18,7 +18,9 @@ from typing import Any, ClassVar
 from ...instance import Instance
 from ...plan import Plan
 from ..base import (
+    BACKUP_OPTIONS,
     OBJECTIVES,
+    RISK_OPTIONS,
     Option,
     Result,
     SolutionStatus,
@@ -50,6 +52,7 @@ from .methods.direct import (
 )
 from .methods.fixing import solve_lagrangian_fixing
 from .methods.lns import solve_decomposed
+from .methods.robust import robust_value, solve_robust
 from .options import (
     AUTO_DIRECT_MAX,
     DIRECT_MAX_COLLECTS,
@@ -144,8 +147,7 @@ def _not_below_start(
     backend cut by its limit or inaccurate can return less)."""
     if init is None:
         return plan, term, status
-    w = collect_weights(instance, opts.objective)
-    if float(w[plan.collects].sum()) >= float(w[init.collects].sum()) - 1e-9:
+    if _value(instance, opts, plan) >= _value(instance, opts, init) - 1e-9:
         return plan, term, status
     details["fallback"] = "warm start (the method's plan was worth less)"
     if term == Termination.OPTIMAL:
@@ -159,6 +161,9 @@ def _run_method(
 ) -> tuple[Plan | None, Termination, SolutionStatus, float | None,
            dict[str, Any]]:
     """The chosen method's plan, termination, status, bound and details."""
+    if opts.robust:
+        plan, out = solve_robust(instance, opts, init, timer)
+        return plan, out.termination, out.status, out.bound, out.details
     if opts.method == "direct":
         plan, out = solve_direct(instance, opts, init, timer, split, cold)
         return plan, out.termination, out.status, out.bound, out.details
@@ -169,14 +174,22 @@ def _run_method(
     return dec.plan, dec.termination, dec.status, dec.bound, dec.details
 
 
+def _value(instance: Instance, opts: MilpOptions, plan: Plan) -> float:
+    """The objective of ``plan``: its collects' weights, or for the
+    robust objectives the scorer's scenario value."""
+    if opts.robust:
+        return robust_value(instance, plan, opts)
+    return float(collect_weights(instance, opts.objective)[
+        plan.collects].sum())
+
+
 def _checked_bound(instance: Instance, opts: MilpOptions, plan: Plan,
                    bound: float | None) -> float | None:
     """``bound``, or None where it is not finite or lies below ``plan``
     (no bound of a maximisation)."""
     if bound is None or not math.isfinite(bound):
         return None
-    value = float(collect_weights(instance, opts.objective)[
-        plan.collects].sum())
+    value = _value(instance, opts, plan)
     return bound if bound >= value - 1e-6 * max(1.0, abs(bound)) else None
 
 
@@ -232,7 +245,11 @@ class MilpSolver(SolverBase):
             "tightest LP, slow to solve)",
             choices=FORMULATIONS),
         "objective": Option(
-            str, "expected", "nominal | expected | scenario",
+            str, "expected", "nominal | expected | scenario (sample "
+            "average over the planning scenarios) | cvar (mean of the "
+            "worst cvar_alpha share) | mean-risk (mean + risk_weight x "
+            "CVaR); with backups or a risk objective the day is one "
+            "capture MILP (method direct)",
             choices=OBJECTIVES),
         "presolve": Option(
             str, "auto", "HiGHS presolve: auto (off above "
@@ -315,6 +332,8 @@ class MilpSolver(SolverBase):
             int, FIX_MAX_COLLECTS, "lagrangian-fixing: largest reduced "
             "MILP (more survivors: LNS over them and fix again)",
             check=lambda v: v >= 1, check_msg="must be >= 1"),
+        **BACKUP_OPTIONS,
+        **RISK_OPTIONS,
     }
 
     def available(self) -> bool:
@@ -338,7 +357,7 @@ class MilpSolver(SolverBase):
         # one clock from the call to the Result: every stage watches it
         timer = Timer(params.time_limit)
         opts = self.milp_options(instance, params)
-        split = _split(instance, opts, timer)
+        split = None if opts.robust else _split(instance, opts, timer)
         cold = split is not None and real_split(instance, split)
         init = params.initial_plan
         if init is None and opts.warm_start:
@@ -348,7 +367,9 @@ class MilpSolver(SolverBase):
             "frontend": opts.frontend, "method": opts.method,
         }
         if opts.export:
-            b = build(instance, opts.formulation, opts.objective)
+            b = build(instance, opts.formulation, opts.objective,
+                      max_per_target=opts.max_per_target,
+                      alpha=opts.cvar_alpha, risk_weight=opts.risk_weight)
             details["export"] = str(write_model(b.model, Path(opts.export)))
         plan, term, status, bound, more = _run_method(
             instance, opts, init, timer, split, cold)
@@ -420,6 +441,8 @@ class CpsatSolver(MilpSolver):
             "(= clique) | flow (unit flow on the compact network)",
             choices=FORMULATIONS),
         "objective": MilpSolver.options["objective"],
+        **BACKUP_OPTIONS,
+        **RISK_OPTIONS,
         "components": Option(
             bool, True, "one model per component of the conflict graph "
             "between targets (exact)"),

@@ -39,6 +39,11 @@ class LocalStructure:
         ``(m,)`` bool: the next local collect is in another window.
     target
         ``(m,)`` target of each local collect.
+    max_per_target
+        Collects a plan may hold of one target (1: the paper's problem;
+        more: backups, at most one collect per window).
+    window
+        ``(m,)`` window of each local collect.
     """
 
     idx: NDArray[np.int64]
@@ -47,6 +52,8 @@ class LocalStructure:
     entry_to: NDArray[np.int64]
     last_in_window: NDArray[np.bool_]
     target: NDArray[np.int64]
+    max_per_target: int = 1
+    window: NDArray[np.int64] | None = None
 
     @property
     def size(self) -> int:
@@ -54,7 +61,7 @@ class LocalStructure:
 
 
 def local_structure(
-    instance: Instance, idx: NDArray | None = None
+    instance: Instance, idx: NDArray | None = None, max_per_target: int = 1,
 ) -> LocalStructure:
     """Restrict the instance's transitions to the collects ``idx``.
 
@@ -64,6 +71,9 @@ def local_structure(
         The instance.
     idx
         Sorted, unique global collect indices (default: all collects).
+    max_per_target
+        Collects a plan may hold of one target; above 1 the entries into
+        other windows of a collect's own target are kept (backups).
 
     Returns
     -------
@@ -100,8 +110,13 @@ def local_structure(
     # by a feasible plan (one collect per target), but it lets a relaxed
     # path take a whole window collect after collect, 10 s apart with no
     # slew: dropping it is exact and removes the main weakness of the LP.
-    tgt = instance.collects.target
-    ok &= tgt[idx[to_c]] != tgt[idx[src]]
+    if max_per_target > 1:
+        # backups: another window of the same target is a real move, one
+        # collect per window stays the rule
+        ok &= win[idx[to_c]] != win[idx[src]]
+    else:
+        tgt = instance.collects.target
+        ok &= tgt[idx[to_c]] != tgt[idx[src]]
     lw = np.ones(m, dtype=bool)
     if m > 1:
         lw[:-1] = win[idx[1:]] != win[idx[:-1]]
@@ -112,4 +127,6 @@ def local_structure(
         entry_to=to[ok],
         last_in_window=lw,
         target=instance.collects.target[idx].astype(np.int64),
+        max_per_target=int(max_per_target),
+        window=win[idx],
     )

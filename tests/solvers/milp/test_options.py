@@ -31,6 +31,7 @@ TABLE = {
     "overlap": 600.0, "bound": "lagrangian", "fix_iterations": 200,
     "fix_multipliers": "subgradient", "fix_level_collects": 8000,
     "fix_collects": 30000,
+    "max_collects_per_target": 1, "cvar_alpha": 0.1, "risk_weight": 1.0,
 }
 
 

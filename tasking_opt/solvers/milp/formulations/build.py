@@ -19,7 +19,7 @@ from ...paths.restricted import LocalStructure, local_structure
 from .clique import CliqueFormulation
 from .flow import FlowFormulation
 from .model import LinearModel
-from .objective import ScenarioColumns, set_objective
+from .objective import CaptureColumns, ScenarioColumns, set_objective
 from .pairwise import PairwiseFormulation
 
 __all__ = ["ALIASES", "FORMULATIONS", "Built", "build"]
@@ -39,7 +39,7 @@ class Built:
     ls: LocalStructure
     model: LinearModel
     formulation: Any
-    scenario: ScenarioColumns | None
+    scenario: ScenarioColumns | CaptureColumns | None
 
     def warm_start(self, plan: Plan) -> NDArray[np.float64] | None:
         """Column vector of ``plan``, or None if it uses other collects."""
@@ -62,7 +62,9 @@ class Built:
         """The plan of a solution vector (collects with ``x > 1/2``)."""
         x = values[: self.ls.size] > 0.5
         g = self.ls.idx[np.flatnonzero(x)]
-        return Plan.from_indices(g, self.instance.collects.start)
+        return Plan.from_indices(
+            g, self.instance.collects.start,
+            max_collects_per_target=self.ls.max_per_target)
 
 
 def build(
@@ -70,6 +72,10 @@ def build(
     formulation: str,
     objective: str,
     idx: NDArray[np.int64] | None = None,
+    *,
+    max_per_target: int = 1,
+    alpha: float = 0.1,
+    risk_weight: float = 1.0,
 ) -> Built:
     """Build ``formulation`` with ``objective`` over collects ``idx``.
 
@@ -82,9 +88,15 @@ def build(
         cliques, :mod:`.clique`), ``"flow"`` (unit flow on the compact
         network, :mod:`.flow`) or ``"strong"`` (= ``"clique"``).
     objective
-        ``"nominal"``, ``"expected"`` or ``"scenario"``.
+        ``"nominal"``, ``"expected"``, ``"scenario"``, ``"cvar"`` or
+        ``"mean-risk"`` (:mod:`.objective`).
     idx
         Sorted global collect indices to model (default: all).
+    max_per_target
+        Collects a plan may hold of one target (backups above 1, one per
+        window).
+    alpha, risk_weight
+        CVaR level, and the weight of CVaR in ``mean-risk``.
 
     Raises
     ------
@@ -97,7 +109,7 @@ def build(
             f"(known: {', '.join(FORMULATIONS)})"
         )
     formulation = ALIASES.get(formulation, formulation)
-    ls = local_structure(instance, idx)
+    ls = local_structure(instance, idx, max_per_target)
     model = LinearModel()
     form: Any = (
         FlowFormulation(ls) if formulation == "flow"
@@ -105,5 +117,5 @@ def build(
         else PairwiseFormulation(instance, ls)
     )
     form.build(model)
-    scen = set_objective(model, instance, ls, objective)
+    scen = set_objective(model, instance, ls, objective, alpha, risk_weight)
     return Built(instance, ls, model, form, scen)

@@ -21,20 +21,40 @@ from .model import LinearModel
 __all__ = ["PairwiseFormulation", "add_target_rows"]
 
 
+def _group_rows(model: LinearModel, name: str, key: NDArray, x0: int,
+                cap: int, over: NDArray | None = None) -> None:
+    """``sum_{c in group} x_c <= cap`` for every group of ``key`` that has
+    more than ``cap`` members (``over``: members counted, default 1 each);
+    smaller groups need no row, their bounds already say it."""
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    if over is not None:
+        cnt = over
+    keep = cnt[inv] > cap
+    rows_of = np.cumsum(cnt > cap) - 1  # row number of each group kept
+    model.add_rows(
+        name, int((cnt > cap).sum()),
+        rows_of[inv[keep]], x0 + np.flatnonzero(keep), 1.0, -np.inf,
+        float(cap),
+    )
+
+
 def add_target_rows(model: LinearModel, ls: LocalStructure, x0: int) -> None:
     """``sum_{c of t} x_c <= 1`` for every target with two or more collects.
 
-    Targets with one collect need no row: ``x_c <= 1`` is its bound.
+    Targets with one collect need no row: ``x_c <= 1`` is its bound. With
+    backups (``ls.max_per_target = m > 1``) the rows are one per window
+    (``<= 1``) and, for targets with more than ``m`` windows,
+    ``sum_{c of t} x_c <= m``.
     """
-    t = ls.target
-    _, inv, cnt = np.unique(t, return_inverse=True, return_counts=True)
-    keep = cnt[inv] > 1
-    rows_of = np.cumsum(cnt > 1) - 1  # row number of each multi-collect target
-    r = rows_of[inv[keep]]
-    model.add_rows(
-        "one_per_target", int((cnt > 1).sum()),
-        r, x0 + np.flatnonzero(keep), 1.0, -np.inf, 1.0,
-    )
+    m = ls.max_per_target
+    if m == 1:
+        _group_rows(model, "one_per_target", ls.target, x0, 1)
+        return
+    _group_rows(model, "one_per_window", ls.window, x0, 1)
+    # windows per target, as every collect of the target sees it
+    tw = np.unique(np.stack([ls.target, ls.window]), axis=1)
+    _, wins = np.unique(tw[0], return_counts=True)
+    _group_rows(model, "backups_per_target", ls.target, x0, m, over=wins)
 
 
 class PairwiseFormulation:
@@ -53,7 +73,12 @@ class PairwiseFormulation:
         x = model.add_columns("x", m, 0.0, 1.0, integer=True)
         self.offsets = {"x": x}
         add_target_rows(model, self.ls, x)
-        pairs = conflict_pairs(self.instance, self.ls.idx)
+        pairs = conflict_pairs(self.instance, self.ls.idx,
+                               same_target=self.ls.max_per_target > 1)
+        if self.ls.max_per_target > 1:
+            # pairs inside a window are the window rows' business
+            w = self.ls.window
+            pairs = pairs[w[pairs[:, 0]] != w[pairs[:, 1]]]
         self.num_pairs = int(pairs.shape[0])
         self.add_conflict_rows(model, x, pairs)
 

@@ -1,0 +1,109 @@
+"""The robust objectives: one capture MILP over the day.
+
+With backup collects (``max_collects_per_target > 1``) a target's reward
+counts once per scenario, and ``cvar`` and ``mean-risk`` couple every target
+through the scenario totals: no weight per collect says what a plan is
+worth, so neither the Lagrangian bound nor the split into conflict
+components (for CVaR) applies. The day is one model
+(:mod:`..formulations.objective`, the capture model) solved from the warm
+start, and the bound reported is the least of the backend's and the
+everything-captured one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ....evaluate import cvar, is_feasible, realised_rewards
+from ....instance import Instance
+from ....plan import Plan
+from ...base import SolutionStatus, Termination, Timer
+from ..backends.highs import HighsOutcome
+from ..backends.select import solve_model
+from ..formulations.build import build
+from ..options import MilpOptions
+
+__all__ = ["capture_bound", "robust_value", "solve_robust"]
+
+
+def robust_value(instance: Instance, plan: Plan, opts: MilpOptions) -> float:
+    """What ``plan`` is worth under the options' scenario objective (the
+    shared scorer's definition)."""
+    plan = Plan(plan.collects,
+                max_collects_per_target=opts.max_per_target)
+    r = realised_rewards(plan, instance)
+    mean = float(r.mean())
+    if opts.objective in ("expected", "scenario"):
+        return mean
+    risk = cvar(r, opts.cvar_alpha)
+    if opts.objective == "cvar":
+        return risk
+    return mean + opts.risk_weight * risk
+
+
+def capture_bound(instance: Instance, opts: MilpOptions) -> float:
+    """The objective of the plan that captures every target in every
+    scenario where any of its collects is feasible: no plan does better
+    (every objective is monotone in the scenario rewards)."""
+    any_feas = np.zeros((instance.num_targets, instance.num_scenarios), bool)
+    np.logical_or.at(any_feas, instance.collects.target, instance.feasible)
+    r = instance.targets.reward @ any_feas.astype(np.float64)
+    mean = float(r.mean())
+    if opts.objective in ("expected", "scenario"):
+        return mean
+    risk = cvar(r, opts.cvar_alpha)
+    return risk if opts.objective == "cvar" else mean + opts.risk_weight * risk
+
+
+def solve_robust(
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
+) -> tuple[Plan | None, HighsOutcome]:
+    """One capture MILP from the warm start ``init``.
+
+    Returns
+    -------
+    plan, outcome
+        The plan (never worth less than ``init``; None without a start and
+        a backend plan) and the run's termination, bound and details.
+    """
+    b = build(instance, opts.formulation, opts.objective,
+              max_per_target=opts.max_per_target, alpha=opts.cvar_alpha,
+              risk_weight=opts.risk_weight)
+    build_s = timer.elapsed
+    warm = b.warm_start(init) if init is not None else None
+    frontend = (opts.frontend if opts.frontend != "highs"
+                else "cpsat" if opts.engine == "cpsat" else "highs")
+    out = solve_model(frontend, b.model, opts.highs,
+                      max(timer.remaining, 0.01), warm)
+    out.details.update({
+        "build_s": round(build_s, 3), "engine": frontend,
+        "capture_columns": int(b.scenario.group_target.shape[0])
+        if b.scenario is not None and hasattr(b.scenario, "group_target")
+        else 0,
+        "model_rows": b.model.num_rows, "model_columns": b.model.num_cols,
+    })
+    plan = b.plan(out.values) if out.values is not None else None
+    if plan is not None and not is_feasible(plan, instance).ok:
+        out.details["backend_plan"] = "infeasible (warm start kept)"
+        plan = None
+    if init is not None and (
+            plan is None or robust_value(instance, plan, opts)
+            < robust_value(instance, init, opts) - 1e-9):
+        if plan is not None:
+            out.details["backend_plan"] = "worse than the warm start (kept)"
+        plan = init
+        if out.termination == Termination.OPTIMAL:
+            out.termination = Termination.UNKNOWN
+        out.status = SolutionStatus.FEASIBLE
+    trivial = capture_bound(instance, opts)
+    if out.bound is None or not math.isfinite(out.bound) or \
+            out.bound > trivial:
+        out.bound = trivial
+        out.details["bound_source"] = "captures"
+    else:
+        out.details["bound_source"] = frontend
+    if plan is not None:
+        out.objective = robust_value(instance, plan, opts)
+    return plan, out
