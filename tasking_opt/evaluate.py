@@ -280,7 +280,7 @@ def cvar(values: ArrayLike, alpha: float = CVAR_ALPHA) -> float:
     if r.size == 0:
         raise ValueError("CVaR of no scenarios")
     n = a * r.size
-    whole = int(math.floor(n + 1e-9))
+    whole = math.floor(n + 1e-9)
     total = float(r[:whole].sum())
     if whole < r.size and n - whole > 1e-9:
         total += (n - whole) * float(r[whole])

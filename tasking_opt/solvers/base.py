@@ -28,9 +28,9 @@ from ..plan import Plan
 __all__ = [
     "BACKUP_OPTIONS",
     "COMMON_OPTIONS",
+    "OBJECTIVES",
     "RISK_OPTIONS",
     "SCENARIO_OBJECTIVES",
-    "OBJECTIVES",
     "Option",
     "Result",
     "SolutionStatus",

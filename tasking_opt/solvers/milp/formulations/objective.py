@@ -9,8 +9,8 @@
 
 With at most one collect per target, ``y_tk`` equals the sum on the right,
 and the scenario objective equals the expected one exactly (``p`` *is* the
-scenario mean). The model is kept as a check: its optimum must equal the expected optimum
-(a test says so).
+scenario mean). The model is kept as a check: its optimum must equal the
+expected optimum (a test says so).
 
 With backups (``ls.max_per_target > 1``), and for the risk objectives, the
 capture model (:class:`CaptureColumns`) is used instead. Scenarios in which
