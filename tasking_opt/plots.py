@@ -6,7 +6,9 @@
 * :func:`target_map` -- targets on a world map, coloured by whether the plan
   images them;
 * :func:`start_time_spread` -- sd of window start times vs time since epoch
-  (the paper's Figures 1 and 2), ours beside the paper's read-off values.
+  (the paper's Figures 1 and 2), ours beside the paper's read-off values;
+* :func:`risk_frontier` -- realised mean against CVaR per planner, the
+  robust planners joined as their risk weight varies.
 
 Every function writes one PNG atomically and returns its path. matplotlib
 runs headless (Agg).
@@ -31,6 +33,7 @@ from .plan import Plan
 __all__ = [
     "plan_timeline",
     "realised_distributions",
+    "risk_frontier",
     "start_time_spread",
     "target_map",
 ]
@@ -74,6 +77,63 @@ def realised_distributions(
         ax.set_title(case, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("realised reward")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def risk_frontier(
+    data: Mapping[str, Mapping[str, tuple[float, float]]],
+    path: str | Path,
+    traced: Sequence[str] = (),
+    alpha: float = 0.1,
+    title: str = "Realised mean against CVaR on held-out trajectories",
+) -> Path:
+    """Realised mean against CVaR, one panel per case, one point per planner.
+
+    Parameters
+    ----------
+    data
+        ``{case: {planner: (realised mean, realised CVaR)}}``.
+    path
+        PNG to write.
+    traced
+        Planners joined by a line in the order of their CVaR (the mean-risk
+        planner over its weight: the efficient frontier).
+    alpha
+        The CVaR level, for the axis label.
+    """
+    cases = list(data)
+    ncol = min(3, max(len(cases), 1))
+    nrow = -(-len(cases) // ncol) if cases else 1
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.9 * nrow),
+                             squeeze=False)
+    labels = sorted({k for c in cases for k in data[c]},
+                    key=lambda k: (k in traced, k))
+    colours = {k: plt.cm.tab20(i % 20) for i, k in enumerate(labels)}
+    for ax, case in zip(axes.flat, cases):
+        pts = data[case]
+        line = sorted((pts[k] for k in traced if k in pts),
+                      key=lambda p: p[1])
+        if line:
+            ax.plot([p[1] for p in line], [p[0] for p in line], "-",
+                    color="0.5", lw=1, zorder=1, label="_frontier")
+        for k, (mean, risk) in pts.items():
+            ax.scatter(risk, mean, color=colours[k], s=28, zorder=2,
+                       marker="D" if k in traced else "o", label=k)
+        ax.set_title(case, fontsize=10)
+        ax.set_xlabel(f"CVaR {100 * alpha:g} % (mean of the worst "
+                      f"{100 * alpha:g} %)", fontsize=8)
+        ax.set_ylabel("realised mean", fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(cases):]:
+        ax.axis("off")
+    handles = {}
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles), loc="lower center",
+               ncol=3, fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, -0.02 - 0.025 * (len(handles) // 3)))
     fig.suptitle(title)
     return _save(fig, path)
 

@@ -27,3 +27,12 @@ def test_figures(tmp_path: Path, random8):
     for p in paths:
         data = Path(p).read_bytes()
         assert data.startswith(PNG) and len(data) > 5000
+
+
+def test_risk_frontier(tmp_path: Path):
+    data = {"600 targets, 1000 m": {"a": (520.0, 450.0), "b": (530.0, 520.0),
+                                    "c": (528.0, 525.0)},
+            "1200 targets, 1000 m": {"a": (1000.0, 900.0)}}
+    p = plots.risk_frontier(data, tmp_path / "f.png", traced=["b", "c"])
+    data_bytes = Path(p).read_bytes()
+    assert data_bytes.startswith(PNG) and len(data_bytes) > 5000

@@ -25,7 +25,7 @@ from typing import Any
 
 from ..evaluate import score
 from ..exceptions import SolverError
-from ..io import read_evaluation, read_instance, write
+from ..io import atomic_write, read_evaluation, read_instance, write
 
 __all__ = [
     "COLUMNS",
@@ -45,6 +45,7 @@ COLUMNS = [
     "status", "objective_kind", "objective", "bound", "gap", "runtime",
     "collects", "nominal", "expected", "realised_mean", "realised_sd",
     "realised_q05", "realised_q95", "num_evaluation", "plan",
+    "realised_cvar",
 ]
 
 
@@ -163,6 +164,7 @@ def run_one(spec: RunSpec, plan_dir: str | None = None) -> dict[str, Any]:
         "realised_q95": _fmt(s.realised_q95),
         "num_evaluation": s.num_evaluation,
         "plan": plan_path,
+        "realised_cvar": _fmt(s.realised_cvar),
     }
 
 
@@ -176,7 +178,25 @@ def read_rows(path: str | Path) -> list[dict[str, str]]:
     return [r for r in rows if r.get("plan") is not None and r.get("key")]
 
 
+def _upgrade(path: Path) -> None:
+    """Rewrite a results table written with fewer columns (an older
+    version) under today's header, the new cells empty, so that appended
+    rows line up."""
+    with path.open(newline="") as fh:
+        head = next(csv.reader(fh), None)
+    if head is None or head == COLUMNS:
+        return
+    rows = read_rows(path)
+    with atomic_write(path, "w") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in COLUMNS})
+
+
 def _append(path: Path, row: dict[str, Any]) -> None:
+    if path.is_file() and path.stat().st_size:
+        _upgrade(path)
     new = not path.is_file() or path.stat().st_size == 0
     with path.open("a", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)

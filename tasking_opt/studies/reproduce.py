@@ -5,8 +5,12 @@ sigma 1000, 2500 and 5000 m; 10 planning and 100 evaluation trajectories of
 the Table 1 force model over 24 h; the paper's three planners as it ran them
 (pairwise MILP, graph longest path, MDP forward search) and our better ones
 (strong MILP on the expected and on the scenario objective, Lagrangian
-graph, MCTS). Every plan is scored by the shared scorer on the held-out
-trajectories.
+graph, MCTS); and the robust planners the paper left open (scenario MILP
+with backup collects, CVaR MILP, MDP with scenario memory, and the
+mean-risk MILP traced over its weight), which plan on K = 100 linearised
+planning scenarios of the same case (the same collects; draws independent
+of the evaluation set). Every plan is scored by the shared scorer on the
+held-out trajectories.
 
 To save work, each uncertainty case is propagated once and both target sets
 are cut from it; the 600 targets are a seeded subset of the 1200. Every
@@ -19,6 +23,7 @@ from __future__ import annotations
 import json
 import logging
 import platform
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -29,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..evaluate import realised_rewards
+from ..evaluate import cvar, realised_rewards
 from ..exceptions import InvalidInstanceError
 from ..instance import Targets
 from ..io import atomic_write, read_evaluation, read_instance, read_plan, write
@@ -54,6 +59,19 @@ class SolverSetting:
     solver: str
     options: dict[str, Any]
     paper: str | None = None  # which of the paper's planners it re-runs
+    #: plan on this many linearised planning scenarios (None: the case's
+    #: own K = 10 Monte Carlo ones)
+    planning_scenarios: int | None = None
+    #: a row of Tables 3-4 (False: the frontier figure only)
+    table: bool = True
+
+
+#: Planning scenarios of the robust rows: p in steps of 0.01 and a sample
+#: average that no longer over-fits (docs/scenarios-and-calibration.md).
+ROBUST_K = 100
+#: Risk weights of the mean-risk MILP on the frontier figure (0 is the
+#: scenario row, infinity the CVaR row).
+FRONTIER_WEIGHTS = (0.25, 1.0, 4.0)
 
 
 #: The paper's planners as it ran them, then ours.
@@ -75,6 +93,27 @@ SOLVERS: tuple[SolverSetting, ...] = (
                   {"method": "lagrangian", "weights": "expected"}),
     SolverSetting("mcts", "mcts", {}),
     SolverSetting("greedy", "greedy", {"rule": "probability"}),
+    # the robust planners, on K = 100 planning scenarios
+    SolverSetting("milp strong, expected, K=100", "milp",
+                  {"formulation": "strong", "objective": "expected"},
+                  planning_scenarios=ROBUST_K),
+    SolverSetting("milp scenario + backups, K=100", "milp",
+                  {"formulation": "strong", "objective": "scenario",
+                   "max_collects_per_target": 2},
+                  planning_scenarios=ROBUST_K),
+    SolverSetting("milp CVaR10 + backups, K=100", "milp",
+                  {"formulation": "strong", "objective": "cvar",
+                   "cvar_alpha": 0.1, "max_collects_per_target": 2},
+                  planning_scenarios=ROBUST_K),
+    SolverSetting("mdp d=3 scenario memory, K=100", "mdp",
+                  {"depth": 3, "max_collects_per_target": 2},
+                  planning_scenarios=ROBUST_K),
+    *(SolverSetting(f"milp mean-risk lambda={w:g} + backups, K=100", "milp",
+                    {"formulation": "strong", "objective": "mean-risk",
+                     "cvar_alpha": 0.1, "risk_weight": w,
+                     "max_collects_per_target": 2},
+                    planning_scenarios=ROBUST_K, table=False)
+      for w in FRONTIER_WEIGHTS),
 )
 
 
@@ -219,11 +258,63 @@ def _make_instances(
     return made, timings
 
 
+def _eval_path(path: Path) -> Path:
+    return path.with_name(path.stem + ".eval.npz")
+
+
+def _planning_instances(
+    study: Study, made: list[tuple[str, str, Path]], seed: int,
+    progress: bool, say: Callable[[str], None],
+) -> tuple[dict[tuple[Path, int], Path], dict[str, float]]:
+    """For every K the robust rows ask, each instance again with K
+    linearised planning scenarios (same collects, same evaluation set);
+    ``{(instance path, K): path}`` and stage timings."""
+    from ..engine.resample import planning_ensemble, with_planning
+    from ..engine.scenario import load_scenario
+
+    ks = sorted({s.planning_scenarios for s in study.solvers
+                 if s.planning_scenarios})
+    out: dict[tuple[Path, int], Path] = {}
+    timings: dict[str, float] = {}
+    for k in ks:
+        for case, _, path in made:
+            pk = path.with_name(f"{path.stem}-k{k}.npz")
+            out[(path, k)] = pk
+            try:
+                read_instance(pk)
+                read_evaluation(_eval_path(pk))
+                say(f"reusing {pk}")
+                continue
+            except InvalidInstanceError:
+                pass
+            t0 = time.perf_counter()
+            sc = load_scenario(paper_scenario_path(), case=case, seed=seed,
+                               **{**study.overrides,
+                                  "planning_scenarios": k})
+            inst = read_instance(path)
+            feas = planning_ensemble(inst, sc, progress=progress)
+            new, ev = with_planning(inst, read_evaluation(_eval_path(path)),
+                                    feas, f"k{k}")
+            write(new, pk)
+            write(ev, _eval_path(pk))
+            timings[f"planning K={k} {path.stem}"] = time.perf_counter() - t0
+            say(f"wrote {pk}: {k} linearised planning scenarios")
+    return out, timings
+
+
+def _by_label(rows: list[dict[str, str]]) -> dict[tuple[str, str], dict]:
+    """Rows by (instance, label); a row planned on more scenarios
+    (``...-k100``) counts for its base instance."""
+    return {(re.sub(r"-k\d+$", "", r["instance"]), r["label"]): r
+            for r in rows}
+
+
 def _table(rows: list[dict[str, str]], n: int, cases: Sequence[str],
            solvers: Sequence[SolverSetting]) -> str:
     """Markdown: one row per planner, runtime/mean/sd per case, paper
     beside ours where it has a number."""
-    by = {(r["instance"], r["label"]): r for r in rows}
+    by = _by_label(rows)
+    solvers = [s for s in solvers if s.table]
     head = ["planner"]
     for c in cases:
         head += [f"{_sigma(c)} m: runtime s", "mean", "sd"]
@@ -253,7 +344,8 @@ def _table(rows: list[dict[str, str]], n: int, cases: Sequence[str],
 
 def _nominal_line(rows: list[dict[str, str]], n: int, case: str,
                   solvers: Sequence[SolverSetting]) -> str:
-    by = {(r["instance"], r["label"]): r for r in rows}
+    by = _by_label(rows)
+    solvers = [s for s in solvers if s.table]
     lines = ["| planner | nominal reward (ours) | paper (600 targets) |",
              "|---|---|---|"]
     for s in solvers:
@@ -273,18 +365,29 @@ def _figures(out: Path, study: Study, rows: list[dict[str, str]],
     figs: list[Path] = []
     # realised reward distributions, one panel per instance
     data: dict[str, dict[str, np.ndarray]] = {}
+    frontier: dict[str, dict[str, tuple[float, float]]] = {}
     for case, label, path in made:
         inst = read_instance(path)
         ev = read_evaluation(path.with_name(path.stem + ".eval.npz"))
         panel = data.setdefault(f"{label}, {_sigma(case)} m", {})
-        mine = {r["label"]: r for r in rows
-                if r["instance"] == path.stem and r["plan"]}
+        by = _by_label([r for r in rows if r["plan"]])
+        front = frontier.setdefault(f"{label}, {_sigma(case)} m", {})
         for s in study.solvers:  # the same box order in every panel
-            if s.label in mine:
-                plan = read_plan(mine[s.label]["plan"])
-                panel[s.label] = realised_rewards(plan, inst, ev.feasible)
+            r = by.get((path.stem, s.label))
+            if r is None:
+                continue
+            got = realised_rewards(read_plan(r["plan"]), inst, ev.feasible)
+            front[s.label] = (float(got.mean()), cvar(got, 0.1))
+            if s.table:
+                panel[s.label] = got
     figs.append(plots.realised_distributions(
         data, out / "figures" / "realised_reward.png"))
+    figs.append(plots.risk_frontier(
+        frontier, out / "figures" / "mean_vs_cvar.png",
+        traced=[s.label for s in study.solvers
+                if s.options.get("objective") in ("scenario", "mean-risk",
+                                                  "cvar")
+                and s.options.get("max_collects_per_target", 1) > 1]))
     # a plan timeline and a target map for the paper's main case
     main = next((p for c, _, p in made if c == "sigma-1000m"), made[0][2])
     inst = read_instance(main)
@@ -335,12 +438,16 @@ def run_study(
     t_start = time.perf_counter()
     made, timings = _make_instances(study, out, seed, workers,
                                          progress, say)
-    specs = [
-        RunSpec(str(path), str(path.with_name(path.stem + ".eval.npz")),
-                s.solver, {**s.options, "time_limit": study.time_limit,
-                           "seed": seed, "threads": 1}, s.label, case)
-        for case, _, path in made for s in study.solvers
-    ]
+    planning, more = _planning_instances(study, made, seed, progress, say)
+    timings.update(more)
+    specs = []
+    for case, _, path in made:
+        for s in study.solvers:
+            p = planning.get((path, s.planning_scenarios or 0), path)
+            specs.append(RunSpec(
+                str(p), str(_eval_path(p)), s.solver,
+                {**s.options, "time_limit": study.time_limit, "seed": seed,
+                 "threads": 1}, s.label, case))
 
     def progress_line(i: int, total: int, r: dict[str, Any]) -> None:
         say(f"[{i}/{total}] {r['instance']} {r['label']}: {r['status']}, "

@@ -38,6 +38,29 @@ def _cases() -> list[tuple[str, dict]]:
             # every constraint set too (the default one ran above)
             out += [(name, {"formulation": f}) for f in form.choices
                     if f != form.default]
+        out += _backup_cases(name, opts)
+    return out
+
+
+def _backup_cases(name: str, opts) -> list[tuple[str, dict]]:
+    """Backups (two collects of a target) for every solver that plans
+    them, with its scenario objective or rule, and CVaR where offered."""
+    m = opts.get("max_collects_per_target")
+    if m is None or m.choices == (1,):
+        return []
+    base = {"max_collects_per_target": 2}
+    for key in ("objective", "rule"):
+        o = opts.get(key)
+        if o is not None and "scenario" in (o.choices or ()):
+            base[key] = "scenario"
+    out = [(name, base)]
+    obj = opts.get("objective")
+    if obj is not None and "cvar" in (obj.choices or ()):
+        out += [(name, {**base, "objective": k})
+                for k in ("cvar", "mean-risk")]
+        form = opts.get("formulation")
+        out += [(name, {**base, "objective": "cvar", "formulation": f})
+                for f in ("pairwise", "flow") if f in (form.choices or ())]
     return out
 
 
@@ -64,32 +87,34 @@ def _defaults() -> list[tuple[str, dict]]:
 _BEST: dict[tuple[str, str], float] = {}
 
 
-def brute_force_optimum(inst, kind: str) -> float:
-    """Best objective over every feasible plan (DFS over successors)."""
-    key = (inst.fingerprint, kind)
+def brute_force_optimum(inst, kind: str, m: int = 1) -> float:
+    """Best objective over every feasible plan with at most ``m`` collects
+    per target, one per window (DFS over successors)."""
+    key = (inst.fingerprint, kind, m)
     if key not in _BEST:
-        _BEST[key] = _brute_force(inst, kind)
+        _BEST[key] = _brute_force(inst, kind, m)
     return _BEST[key]
 
 
-def _brute_force(inst, kind: str) -> float:
+def _brute_force(inst, kind: str, m: int) -> float:
     c = inst.collects
     best = 0.0
-    from tasking_opt.plan import Plan
 
     def value(plan):
-        return objective_of(score(Plan(plan), inst), kind)
+        return objective_of(
+            score(Plan(plan, max_collects_per_target=m), inst), kind)
 
-    def dfs(plan, cand, taken):
+    def dfs(plan, cand, count, windows):
         nonlocal best
         best = max(best, value(plan)) if plan else best
         for b in cand:
-            t = c.target[b]
-            if t in taken:
+            t, w = int(c.target[b]), int(c.window[b])
+            if count.get(t, 0) >= m or w in windows:
                 continue
-            dfs([*plan, int(b)], inst.successors(int(b)), taken | {t})
+            dfs([*plan, int(b)], inst.successors(int(b)),
+                {**count, t: count.get(t, 0) + 1}, windows | {w})
 
-    dfs([], np.arange(inst.num_collects), frozenset())
+    dfs([], np.arange(inst.num_collects), {}, frozenset())
     return best
 
 
@@ -107,6 +132,8 @@ def test_plan_is_feasible_and_rescored(case, inst_name):
     assert verdict.ok, verdict.reason
     s = score(res.plan, inst)
     assert res.objective == pytest.approx(objective_of(s, res.objective_kind))
+    m = case[1].get("max_collects_per_target", 1)
+    assert res.plan.max_collects_per_target == m
     assert res.status is not SolutionStatus.NONE
     assert res.runtime >= 0
     assert res.plan.instance_fingerprint == inst.fingerprint
@@ -116,7 +143,8 @@ def test_plan_is_feasible_and_rescored(case, inst_name):
 def test_optimal_claims_and_bounds(case, inst_name):
     inst = instance(inst_name)
     res = _solve(inst, case)
-    best = brute_force_optimum(inst, res.objective_kind)
+    best = brute_force_optimum(inst, res.objective_kind,
+                               res.plan.max_collects_per_target)
     assert res.objective <= best + 1e-9
     if res.status is SolutionStatus.OPTIMAL:
         assert res.objective == pytest.approx(best, abs=1e-6)

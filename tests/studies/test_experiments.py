@@ -107,3 +107,19 @@ def test_bad_common_option_in_a_compare_spec_fails_before_any_run(
         "error: option 'gap' of solver 'greedy' must be in [0, 1); "
         "got '2'\n")
     assert not (tmp_path / "results.csv").exists()
+
+
+def test_a_table_of_an_older_version_gains_the_new_columns(tmp_path: Path):
+    out = tmp_path / "r.csv"
+    run_grid(_specs()[:1], out)
+    with out.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    # the table as a version without the CVaR column wrote it
+    cut = rows[0].index("realised_cvar")
+    with out.open("w", newline="") as fh:
+        csv.writer(fh).writerows([r[:cut] + r[cut + 1:] for r in rows])
+    got = run_grid(_specs(), out)
+    assert [r["label"] for r in got] == ["greedy", "greedy-p"]
+    assert got[0]["realised_cvar"] == "" and float(got[1]["realised_cvar"])
+    assert float(got[0]["realised_mean"]) == float(rows[1][
+        rows[0].index("realised_mean")])
