@@ -10,7 +10,7 @@ scenarios for each K -- the planning streams are nested, so the first K of
 cut and scores every plan on the one held-out evaluation set.
 
 * :func:`scenario_subset` -- an instance cut to its first K scenarios;
-* :func:`cvar` -- the mean of the worst ``alpha`` share of outcomes;
+* :func:`cvar` -- the scorer's CVaR (:func:`tasking_opt.evaluate.cvar`);
 * :func:`scenario_count_rows` -- the grid (K x planner) on an instance;
 * :func:`scenario_count_study` -- generate, then the grid;
 * :func:`scenario_count_figure` -- realised mean and CVaR against K.
@@ -20,17 +20,13 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from numpy.typing import ArrayLike
-
-from ..evaluate import realised_rewards, score
+from ..evaluate import cvar, score
 from ..exceptions import InvalidInstanceError
 from ..instance import EvaluationSet, Instance
 from ..io import atomic_write
@@ -51,7 +47,7 @@ log = logging.getLogger("tasking_opt")
 COLUMNS = [
     "k", "label", "solver", "settings", "status", "runtime", "objective",
     "bound", "gap", "collects", "feasible", "nominal", "expected",
-    "planning_mean", "realised_mean", "realised_sd", "realised_cvar",
+    "planning_mean", "planning_cvar", "realised_mean", "realised_sd", "realised_cvar",
     "realised_q05", "num_evaluation",
 ]
 
@@ -78,31 +74,6 @@ class Planner:
     @property
     def settings(self) -> str:
         return json.dumps(self.options, sort_keys=True, default=str)
-
-
-def cvar(values: ArrayLike, alpha: float = 0.1) -> float:
-    """Lower-tail conditional value at risk: the mean of the worst
-    ``alpha`` share of ``values`` (a fractional last outcome counts in
-    part, Rockafellar-Uryasev).
-
-    Examples
-    --------
-    >>> cvar([1, 2, 3, 4, 5, 6, 7, 8, 9, 10], 0.2)
-    1.5
-    >>> cvar([0.0, 10.0], 0.75)  # all of 0, half of 10, over 0.75 * 2
-    3.3333333333333335
-    """
-    v = np.sort(np.asarray(values, dtype=np.float64).ravel())
-    if v.size == 0:
-        raise ValueError("cvar of no values")
-    if not 0 < alpha <= 1:
-        raise ValueError(f"alpha must lie in (0, 1], got {alpha}")
-    tail = alpha * v.size
-    whole = math.floor(tail + 1e-9)
-    total = v[:whole].sum()
-    if whole < v.size and tail - whole > 1e-9:
-        total += (tail - whole) * v[whole]
-    return float(total / tail)
 
 
 def scenario_subset(instance: Instance, k: int) -> Instance:
@@ -169,9 +140,9 @@ def scenario_count_rows(
     -------
     list of dict
         One row per (K, planner), in grid order, keys :data:`COLUMNS`:
-        ``planning_mean`` is the plan's mean reward over its own K
+        ``planning_mean`` and ``planning_cvar`` are over the plan's own K
         planning scenarios (in sample), the ``realised_*`` columns over
-        the evaluation scenarios.
+        the evaluation scenarios (CVaR of the worst ``alpha`` share).
     """
     from ..solvers import solve
 
@@ -202,10 +173,7 @@ def scenario_count_rows(
             t0 = time.perf_counter()
             res = solve(sub, solver=pl.solver, **{**common, **pl.options})
             wall = time.perf_counter() - t0
-            s = score(res.plan, sub, evaluation)
-            r = realised_rewards(res.plan, sub, evaluation.feasible)
-            # the scorer's CVaR where it has one, so that tables agree
-            cv = getattr(s, "realised_cvar", None)
+            s = score(res.plan, sub, evaluation, alpha=alpha)
             row = {
                 "k": k, "label": pl.label, "solver": pl.solver,
                 "settings": pl.settings, "status": res.status.value,
@@ -214,9 +182,10 @@ def scenario_count_rows(
                 "collects": len(res.plan), "feasible": s.feasible,
                 "nominal": s.nominal, "expected": s.expected,
                 "planning_mean": s.planning_mean,
+                "planning_cvar": s.planning_cvar,
                 "realised_mean": s.realised_mean,
                 "realised_sd": s.realised_sd,
-                "realised_cvar": cvar(r, alpha) if cv is None else cv,
+                "realised_cvar": s.realised_cvar,
                 "realised_q05": s.realised_q05,
                 "num_evaluation": s.num_evaluation,
             }

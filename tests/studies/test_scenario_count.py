@@ -85,6 +85,8 @@ def test_rows_score_each_plan_on_the_one_evaluation_set(day):
     s = score(res.plan, sub, ev)
     r = rows[0]
     assert r["planning_mean"] == pytest.approx(s.planning_mean)
+    assert r["planning_cvar"] == pytest.approx(
+        cvar(realised_rewards(res.plan, sub), 0.1))
     assert r["realised_mean"] == pytest.approx(s.realised_mean)
     assert r["realised_cvar"] == pytest.approx(
         cvar(realised_rewards(res.plan, inst, ev.feasible), 0.1))
