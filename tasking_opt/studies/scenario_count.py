@@ -314,12 +314,16 @@ def scenario_count_figure(rows: Sequence[Mapping[str, Any]],
         mine = sorted((r for r in rows if r["label"] == lab),
                       key=lambda r: int(r["k"]))
         k = [int(r["k"]) for r in mine]
-        a1.plot(k, [float(r["realised_mean"]) for r in mine], "o-",
-                color=f"C{i}", label=f"{lab}: realised")
+        # shrinking markers of their own: planners that return the same
+        # plan draw on top of each other
+        style = {"color": f"C{i}", "marker": "osD^v"[i % 5],
+                 "ms": max(3.0, 8.0 - 1.5 * i)}
+        a1.plot(k, [float(r["realised_mean"]) for r in mine], "-",
+                label=f"{lab}: realised", **style)
         a1.plot(k, [float(r["planning_mean"]) for r in mine], "--",
                 color=f"C{i}", alpha=0.6, label=f"{lab}: in sample")
-        a2.plot(k, [float(r["realised_cvar"]) for r in mine], "o-",
-                color=f"C{i}", label=lab)
+        a2.plot(k, [float(r["realised_cvar"]) for r in mine], "-",
+                label=lab, **style)
     for ax, ylab in ((a1, "mean reward"),
                      (a2, f"realised CVaR, worst {100 * alpha:g} %")):
         ax.set_xscale("log")
