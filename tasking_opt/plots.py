@@ -110,7 +110,7 @@ def risk_frontier(
     labels = sorted({k for c in cases for k in data[c]},
                     key=lambda k: (k in traced, k))
     colours = {k: plt.cm.tab20(i % 20) for i, k in enumerate(labels)}
-    for ax, case in zip(axes.flat, cases):
+    for ax, case in zip(list(axes.flat)[:len(cases)], cases, strict=True):
         pts = data[case]
         line = sorted((pts[k] for k in traced if k in pts),
                       key=lambda p: p[1])

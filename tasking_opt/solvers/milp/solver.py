@@ -65,6 +65,7 @@ from .options import (
     LNS_SUB_S,
     METHODS,
     MilpOptions,
+    auto_method,
 )
 
 __all__ = [
@@ -80,6 +81,9 @@ POLISH_SHARE_DECOMPOSED = 0.1
 #: ... and for CP-SAT, whose own search workers (feasibility jump, LNS)
 #: find good plans within seconds: the warm start is the floor and a hint.
 POLISH_SHARE_CPSAT = 0.05
+#: Share of the limit a robust objective spends on its warm start, the
+#: expected-reward plan found by the usual method.
+ROBUST_FIRST_SHARE = 0.4
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
@@ -181,6 +185,36 @@ def _value(instance: Instance, opts: MilpOptions, plan: Plan) -> float:
         return robust_value(instance, plan, opts)
     return float(collect_weights(instance, opts.objective)[
         plan.collects].sum())
+
+
+def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
+                    timer: Timer, details: dict[str, Any]) -> Plan | None:
+    """The warm start of a robust objective: the expected-reward plan (one
+    collect per target) by the usual method, within
+    :data:`ROBUST_FIRST_SHARE` of the limit, or ``init`` where that is
+    worth more. It is feasible for every robust objective, equals the
+    scenario optimum without backups, and the whole-day capture MILP
+    improves it far more slowly than the components and the Lagrangian
+    bound find it."""
+    budget = min(ROBUST_FIRST_SHARE * opts.time_limit, timer.remaining)
+    sub = replace(opts, objective="expected", max_per_target=1,
+                  method=auto_method(opts.frontend, instance.num_collects),
+                  time_limit=budget)
+    clock = Timer(budget)
+    split = _split(instance, sub, clock)
+    cold = split is not None and real_split(instance, split)
+    start = init if init is not None else _warm_start(instance, sub, split,
+                                                       cold, clock)
+    plan, term, _, _, _ = _run_method(instance, sub, start, clock, split,
+                                      cold)
+    details["expected_start"] = {"termination": term.value,
+                                 "runtime": round(clock.elapsed, 3)}
+    if plan is None:
+        return init
+    if init is not None and robust_value(instance, init, opts) > \
+            robust_value(instance, plan, opts):
+        return init
+    return plan
 
 
 def _checked_bound(instance: Instance, opts: MilpOptions, plan: Plan,
@@ -360,12 +394,14 @@ class MilpSolver(SolverBase):
         split = None if opts.robust else _split(instance, opts, timer)
         cold = split is not None and real_split(instance, split)
         init = params.initial_plan
-        if init is None and opts.warm_start:
-            init = _warm_start(instance, opts, split, cold, timer)
         details: dict[str, Any] = {
             "formulation": opts.formulation, "objective": opts.objective,
             "frontend": opts.frontend, "method": opts.method,
         }
+        if opts.robust and opts.warm_start:
+            init = _expected_start(instance, opts, init, timer, details)
+        elif init is None and opts.warm_start:
+            init = _warm_start(instance, opts, split, cold, timer)
         if opts.export:
             b = build(instance, opts.formulation, opts.objective,
                       max_per_target=opts.max_per_target,
