@@ -62,7 +62,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..engine.scenario import load_scenario
     from ..studies.paper import FIGURE1_SD_24H, FIGURE2_RATIO_24H
-    from ..studies.spread import binned_spread, spread_study, write_study
+    from ..studies.spread import case_binned, spread_study, write_study
 
     for name in ("targets", "samples", "workers"):
         v = getattr(args, name)
@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     paths = write_study(results, args.output, base.horizon, args.bin_hours)
     rows: list[tuple[str, object]] = []
     for r in results:
-        _, sd, _ = binned_spread(r.spread, base.horizon, args.bin_hours)
+        # the statistic the case names, as in the CSV and the figures
+        _, sd, _ = case_binned(r, base.horizon, args.bin_hours)
         good = sd[np.isfinite(sd)]
         last = float(good[-1]) if good.size else math.nan
         p1 = next((v for s, v in FIGURE1_SD_24H.items()
