@@ -81,9 +81,13 @@ POLISH_SHARE_DECOMPOSED = 0.1
 #: ... and for CP-SAT, whose own search workers (feasibility jump, LNS)
 #: find good plans within seconds: the warm start is the floor and a hint.
 POLISH_SHARE_CPSAT = 0.05
-#: Share of the limit a robust objective spends on its warm start, the
-#: expected-reward plan found by the usual method.
-ROBUST_FIRST_SHARE = 0.4
+#: Share of the limit a robust objective may spend on its warm start, the
+#: expected-reward plan found by the usual method (small days prove it in
+#: a fraction of that and leave the rest to the capture MILP; on the
+#: 1200-target 1000 m day with K = 100, 40 % of 120 s left a start the
+#: capture MILP could not improve: 1051.0, where the expected plan of the
+#: full 120 s is worth 1071.2).
+ROBUST_FIRST_SHARE = 0.7
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
