@@ -32,6 +32,7 @@ from ..base import (
     make_result,
     register,
 )
+from ..heuristics.backups import insert_backups
 from ..heuristics.warm_start import heuristic_plan
 from .backends.cpsat import cpsat_available, cpsat_version
 from .backends.highs import (
@@ -217,7 +218,15 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
         return init
     if init is not None and robust_value(instance, init, opts) > \
             robust_value(instance, plan, opts):
-        return init
+        plan = init
+    if opts.max_per_target > 1:
+        # the backups that fit in the plan's gaps, greedily: on big days
+        # the capture MILP has no time to find them itself
+        before = len(plan)
+        plan = insert_backups(instance, plan, opts.max_per_target,
+                              opts.objective, opts.cvar_alpha,
+                              opts.risk_weight)
+        details["expected_start"]["backups_inserted"] = len(plan) - before
     return plan
 
 
