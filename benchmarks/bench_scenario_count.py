@@ -27,6 +27,7 @@ import argparse
 import csv
 import io
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -86,6 +87,20 @@ def instance_with_k(n: int, kmax: int, case: str, seed: int, cache: Path,
     return inst, ev, took
 
 
+def code_version() -> dict[str, Any]:
+    """The commit the run imports, and whether the package differs from it
+    (the solvers change while studies run)."""
+    def git(*a: str) -> str:
+        try:
+            return subprocess.run(["git", *a], cwd=ROOT, capture_output=True,
+                                  text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return ""
+    return {"commit": git("rev-parse", "HEAD"),
+            "package_modified": bool(git("status", "--porcelain",
+                                         "tasking_opt"))}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--targets", type=int, default=1200)
@@ -119,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         "evaluation": str(args.evaluation or "generated (nonlinear)"),
         "evaluation_scenarios": ev.num_scenarios,
         "time_limit_s": args.time_limit, "seed": args.seed,
+        "code": code_version(),
         "generation_s": round(took, 1) if took else old.get("generation_s"),
         "rows": old.get("rows", []),
     }
