@@ -71,7 +71,7 @@ class SolverSetting:
 ROBUST_K = 100
 #: Risk weights of the mean-risk MILP on the frontier figure (0 is the
 #: scenario row, infinity the CVaR row).
-FRONTIER_WEIGHTS = (0.25, 1.0, 4.0)
+FRONTIER_WEIGHTS = (1.0,)
 
 
 #: The paper's planners as it ran them, then ours.

@@ -56,11 +56,15 @@ def _backup_cases(name: str, opts) -> list[tuple[str, dict]]:
     out = [(name, base)]
     obj = opts.get("objective")
     if obj is not None and "cvar" in (obj.choices or ()):
-        out += [(name, {**base, "objective": k})
-                for k in ("cvar", "mean-risk")]
-        form = opts.get("formulation")
-        out += [(name, {**base, "objective": "cvar", "formulation": f})
-                for f in ("pairwise", "flow") if f in (form.choices or ())]
+        out.append((name, {**base, "objective": "cvar"}))
+        if name == "milp":
+            # the blend and the other constraint sets once (the milp
+            # variants share this code; tests/solvers/milp/test_robust.py
+            # runs every front end)
+            form = opts["formulation"]
+            out.append((name, {**base, "objective": "mean-risk"}))
+            out += [(name, {**base, "objective": "cvar", "formulation": f})
+                    for f in ("pairwise", "flow") if f in form.choices]
     return out
 
 

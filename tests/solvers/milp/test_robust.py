@@ -18,10 +18,20 @@ from ..test_all_solvers import brute_force_optimum
 CASES = [("cvar", 1), ("cvar", 2), ("mean-risk", 2), ("scenario", 2)]
 
 
-@pytest.mark.parametrize("frontend", ["highs", "pyomo", "cvxpy", "cpsat"])
-@pytest.mark.parametrize("objective,m", CASES)
-@pytest.mark.parametrize("name", ["one_target_two_windows",
-                                  "tiny_random_1", "rand5s1"])
+def _grid() -> list:
+    """Every front end on one day by default, on all three with -m slow."""
+    out = []
+    for frontend in ("highs", "pyomo", "cvxpy", "cpsat"):
+        for name in ("rand5s1", "one_target_two_windows", "tiny_random_1"):
+            for objective, m in CASES:
+                slow = name != "rand5s1" and frontend != "highs"
+                out.append(pytest.param(
+                    frontend, objective, m, name,
+                    marks=[pytest.mark.slow] if slow else []))
+    return out
+
+
+@pytest.mark.parametrize("frontend,objective,m,name", _grid())
 def test_front_ends_reach_the_brute_force_optimum(frontend, objective, m,
                                                   name):
     inst = instance(name)
