@@ -183,11 +183,12 @@ def run(args: argparse.Namespace) -> int:
             f"{_f(row['planning_mean'])}, realised mean "
             f"{_f(row['realised_mean'])}, CVaR {_f(row['realised_cvar'])}")
 
-    kw: dict[str, Any] = {"time_limit": args.time_limit, "seed": args.seed,
+    kw: dict[str, Any] = {"time_limit": args.time_limit,
                           "threads": args.threads, "done": done,
                           "on_row": on_row}
     if is_instance:
-        rows = scenario_count_rows(inst, ev, ks, planners, **kw)
+        rows = scenario_count_rows(inst, ev, ks, planners, seed=args.seed,
+                                   **kw)
     else:
         from ..engine.scenario import load_scenario
 

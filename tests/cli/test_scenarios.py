@@ -71,3 +71,27 @@ def test_scenarios_unknown_planner_option_is_one_error(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_option" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_scenarios_from_a_scenario_file_generates_once(tmp_path: Path,
+                                                       capsys):
+    from tasking_opt.engine.scenario import default_scenario_path
+
+    text = default_scenario_path().read_text()
+    for old, new in (("horizon = 21600.0", "horizon = 1800.0"),
+                     ("evaluation_scenarios = 100", "evaluation_scenarios = 3"),
+                     ('source = "wrs2"', 'source = "random"')):
+        assert old in text
+        text = text.replace(old, new)
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(text)
+    args = ["scenarios", str(toml), "--targets", "40", "--k", "1", "2",
+            "--planners", "greedy", "--workers", "1", "-q", "-o",
+            str(tmp_path / "o")]
+    assert main(args) == 0
+    assert (tmp_path / "o" / "instance.npz").is_file()
+    assert (tmp_path / "o" / "instance.eval.npz").is_file()
+    with (tmp_path / "o" / "scenario_count.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["k"] for r in rows] == ["1", "2"]
+    assert {r["num_evaluation"] for r in rows} == {"3"}
