@@ -37,7 +37,8 @@ def test_with_planning_keeps_collects_and_evaluation(days):
                              progress=False)
     new, new_ev = with_planning(inst, ev, more, "k7")
     assert new.num_scenarios == 7 and new.collects == inst.collects
-    assert new.fingerprint != inst.fingerprint
+    # the fingerprint is that of the collects: plans carry over
+    assert new.fingerprint == inst.fingerprint
     new_ev.check_matches(new)
     assert np.array_equal(new_ev.feasible, ev.feasible)
     assert new.meta.name.endswith("-k7")
