@@ -63,7 +63,7 @@ def planning_ensemble(
 
 def with_planning(
     instance: Instance, evaluation: EvaluationSet, feasible: np.ndarray,
-    note: str,
+    note: str, linear: bool = True,
 ) -> tuple[Instance, EvaluationSet]:
     """``instance`` with the planning scenarios ``feasible``, and
     ``evaluation`` re-bound to it.
@@ -77,6 +77,9 @@ def with_planning(
     note
         What the new scenarios are (recorded in the metadata and appended
         to the name).
+    linear
+        Whether they come from the linearised ensemble (the metadata's
+        ``ensemble`` then names the planning one apart).
 
     Raises
     ------
@@ -93,6 +96,11 @@ def with_planning(
     scen = dict(m.scenario)
     scen["planning_scenarios"] = int(feasible.shape[1])
     scen["planning_ensemble"] = note
+    ev_kind = str(scen.get("ensemble", "nonlinear")).split(", ")[-1]
+    ev_kind = ev_kind.removesuffix(" evaluation")
+    plan_kind = "linear" if linear else "nonlinear"
+    scen["ensemble"] = plan_kind if plan_kind == ev_kind else \
+        f"{plan_kind} planning, {ev_kind} evaluation"
     meta = Metadata(f"{m.name}-{note}", m.epoch, m.horizon, m.seed,
                     m.generator, scen)
     new = instance.replace(feasible=feasible, meta=meta)

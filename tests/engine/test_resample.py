@@ -43,6 +43,8 @@ def test_with_planning_keeps_collects_and_evaluation(days):
     assert np.array_equal(new_ev.feasible, ev.feasible)
     assert new.meta.name.endswith("-k7")
     assert new.meta.scenario["planning_scenarios"] == 7
+    assert new.meta.scenario["ensemble"] == \
+        "linear planning, nonlinear evaluation"
     # nested streams: the first three draws are the K = 3 ones
     assert np.array_equal(more[:, :3], planning_ensemble(inst, s,
                                                          progress=False))
