@@ -106,4 +106,9 @@ def solve_robust(
         out.details["bound_source"] = frontend
     if plan is not None:
         out.objective = robust_value(instance, plan, opts)
+        if out.termination != Termination.OPTIMAL and \
+                out.objective >= out.bound - 1e-9 * max(1.0, abs(out.bound)):
+            # the plan kept (the warm start) meets the bound: proven
+            out.termination = Termination.OPTIMAL
+            out.status = SolutionStatus.OPTIMAL
     return plan, out
