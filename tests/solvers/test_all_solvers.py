@@ -88,7 +88,10 @@ def _defaults() -> list[tuple[str, dict]]:
     return [(name, {}) for name in solver_names()]
 
 
-_BEST: dict[tuple[str, str], float] = {}
+_BEST: dict[tuple[str, str, int], float] = {}
+#: Largest brute-force day for plans with backups (the enumeration of
+#: two collects per target took 7 s on 35 collects and about 400 s on 49)
+BACKUP_BRUTE_FORCE_MAX = 40
 
 
 def brute_force_optimum(inst, kind: str, m: int = 1) -> float:
@@ -146,9 +149,12 @@ def test_plan_is_feasible_and_rescored(case, inst_name):
 @pytest.mark.parametrize("inst_name", names(BRUTE_FORCE))
 def test_optimal_claims_and_bounds(case, inst_name):
     inst = instance(inst_name)
+    m = case[1].get("max_collects_per_target", 1)
+    if m > 1 and inst.num_collects > BACKUP_BRUTE_FORCE_MAX:
+        pytest.skip(f"brute force with backups on {inst.num_collects} "
+                    "collects takes minutes")
     res = _solve(inst, case)
-    best = brute_force_optimum(inst, res.objective_kind,
-                               res.plan.max_collects_per_target)
+    best = brute_force_optimum(inst, res.objective_kind, m)
     assert res.objective <= best + 1e-9
     if res.status is SolutionStatus.OPTIMAL:
         assert res.objective == pytest.approx(best, abs=1e-6)
