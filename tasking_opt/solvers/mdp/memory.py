@@ -36,13 +36,18 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from ..base import Timer
 from .actions import CACHE_ELEMENTS, ActionModel
-from .forward import PACE_SLACK, ForwardSearch, _first_and_inverse, _segment_max
+from .forward import (
+    PACE_SLACK,
+    ForwardSearch,
+    _first_and_inverse,
+    _relevant_sorted,
+    _segment_max,
+)
 
 __all__ = ["MemorySearch", "ScenarioBits", "popcount", "scenario_value"]
 
@@ -295,7 +300,8 @@ class MemorySearch(ForwardSearch):
         span = remaining * (self.model.horizon + self.max_duration)
         tg = self.target[np.maximum(rows, 0)]
         t0 = tg * self.tspan + self.model.end[act][:, None]
-        rows = _relevant_collects(rows, tg, t0, self.tkeys, span)
+        # the forward search's kernel: keys are per target either way
+        rows = _relevant_sorted(rows, t0, self.tkeys, span)
         n1 = self.model.n + 1
         if float(n1) ** (rows.shape[1] + 1) < 2.0 ** 62:
             key = act.copy()
@@ -408,35 +414,4 @@ def scenario_value(bits: ScenarioBits, reward: NDArray[np.float64],
     if plan.size:
         best[target[plan]] = reward[plan]
     return float((best * popcount(cap)).sum() / bits.k)
-
-
-@numba.njit(cache=True, nogil=True)
-def _relevant_collects(rows, tg, t0, tkeys, span):  # pragma: no cover
-    """``rows`` (collects, -1 padding) with the collects whose target has
-    no collect starting within ``[t0, t0 + span]`` (keys ``target * tspan
-    + start`` in ``tkeys``) set to -1, each row sorted decreasingly."""
-    n, k = rows.shape
-    out = np.empty_like(rows)
-    size = tkeys.shape[0]
-    for i in range(n):
-        for j in range(k):
-            r = rows[i, j]
-            v = -1
-            if r >= 0:
-                x = t0[i, j]
-                lo, hi = 0, size
-                while lo < hi:  # first key >= x
-                    mid = (lo + hi) >> 1
-                    if tkeys[mid] < x:
-                        lo = mid + 1
-                    else:
-                        hi = mid
-                if lo < size and tkeys[lo] <= x + span:
-                    v = r
-            q = j
-            while q > 0 and out[i, q - 1] < v:
-                out[i, q] = out[i, q - 1]
-                q -= 1
-            out[i, q] = v
-    return out
 
