@@ -16,10 +16,11 @@ import math
 
 import numpy as np
 
-from ....evaluate import cvar, is_feasible, realised_rewards
+from ....evaluate import is_feasible, realised_rewards
 from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
+from ...heuristics.backups import objective_values
 from ..backends.highs import HighsOutcome
 from ..backends.select import solve_model
 from ..formulations.build import build
@@ -33,14 +34,7 @@ def robust_value(instance: Instance, plan: Plan, opts: MilpOptions) -> float:
     shared scorer's definition)."""
     plan = Plan(plan.collects,
                 max_collects_per_target=opts.max_per_target)
-    r = realised_rewards(plan, instance)
-    mean = float(r.mean())
-    if opts.objective in ("expected", "scenario"):
-        return mean
-    risk = cvar(r, opts.cvar_alpha)
-    if opts.objective == "cvar":
-        return risk
-    return mean + opts.risk_weight * risk
+    return _value(realised_rewards(plan, instance), opts)
 
 
 def capture_bound(instance: Instance, opts: MilpOptions) -> float:
@@ -49,12 +43,14 @@ def capture_bound(instance: Instance, opts: MilpOptions) -> float:
     (every objective is monotone in the scenario rewards)."""
     any_feas = np.zeros((instance.num_targets, instance.num_scenarios), bool)
     np.logical_or.at(any_feas, instance.collects.target, instance.feasible)
-    r = instance.targets.reward @ any_feas.astype(np.float64)
-    mean = float(r.mean())
-    if opts.objective in ("expected", "scenario"):
-        return mean
-    risk = cvar(r, opts.cvar_alpha)
-    return risk if opts.objective == "cvar" else mean + opts.risk_weight * risk
+    return _value(instance.targets.reward @ any_feas.astype(np.float64),
+                  opts)
+
+
+def _value(rewards: np.ndarray, opts: MilpOptions) -> float:
+    """The options' objective of the scenario rewards ``rewards``."""
+    return float(objective_values(rewards[None], opts.objective,
+                                  opts.cvar_alpha, opts.risk_weight)[0])
 
 
 def solve_robust(
