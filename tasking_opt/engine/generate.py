@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._version import __version__
 from ..exceptions import InvalidScenarioError
@@ -39,7 +40,12 @@ from .collects import (
     target_points,
 )
 from .orbit.frames import grid_rotations, time_grid
-from .orbit.initial import initial_state, sample_deviations, scenario_streams
+from .orbit.initial import (
+    initial_state,
+    sample_deviations,
+    satellite_streams,
+    scenario_streams,
+)
 from .orbit.linear import linear_ensemble
 from .orbit.propagate import (
     orbit_bar,
@@ -47,11 +53,13 @@ from .orbit.propagate import (
     propagate_eci,
     to_trajectories,
 )
+from .orbit.sgp4 import with_sgp4_nominal
 from .orbit.trajectory import Trajectories
 from .scenario import Scenario
 
 __all__ = [
     "generate",
+    "initial_errors",
     "instance_from_trajectories",
     "instance_name",
     "load_targets",
@@ -156,12 +164,35 @@ def trajectories(
     scheduler, workers, progress
         As for :func:`generate`.
     """
-    k, m = scenario.planning_scenarios, scenario.evaluation_scenarios
-    ev_linear = linear if evaluation_linear is None else evaluation_linear
-    plan_ss, eval_ss, _ = scenario_streams(scenario.seed)
+    traj = _force_model_trajectories(
+        scenario, linear=linear, evaluation_linear=evaluation_linear,
+        scheduler=scheduler, workers=workers, progress=progress)
+    if scenario.orbit.propagator == "sgp4":
+        traj = with_sgp4_nominal(scenario, traj)
+    return traj
+
+
+def initial_errors(scenario: Scenario
+                   ) -> tuple[NDArray, NDArray, NDArray]:
+    """The nominal initial state and the K planning and M evaluation
+    initial errors of the scenario (of its satellite, in a fleet)."""
+    plan_ss, eval_ss = satellite_streams(scenario.seed,
+                                         scenario.satellite_index)
     x0 = initial_state(scenario)
-    dev_plan = sample_deviations(scenario.uncertainty, x0, k, plan_ss)
-    dev_eval = sample_deviations(scenario.uncertainty, x0, m, eval_ss)
+    dev_plan = sample_deviations(scenario.uncertainty, x0,
+                                 scenario.planning_scenarios, plan_ss)
+    dev_eval = sample_deviations(scenario.uncertainty, x0,
+                                 scenario.evaluation_scenarios, eval_ss)
+    return x0, dev_plan, dev_eval
+
+
+def _force_model_trajectories(
+    scenario: Scenario, *, linear: bool, evaluation_linear: bool | None,
+    scheduler: Any, workers: int | None, progress: bool,
+) -> Trajectories:
+    """:func:`trajectories` by the force model alone (before SGP4)."""
+    ev_linear = linear if evaluation_linear is None else evaluation_linear
+    x0, dev_plan, dev_eval = initial_errors(scenario)
     rot = grid_rotations(scenario.orbit.epoch,
                          time_grid(scenario.horizon, scenario.grid_step))
     if not linear and not ev_linear:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -30,12 +31,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..exceptions import InvalidScenarioError
 
 __all__ = [
+    "MIN_PERIGEE",
     "R_EARTH",
     "ForceModel",
     "Orbit",
+    "Satellite",
     "Scenario",
     "Sensor",
     "Spacecraft",
@@ -45,6 +50,8 @@ __all__ = [
     "default_scenario_path",
     "load_scenario",
     "parse_scenario",
+    "sun_synchronous_inclination",
+    "tle_checksum",
 ]
 
 # brahe's equatorial radius (bh.R_EARTH); altitude is measured from it so a
@@ -52,16 +59,28 @@ __all__ = [
 R_EARTH = 6378136.3
 GM_EARTH = 3.986004415e14  # m^3/s^2, brahe's GM_EARTH (EGM2008)
 MAX_GRAVITY_DEGREE = 120  # EGM2008_120 shipped in the brahe wheel
+J2_EARTH = 0.0010826261738522227  # brahe's J2_EARTH (EGM2008 C20)
+#: Lowest perigee altitude accepted, m: below it drag brings a satellite
+#: down within days, and Harris-Priester's table starts at 100 km.
+MIN_PERIGEE = 150e3
 
 
 class _Where:
     """File name carried through the checks, for error messages."""
 
-    def __init__(self, file: str | None) -> None:
+    def __init__(self, file: str | None, prefix: str = "") -> None:
         self.file = file
+        # "satellites[name]." inside a fleet, so a message names the
+        # satellite as well as the field
+        self.prefix = prefix
+
+    def within(self, prefix: str) -> _Where:
+        """The same file, fields under ``prefix``."""
+        return _Where(self.file, prefix)
 
     def fail(self, field: str, problem: str) -> InvalidScenarioError:
         where = f"{self.file}: " if self.file else ""
+        field = self.prefix + field
         err = InvalidScenarioError(f"{where}{field}: {problem}")
         err.field = field  # type: ignore[attr-defined]
         return err
@@ -84,7 +103,13 @@ class Orbit:
     state
         GCRF ``(x, y, z m, vx, vy, vz m/s)`` (``kind = "cartesian"``).
     tle
-        Two TLE lines (``kind = "tle"``), propagated with SGP4 to ``epoch``.
+        Two TLE lines (``kind = "tle"``).
+    propagator
+        ``"numerical"``: the force model propagates the initial state (for
+        a TLE: its SGP4 state at ``epoch``). ``"sgp4"`` (the default for a
+        TLE, and only for one): the nominal trajectory is the TLE's SGP4
+        trajectory; sampled trajectories add to it the force model's
+        propagation of each initial error.
     """
 
     epoch: str
@@ -92,6 +117,7 @@ class Orbit:
     elements: tuple[float, ...] | None = None
     state: tuple[float, ...] | None = None
     tle: tuple[str, str] | None = None
+    propagator: str = "numerical"
 
 
 @dataclass(frozen=True)
@@ -144,22 +170,28 @@ class ForceModel:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Gaussian initial-state error: independent axes, zero mean.
+    """Gaussian initial-state error, zero mean.
 
     Parameters
     ----------
     frame
         ``"rtn"`` (radial, along-track, cross-track of the nominal state)
-        or ``"eci"`` (GCRF axes).
+        or ``"eci"`` (GCRF axes; ``"gcrf"`` in a file).
     position_sigma
-        Per-axis position sd, m.
+        Per-axis position sd, m (independent axes; ignored with a
+        covariance).
     velocity_sigma
         Per-axis velocity sd, m/s.
+    covariance
+        Full ``6 x 6`` covariance of ``(position m, velocity m/s)`` in
+        ``frame``, symmetric positive semi-definite, as an orbit
+        determination gives it; ``None``: independent axes.
     """
 
     frame: str = "rtn"
     position_sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
     velocity_sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    covariance: tuple[tuple[float, ...], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -223,8 +255,38 @@ class TargetSource:
 
 
 @dataclass(frozen=True)
+class Satellite:
+    """One satellite of a fleet: its orbit, body, model, error and sensor.
+
+    Parameters
+    ----------
+    name
+        Unique within the fleet.
+    orbit, spacecraft, force, uncertainty, sensor
+        As the tables of a one-satellite scenario; a ``[[satellites]]``
+        entry's tables are merged over the file's top-level tables (the
+        fleet defaults).
+    """
+
+    name: str
+    orbit: Orbit
+    spacecraft: Spacecraft
+    force: ForceModel
+    uncertainty: Uncertainty
+    sensor: Sensor
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """One fully specified study setting. See :func:`load_scenario`."""
+    """One fully specified study setting. See :func:`load_scenario`.
+
+    A fleet scenario lists its satellites in ``satellites``; its own
+    ``orbit`` .. ``sensor`` are those of the first satellite, and
+    :meth:`satellite_scenarios` gives one single-satellite scenario per
+    satellite, which the engine turns into one instance each.
+    ``satellite`` and ``satellite_index`` mark such a per-satellite
+    scenario (the index chooses its random streams).
+    """
 
     name: str
     orbit: Orbit
@@ -243,13 +305,18 @@ class Scenario:
     file: str | None = None
     spread: SpreadSettings = SpreadSettings()
     variants: tuple[str, ...] = ()
+    satellites: tuple[Satellite, ...] = ()
+    satellite: str | None = None
+    satellite_index: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able settings (stored in every instance's metadata).
 
         The file's variants are not listed in ``cases``, and the
-        ``[spread]`` settings appear only when they differ from the
-        defaults, so files made before either existed keep their bytes.
+        ``[spread]`` settings, the fleet fields, an orbit's numerical
+        propagator and an absent covariance appear only when they differ
+        from the defaults, so files made before any of them existed keep
+        their bytes.
         """
         out = dataclasses.asdict(self)
         out.pop("file")
@@ -257,7 +324,42 @@ class Scenario:
         out["cases"] = [c for c in self.cases if c not in self.variants]
         if self.spread == SpreadSettings():
             out.pop("spread")
+        for key, default in (("satellites", ()), ("satellite", None),
+                             ("satellite_index", 0)):
+            if out[key] == default:
+                out.pop(key)
+        for tables in [out, *out.get("satellites", [])]:
+            _drop_defaults(tables)
         return _jsonable(out)
+
+    @property
+    def is_fleet(self) -> bool:
+        """Whether the file lists satellites (``[[satellites]]`` or
+        ``[walker]``)."""
+        return bool(self.satellites)
+
+    @property
+    def satellite_names(self) -> tuple[str, ...]:
+        """Names of the satellites (one-satellite scenario: its name)."""
+        if not self.satellites:
+            return (self.satellite or self.name,)
+        return tuple(s.name for s in self.satellites)
+
+    def satellite_scenarios(self) -> tuple[Scenario, ...]:
+        """One single-satellite scenario per satellite, in fleet order.
+
+        Each keeps the fleet's horizon, grid, targets, K, M, seed and case,
+        takes the satellite's tables, and carries its name and index; a
+        one-satellite scenario gives itself.
+        """
+        if not self.satellites:
+            return (self,)
+        return tuple(
+            dataclasses.replace(
+                self, orbit=s.orbit, spacecraft=s.spacecraft, force=s.force,
+                uncertainty=s.uncertainty, sensor=s.sensor, satellites=(),
+                satellite=s.name, satellite_index=i)
+            for i, s in enumerate(self.satellites))
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with top-level fields replaced (checked again)."""
@@ -270,6 +372,16 @@ class Scenario:
         if self.orbit.elements is None:
             return None
         return self.orbit.elements[0]
+
+
+def _drop_defaults(tables: dict[str, Any]) -> None:
+    """Remove settings added with fleets that are at their defaults
+    (in place), so that older scenarios store the very same metadata."""
+    if tables.get("orbit", {}).get("propagator") == "numerical":
+        tables["orbit"].pop("propagator")
+    if "uncertainty" in tables and tables["uncertainty"].get(
+            "covariance", 0) is None:
+        tables["uncertainty"].pop("covariance")
 
 
 def _jsonable(x: Any) -> Any:
@@ -285,18 +397,19 @@ _TOP = {
     "name", "horizon", "grid_step", "planning_scenarios",
     "evaluation_scenarios", "seed", "default_case",
     "orbit", "spacecraft", "force_model", "uncertainty", "sensor",
-    "targets", "cases", "spread", "variants",
+    "targets", "cases", "spread", "variants", "satellites", "walker",
 }
 _TABLES = {
     "orbit": {
         "epoch", "altitude", "semi_major_axis", "eccentricity",
         "inclination", "raan", "arg_perigee", "mean_anomaly", "state",
-        "tle",
+        "tle", "propagator",
     },
     "spacecraft": {f.name for f in dataclasses.fields(Spacecraft)},
     "force_model": {f.name for f in dataclasses.fields(ForceModel)},
     "uncertainty": {
         "frame", "position_sigma", "velocity_sigma", "sigma_split",
+        "covariance",
     },
     "sensor": {f.name for f in dataclasses.fields(Sensor)},
     "targets": {"source", "count", "path"},
@@ -430,44 +543,110 @@ def _orbit(w: _Where, d: Mapping[str, Any]) -> Orbit:
             f"(Keplerian), state (Cartesian) or tle; found {kinds or 'none'}"
         )
     kind = kinds[0]
+    prop = _choice(w, d, "propagator", "orbit.propagator",
+                   "sgp4" if kind == "tle" else "numerical",
+                   ("numerical", "sgp4"))
+    if prop == "sgp4" and kind != "tle":
+        raise w.fail("orbit.propagator", "'sgp4' needs a tle orbit")
     if kind == "state":
         st = _vec(w, d, "state", "orbit.state", 6)
         r = math.sqrt(sum(x * x for x in st[:3]))
         if r <= R_EARTH:
             raise w.fail("orbit.state", f"position radius {r:.0f} m is "
                          "inside the Earth")
+        _check_perigee(w, "orbit.state", _state_perigee(w, st))
         return Orbit(epoch, "cartesian", state=st)
     if kind == "tle":
-        tle = d["tle"]
-        if not (isinstance(tle, list) and len(tle) == 2
-                and all(isinstance(x, str) for x in tle)):
-            raise w.fail("orbit.tle", "must be a list of the two TLE lines")
-        for i, line in enumerate(tle):
-            if len(line.rstrip()) != 69 or line[0] != str(i + 1):
-                raise w.fail(
-                    f"orbit.tle[{i}]",
-                    f"is not TLE line {i + 1} (69 characters starting "
-                    f"with '{i + 1} ')",
-                )
-        return Orbit(epoch, "tle", tle=(tle[0], tle[1]))
+        tle = _tle(w, d["tle"])
+        return Orbit(epoch, "tle", tle=tle, propagator=prop)
     if len(kepl) == 2:
         raise w.fail("orbit.altitude",
                      "give altitude or semi_major_axis, not both")
     if "altitude" in d:
-        a = R_EARTH + _num(w, d, "altitude", "orbit.altitude", lo=100e3)
+        a = R_EARTH + _num(w, d, "altitude", "orbit.altitude",
+                           lo=MIN_PERIGEE)
     else:
         a = _num(w, d, "semi_major_axis", "orbit.semi_major_axis",
-                 lo=R_EARTH + 100e3)
+                 lo=R_EARTH + MIN_PERIGEE)
     e = _num(w, d, "eccentricity", "orbit.eccentricity", 0.0, lo=0.0,
              hi=1.0, hi_open=True)
-    if a * (1 - e) < R_EARTH + 100e3:
-        raise w.fail("orbit.eccentricity",
-                     f"perigee {a * (1 - e) - R_EARTH:.0f} m is below 100 km")
+    _check_perigee(w, "orbit.eccentricity", a * (1 - e) - R_EARTH)
     inc = _num(w, d, "inclination", "orbit.inclination", lo=0.0, hi=180.0)
     raan = _num(w, d, "raan", "orbit.raan", 0.0)
     argp = _num(w, d, "arg_perigee", "orbit.arg_perigee", 0.0)
     ma = _num(w, d, "mean_anomaly", "orbit.mean_anomaly", 0.0)
     return Orbit(epoch, "keplerian", elements=(a, e, inc, raan, argp, ma))
+
+
+def _check_perigee(w: _Where, field: str, perigee: float) -> None:
+    if perigee < MIN_PERIGEE:
+        raise w.fail(field, f"perigee altitude {perigee / 1e3:.0f} km is "
+                     f"below the atmosphere limit of {MIN_PERIGEE / 1e3:g} "
+                     "km")
+
+
+def _state_perigee(w: _Where, st: tuple[float, ...]) -> float:
+    """Perigee altitude, m, of a GCRF state's two-body orbit."""
+    r = math.sqrt(sum(x * x for x in st[:3]))
+    v2 = sum(x * x for x in st[3:])
+    energy = v2 / 2.0 - GM_EARTH / r
+    if energy >= 0.0:
+        raise w.fail("orbit.state", "is not a closed orbit (escape speed)")
+    a = -GM_EARTH / (2.0 * energy)
+    hx = st[1] * st[5] - st[2] * st[4]
+    hy = st[2] * st[3] - st[0] * st[5]
+    hz = st[0] * st[4] - st[1] * st[3]
+    e = math.sqrt(max(0.0, 1.0 - (hx * hx + hy * hy + hz * hz)
+                      / (GM_EARTH * a)))
+    return a * (1.0 - e) - R_EARTH
+
+
+def tle_checksum(line: str) -> int:
+    """The modulo-10 checksum of a TLE line's first 68 characters (digits
+    count their value, a minus sign counts 1).
+
+    Examples
+    --------
+    >>> tle_checksum("1 25544U 98067A   08264.51782528 -.00002182  "
+    ...              "00000-0 -11606-4 0  2927")
+    7
+    """
+    return sum(int(c) if c.isdigit() else c == "-" for c in line[:68]) % 10
+
+
+def _tle(w: _Where, tle: Any) -> tuple[str, str]:
+    """Two checked TLE lines: layout, checksums, catalogue number and a
+    perigee above the atmosphere."""
+    if not (isinstance(tle, list) and len(tle) == 2
+            and all(isinstance(x, str) for x in tle)):
+        raise w.fail("orbit.tle", "must be a list of the two TLE lines")
+    lines = [x.rstrip() for x in tle]
+    for i, line in enumerate(lines):
+        if len(line) != 69 or line[:2] != f"{i + 1} ":
+            raise w.fail(
+                f"orbit.tle[{i}]",
+                f"is not TLE line {i + 1} (69 characters starting "
+                f"with '{i + 1} ')",
+            )
+        if not line[68].isdigit() or tle_checksum(line) != int(line[68]):
+            raise w.fail(f"orbit.tle[{i}]", f"bad checksum: the last digit "
+                         f"is {line[68]!r}, the line sums to "
+                         f"{tle_checksum(line)}")
+    if lines[0][2:7] != lines[1][2:7]:
+        raise w.fail("orbit.tle[1]", f"catalogue number {lines[1][2:7]!r} "
+                     f"differs from line 1's {lines[0][2:7]!r}")
+    try:
+        ecc = float("0." + lines[1][26:33])
+        rev_per_day = float(lines[1][52:63])
+    except ValueError:
+        raise w.fail("orbit.tle[1]", "eccentricity (columns 27-33) or mean "
+                     "motion (53-63) is not a number") from None
+    if rev_per_day <= 0.0:
+        raise w.fail("orbit.tle[1]", "mean motion must be > 0")
+    n = rev_per_day * 2.0 * math.pi / 86400.0
+    a = (GM_EARTH / n**2) ** (1.0 / 3.0)
+    _check_perigee(w, "orbit.tle", a * (1.0 - ecc) - R_EARTH)
+    return lines[0], lines[1]
 
 
 def _spacecraft(w: _Where, d: Mapping[str, Any]) -> Spacecraft:
@@ -511,7 +690,16 @@ def _uncertainty(w: _Where, d: Mapping[str, Any], a: float | None
                  ) -> Uncertainty:
     _check_keys(w, d, _TABLES["uncertainty"], "uncertainty.")
     p = "uncertainty."
-    frame = _choice(w, d, "frame", p + "frame", "rtn", ("rtn", "eci"))
+    frame = _choice(w, d, "frame", p + "frame", "rtn", ("rtn", "eci",
+                                                        "gcrf"))
+    frame = "eci" if frame == "gcrf" else frame  # one name in the engine
+    if "covariance" in d:
+        for k in ("position_sigma", "velocity_sigma", "sigma_split"):
+            if k in d:
+                raise w.fail(p + k, "give per-axis sigmas or a "
+                             "covariance, not both")
+        return Uncertainty(frame, covariance=_covariance(
+            w, d["covariance"], p + "covariance"))
     split = _choice(w, d, "sigma_split", p + "sigma_split", "per-axis",
                     ("per-axis", "total"))
     pos = (_vec(w, d, "position_sigma", p + "position_sigma", 3, lo=0.0)
@@ -535,6 +723,37 @@ def _uncertainty(w: _Where, d: Mapping[str, Any], a: float | None
     else:
         vel = _vec(w, {"v": vel_raw}, "v", p + "velocity_sigma", 3, lo=0.0)
     return Uncertainty(frame, pos, vel)  # type: ignore[arg-type]
+
+
+#: Relative tolerance of the symmetry and positive semi-definiteness tests
+#: of a covariance: an OD product printed to 10 digits is symmetric and PSD
+#: to about 1e-10 of its largest entry.
+COVARIANCE_RTOL = 1e-9
+
+
+def _covariance(w: _Where, v: Any, field: str
+                ) -> tuple[tuple[float, ...], ...]:
+    """A checked 6 x 6 symmetric positive semi-definite matrix (m, m/s)."""
+    if not (isinstance(v, list) and len(v) == 6 and all(
+            isinstance(row, list) and len(row) == 6 for row in v)):
+        raise w.fail(field, "must be 6 rows of 6 numbers (position m, "
+                     "velocity m/s)")
+    rows = tuple(
+        tuple(_num(w, {"x": x}, "x", f"{field}[{i}][{j}]")
+              for j, x in enumerate(row))
+        for i, row in enumerate(v))
+    c = np.array(rows)
+    scale = float(np.abs(c).max())
+    asym = float(np.abs(c - c.T).max())
+    if asym > COVARIANCE_RTOL * scale:
+        i, j = np.unravel_index(np.argmax(np.abs(c - c.T)), c.shape)
+        raise w.fail(field, f"is not symmetric: [{i}][{j}] = {c[i, j]:g} "
+                     f"but [{j}][{i}] = {c[j, i]:g}")
+    low = float(np.linalg.eigvalsh((c + c.T) / 2.0).min())
+    if low < -COVARIANCE_RTOL * scale:
+        raise w.fail(field, f"is not positive semi-definite (eigenvalue "
+                     f"{low:g})")
+    return rows
 
 
 def _sensor(w: _Where, d: Mapping[str, Any]) -> Sensor:
@@ -698,22 +917,25 @@ def _override(w: _Where, merged: dict[str, Any],
 def _build(w: _Where, merged: Mapping[str, Any], file: str | Path | None,
            case: str | None, cases: tuple[str, ...]) -> Scenario:
     """Check each table of the merged settings and build the Scenario."""
-    if "orbit" not in merged:
-        raise w.fail("orbit", "table is missing")
-    orbit = _orbit(w, merged["orbit"])
-    a = orbit.elements[0] if orbit.elements else None
     horizon = _num(w, merged, "horizon", "horizon", lo=0.0, lo_open=True,
                    hi=30 * 86400.0)
     name = merged.get("name", Path(str(file)).stem if file else "scenario")
     if not isinstance(name, str) or not name:
         raise w.fail("name", "must be a non-empty string")
+    if "satellites" in merged or "walker" in merged:
+        fleet = _fleet(w, merged)
+        one = fleet[0]
+    else:
+        if "orbit" not in merged:
+            raise w.fail("orbit", "table is missing")
+        fleet, one = (), _satellite(w, merged, name)
     return Scenario(
         name=name,
-        orbit=orbit,
-        spacecraft=_spacecraft(w, merged.get("spacecraft", {})),
-        force=_force(w, merged.get("force_model", {})),
-        uncertainty=_uncertainty(w, merged.get("uncertainty", {}), a),
-        sensor=_sensor(w, merged.get("sensor", {})),
+        orbit=one.orbit,
+        spacecraft=one.spacecraft,
+        force=one.force,
+        uncertainty=one.uncertainty,
+        sensor=one.sensor,
         targets=_targets(w, merged.get("targets", {})),
         horizon=horizon,
         grid_step=_num(w, merged, "grid_step", "grid_step", 10.0, lo=0.0,
@@ -727,7 +949,188 @@ def _build(w: _Where, merged: Mapping[str, Any], file: str | Path | None,
         cases=cases,
         file=w.file,
         spread=_spread(w, merged.get("spread", {})),
+        satellites=fleet,
     )
+
+
+def _satellite(w: _Where, tables: Mapping[str, Any], name: str
+               ) -> Satellite:
+    """The orbit, spacecraft, force model, uncertainty and sensor tables of
+    one satellite, checked."""
+    orbit = _orbit(w, tables.get("orbit", {}))
+    a = orbit.elements[0] if orbit.elements else None
+    return Satellite(
+        name=name,
+        orbit=orbit,
+        spacecraft=_spacecraft(w, tables.get("spacecraft", {})),
+        force=_force(w, tables.get("force_model", {})),
+        uncertainty=_uncertainty(w, tables.get("uncertainty", {}), a),
+        sensor=_sensor(w, tables.get("sensor", {})),
+    )
+
+
+#: The tables a ``[[satellites]]`` entry may hold (merged over the
+#: file's top-level tables of the same names).
+SATELLITE_TABLES = ("orbit", "spacecraft", "force_model", "uncertainty",
+                    "sensor")
+_ORBIT_KINDS = {
+    "altitude": {"semi_major_axis", "state", "tle"},
+    "semi_major_axis": {"altitude", "state", "tle"},
+    "state": {"altitude", "semi_major_axis", "eccentricity", "inclination",
+              "raan", "arg_perigee", "mean_anomaly", "tle"},
+    "tle": {"altitude", "semi_major_axis", "eccentricity", "inclination",
+            "raan", "arg_perigee", "mean_anomaly", "state"},
+}
+_ERROR_KINDS = {
+    "covariance": {"position_sigma", "velocity_sigma", "sigma_split"},
+    "position_sigma": {"covariance"},
+    "velocity_sigma": {"covariance"},
+}
+
+
+def _over_defaults(base: Mapping[str, Any], over: Mapping[str, Any],
+                   excludes: Mapping[str, set[str]]) -> dict[str, Any]:
+    """``over`` merged over ``base``, where a key of ``over`` first removes
+    the defaults of another kind (a satellite's ``tle`` drops the fleet's
+    Keplerian elements, its ``covariance`` the fleet's sigmas)."""
+    out = dict(base)
+    for key, drops in excludes.items():
+        if key in over:
+            for k in drops:
+                out.pop(k, None)
+    out.update(over)
+    return out
+
+
+def _fleet(w: _Where, merged: Mapping[str, Any]) -> tuple[Satellite, ...]:
+    """The satellites of ``[[satellites]]`` then of ``[walker]``, each
+    merged over the top-level tables and checked; unique names, one
+    epoch."""
+    entries = merged.get("satellites", [])
+    if not isinstance(entries, list) or not all(
+            isinstance(e, Mapping) for e in entries):
+        raise w.fail("satellites", "must be [[satellites]] tables")
+    entries = list(entries)
+    if "walker" in merged:
+        entries += _walker(w, merged["walker"])
+    if not entries:
+        raise w.fail("satellites", "lists no satellite")
+    seen: dict[str, int] = {}
+    out = []
+    for i, entry in enumerate(entries):
+        name = entry.get("name")
+        if not isinstance(name, str) or not name:
+            raise w.fail(f"satellites[{i}].name", "must be a non-empty "
+                         "string")
+        if name in seen:
+            raise w.fail(f"satellites[{name}].name", f"{name!r} is used "
+                         f"twice (satellites {seen[name]} and {i})")
+        seen[name] = i
+        sw = w.within(f"satellites[{name}].")
+        _check_keys(sw, entry, {"name", *SATELLITE_TABLES}, "")
+        tables: dict[str, Any] = {}
+        for t in SATELLITE_TABLES:
+            over = entry.get(t, {})
+            if not isinstance(over, Mapping):
+                raise sw.fail(t, "must be a table")
+            excl = _ORBIT_KINDS if t == "orbit" else \
+                _ERROR_KINDS if t == "uncertainty" else {}
+            tables[t] = _over_defaults(merged.get(t, {}), over, excl)
+        out.append(_satellite(sw, tables, name))
+    for s in out[1:]:
+        if s.orbit.epoch != out[0].orbit.epoch:
+            raise w.fail(f"satellites[{s.name}].orbit.epoch",
+                         f"{s.orbit.epoch} differs from the fleet's epoch "
+                         f"{out[0].orbit.epoch} (of {out[0].name}): the "
+                         "satellites share t = 0")
+    return tuple(out)
+
+
+_WALKER_KEYS = {"pattern", "t", "p", "f", "inclination", "altitude",
+                "raan", "prefix"}
+_WALKER_PATTERN = re.compile(
+    r"^\s*(?:([0-9.]+)\s*:)?\s*(\d+)\s*/\s*(\d+)\s*/\s*(\d+)\s*$")
+
+
+def _walker(w: _Where, d: Any) -> list[dict[str, Any]]:
+    """``[[satellites]]`` entries of a Walker-delta pattern ``i:t/p/f``.
+
+    ``t`` satellites in ``p`` planes whose ascending nodes are spaced
+    ``360 / p`` deg apart (from ``raan``), ``t / p`` satellites a plane
+    spaced evenly in argument of latitude, plane ``j`` shifted by
+    ``j f 360 / t`` deg; circular orbits at ``altitude``. Names:
+    ``<prefix>-<plane>-<slot>``, from 1.
+    """
+    if not isinstance(d, Mapping):
+        raise w.fail("walker", "must be a table")
+    _check_keys(w, d, _WALKER_KEYS, "walker.")
+    inc: Any = d.get("inclination")
+    if "pattern" in d:
+        m = _WALKER_PATTERN.match(str(d["pattern"])) \
+            if isinstance(d["pattern"], str) else None
+        if m is None:
+            raise w.fail("walker.pattern", f"{d['pattern']!r} is not "
+                         "'i:t/p/f' (e.g. '53:24/3/1') or 't/p/f'")
+        for k in ("t", "p", "f"):
+            if k in d:
+                raise w.fail(f"walker.{k}", "give a pattern or t, p, f, "
+                             "not both")
+        if m.group(1) is not None:
+            if inc is not None:
+                raise w.fail("walker.inclination", "the pattern gives it")
+            inc = float(m.group(1))
+        t, p, f = (int(m.group(k)) for k in (2, 3, 4))
+    else:
+        t, p, f = (_int(w, d, k, f"walker.{k}", 0 if k == "f" else None,
+                        lo=0 if k == "f" else 1) for k in ("t", "p", "f"))
+    field = "walker.pattern" if "pattern" in d else "walker.t"
+    if t < 1 or p < 1:
+        raise w.fail(field, f"needs t >= 1 and p >= 1, got {t}/{p}")
+    if t % p:
+        raise w.fail(field, f"t = {t} is not a multiple of p = {p}")
+    if not 0 <= f < p:
+        raise w.fail(field, f"f = {f} must be in 0 .. p - 1 = {p - 1}")
+    alt = _num(w, d, "altitude", "walker.altitude", lo=MIN_PERIGEE)
+    if inc == "sun-synchronous":
+        inc = sun_synchronous_inclination(R_EARTH + alt)
+    inc = _num(w, {"i": inc} if inc is not None else {}, "i",
+               "walker.inclination", lo=0.0, hi=180.0)
+    raan0 = _num(w, d, "raan", "walker.raan", 0.0)
+    prefix = d.get("prefix", "sat")
+    if not isinstance(prefix, str) or not prefix:
+        raise w.fail("walker.prefix", "must be a non-empty string")
+    per_plane = t // p
+    out = []
+    for j in range(p):
+        for k in range(per_plane):
+            u = (360.0 * k / per_plane + 360.0 * f * j / t) % 360.0
+            out.append({"name": f"{prefix}-{j + 1}-{k + 1}", "orbit": {
+                "altitude": alt, "eccentricity": 0.0, "inclination": inc,
+                "raan": (raan0 + 360.0 * j / p) % 360.0,
+                "arg_perigee": 0.0, "mean_anomaly": u}})
+    return out
+
+
+def sun_synchronous_inclination(a: float, e: float = 0.0) -> float:
+    """Inclination, deg, at which J2 turns the node with the mean Sun.
+
+    Parameters
+    ----------
+    a
+        Semi-major axis, m.
+    e
+        Eccentricity.
+
+    Examples
+    --------
+    >>> round(sun_synchronous_inclination(R_EARTH + 500e3), 2)
+    97.4
+    """
+    n = math.sqrt(GM_EARTH / a**3)
+    sun_rate = 2.0 * math.pi / (365.2421897 * 86400.0)  # rad/s
+    cos_i = -sun_rate / (1.5 * n * J2_EARTH * (R_EARTH / a) ** 2
+                         / (1.0 - e * e) ** 2)
+    return math.degrees(math.acos(cos_i))
 
 
 def load_scenario(

@@ -3,22 +3,27 @@
 Planning and evaluation trajectories use independent random streams,
 spawned from the scenario seed (:func:`scenario_streams`), so adding
 evaluation trajectories never changes the planning ones and vice versa.
+Each satellite of a fleet has its own pair (:func:`satellite_streams`):
+satellite 0 draws exactly what a one-satellite scenario draws, and the
+others draw independently of it and of each other.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ...exceptions import InvalidScenarioError
 from ..scenario import Scenario, Uncertainty
 from .frames import brahe, epoch_of
 
 __all__ = [
+    "covariance_factor",
     "initial_state",
     "rtn_basis",
     "sample_deviations",
     "sample_initial_states",
+    "satellite_streams",
     "scenario_streams",
 ]
 
@@ -30,6 +35,37 @@ def scenario_streams(
     """Independent ``(planning, evaluation, targets)`` seed sequences."""
     plan, evaluation, targets = np.random.SeedSequence(seed).spawn(3)
     return plan, evaluation, targets
+
+
+def satellite_streams(
+    seed: int, index: int,
+) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """Independent ``(planning, evaluation)`` streams of satellite
+    ``index`` of a fleet.
+
+    Satellite 0 takes the scenario's own streams (:func:`scenario_streams`),
+    so a fleet's first satellite draws what the one-satellite scenario
+    draws. Satellite ``i >= 1`` takes child ``2 + i`` of the seed's
+    sequence (children 0-2 are the planning, evaluation and targets
+    streams) and splits it in two: the draws of a satellite depend on the
+    seed and its index only, not on the size of the fleet.
+
+    Examples
+    --------
+    >>> p0, e0 = satellite_streams(0, 0)
+    >>> p0.spawn_key == scenario_streams(0)[0].spawn_key
+    True
+    >>> satellite_streams(0, 2)[0].spawn_key
+    (4, 0)
+    """
+    if index < 0:
+        raise ValueError(f"satellite index must be >= 0, got {index}")
+    if index == 0:
+        plan, evaluation, _ = scenario_streams(seed)
+        return plan, evaluation
+    own = np.random.SeedSequence(seed, spawn_key=(2 + index,))
+    plan, evaluation = own.spawn(2)
+    return plan, evaluation
 
 
 def initial_state(scenario: Scenario) -> NDArray[np.float64]:
@@ -77,17 +113,41 @@ def sample_deviations(
 ) -> NDArray[np.float64]:
     """``(n, 6)`` GCRF initial errors drawn from the scenario's Gaussian.
 
-    Independent axes with the per-axis sds of ``unc``; in the RTN frame the
+    Independent axes with the per-axis sds of ``unc``, or correlated ones
+    by its covariance (:func:`covariance_factor`); in the RTN frame the
     axes are those of the nominal state.
     """
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((n, 6))
-    dev = z * np.concatenate([unc.position_sigma, unc.velocity_sigma])
+    if unc.covariance is not None:
+        dev = z @ covariance_factor(unc.covariance).T
+    else:
+        dev = z * np.concatenate([unc.position_sigma, unc.velocity_sigma])
     if unc.frame == "rtn":
         basis = rtn_basis(np.asarray(nominal, dtype=np.float64))
         dev = np.concatenate([dev[:, :3] @ basis, dev[:, 3:] @ basis],
                              axis=1)
     return dev
+
+
+def covariance_factor(covariance: ArrayLike) -> NDArray[np.float64]:
+    """``L`` with ``L L^T = C`` for a symmetric positive semi-definite ``C``.
+
+    From the eigen-decomposition ``C = V diag(w) V^T`` as ``V diag(sqrt
+    w)``, eigenvalues below zero (rounding of a singular matrix) set to 0:
+    unlike a Cholesky factor it exists for a singular covariance, e.g. one
+    with an exactly known velocity. ``z @ L.T`` for standard normal rows
+    ``z`` has covariance ``C``.
+
+    Examples
+    --------
+    >>> L = covariance_factor(np.diag([4.0, 0.0, 1.0]))
+    >>> np.allclose(L @ L.T, np.diag([4.0, 0.0, 1.0]))
+    True
+    """
+    c = np.asarray(covariance, dtype=np.float64)
+    w, v = np.linalg.eigh((c + c.T) / 2.0)
+    return v * np.sqrt(np.clip(w, 0.0, None))
 
 
 def sample_initial_states(
