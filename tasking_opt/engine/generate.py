@@ -22,6 +22,7 @@ from __future__ import annotations
 import logging
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -58,11 +59,13 @@ from .orbit.trajectory import Trajectories
 from .scenario import Scenario
 
 __all__ = [
+    "OrbitPlan",
+    "assemble_trajectories",
     "generate",
-    "initial_errors",
     "instance_from_trajectories",
     "instance_name",
     "load_targets",
+    "orbit_plan",
     "random_targets",
     "trajectories",
 ]
@@ -121,8 +124,10 @@ def load_targets(scenario: Scenario,
 
 
 def instance_name(scenario: Scenario, num_targets: int) -> str:
-    """``<name>[-<case>]-<targets>t-s<seed>``."""
+    """``<name>[-<satellite>][-<case>]-<targets>t-s<seed>``."""
     parts = [scenario.name]
+    if scenario.satellite:
+        parts.append(scenario.satellite)
     if scenario.case:
         parts.append(scenario.case)
     parts += [f"{num_targets}t", f"s{scenario.seed}"]
@@ -164,18 +169,60 @@ def trajectories(
     scheduler, workers, progress
         As for :func:`generate`.
     """
-    traj = _force_model_trajectories(
-        scenario, linear=linear, evaluation_linear=evaluation_linear,
-        scheduler=scheduler, workers=workers, progress=progress)
-    if scenario.orbit.propagator == "sgp4":
-        traj = with_sgp4_nominal(scenario, traj)
-    return traj
+    plan = orbit_plan(scenario, linear=linear,
+                      evaluation_linear=evaluation_linear)
+    full = propagate(scenario, plan.full_states, scheduler=scheduler,
+                     workers=workers, progress=progress,
+                     rotations=plan.rotations) \
+        if len(plan.full_states) else None
+    return assemble_trajectories(plan, full, progress=progress)
 
 
-def initial_errors(scenario: Scenario
-                   ) -> tuple[NDArray, NDArray, NDArray]:
-    """The nominal initial state and the K planning and M evaluation
-    initial errors of the scenario (of its satellite, in a fleet)."""
+@dataclass(frozen=True, eq=False)
+class OrbitPlan:
+    """What one satellite's trajectories need: its initial errors, which
+    blocks are linearised, and the states to propagate in full.
+
+    Parameters
+    ----------
+    scenario
+        The (single-satellite) scenario.
+    x0
+        ``(6,)`` nominal GCRF initial state.
+    dev_plan, dev_eval
+        ``(K, 6)`` and ``(M, 6)`` GCRF initial errors.
+    linear, evaluation_linear
+        Whether the planning and the evaluation blocks are linearised.
+    rotations
+        ``(T, 3, 3)`` grid rotations.
+    """
+
+    scenario: Scenario
+    x0: NDArray
+    dev_plan: NDArray
+    dev_eval: NDArray
+    linear: bool
+    evaluation_linear: bool
+    rotations: NDArray
+
+    @property
+    def full_states(self) -> NDArray:
+        """``(S, 6)`` initial states for the full force model: the
+        nominal and every sample when nothing is linearised, else the
+        samples of the blocks that are not."""
+        if not self.linear and not self.evaluation_linear:
+            return np.vstack([self.x0, self.x0 + self.dev_plan,
+                              self.x0 + self.dev_eval])
+        blocks = [self.x0 + dev for lin, dev in (
+            (self.linear, self.dev_plan),
+            (self.evaluation_linear, self.dev_eval)) if not lin]
+        return np.vstack(blocks) if blocks else np.empty((0, 6))
+
+
+def orbit_plan(scenario: Scenario, *, linear: bool = False,
+               evaluation_linear: bool | None = None) -> OrbitPlan:
+    """The :class:`OrbitPlan` of a single-satellite scenario (of one
+    satellite of a fleet: its streams follow ``satellite_index``)."""
     plan_ss, eval_ss = satellite_streams(scenario.seed,
                                          scenario.satellite_index)
     x0 = initial_state(scenario)
@@ -183,47 +230,49 @@ def initial_errors(scenario: Scenario
                                  scenario.planning_scenarios, plan_ss)
     dev_eval = sample_deviations(scenario.uncertainty, x0,
                                  scenario.evaluation_scenarios, eval_ss)
-    return x0, dev_plan, dev_eval
-
-
-def _force_model_trajectories(
-    scenario: Scenario, *, linear: bool, evaluation_linear: bool | None,
-    scheduler: Any, workers: int | None, progress: bool,
-) -> Trajectories:
-    """:func:`trajectories` by the force model alone (before SGP4)."""
-    ev_linear = linear if evaluation_linear is None else evaluation_linear
-    x0, dev_plan, dev_eval = initial_errors(scenario)
     rot = grid_rotations(scenario.orbit.epoch,
                          time_grid(scenario.horizon, scenario.grid_step))
-    if not linear and not ev_linear:
-        return propagate(scenario, np.vstack([x0, x0 + dev_plan,
-                                              x0 + dev_eval]),
-                         scheduler=scheduler, workers=workers,
-                         progress=progress, rotations=rot)
-    with orbit_bar("nominal orbit", scenario.horizon,
-                   progress=progress) as tick:
-        nominal = propagate_eci(scenario, x0[None], tick=tick)
-    nom = to_trajectories(scenario, nominal, rot)
-    if linear and ev_linear:
-        ens = linear_ensemble(scenario, x0, np.vstack([dev_plan, dev_eval]),
-                              nominal_eci=nominal[0], rotations=rot,
-                              progress=progress)
-        return Trajectories(nom.t, np.concatenate([nom.r, ens.r]),
-                            np.concatenate([nom.v, ens.v]), rot, nom.epoch)
-    # mixed: one block linearised, the other propagated in full
-    parts = []
-    for lin, dev in ((linear, dev_plan), (ev_linear, dev_eval)):
-        if lin:
-            parts.append(linear_ensemble(
-                scenario, x0, dev, nominal_eci=nominal[0], rotations=rot,
-                progress=progress))
-        else:
-            parts.append(propagate(scenario, x0 + dev, scheduler=scheduler,
-                                   workers=workers, progress=progress,
-                                   rotations=rot))
-    return Trajectories(nom.t, np.concatenate([nom.r] + [p.r for p in parts]),
-                        np.concatenate([nom.v] + [p.v for p in parts]), rot,
-                        nom.epoch)
+    return OrbitPlan(scenario, x0, dev_plan, dev_eval, linear,
+                     linear if evaluation_linear is None
+                     else evaluation_linear, rot)
+
+
+def assemble_trajectories(plan: OrbitPlan, full: Trajectories | None, *,
+                          progress: bool = True) -> Trajectories:
+    """Nominal, K planning and M evaluation trajectories of ``plan``.
+
+    Parameters
+    ----------
+    plan
+        From :func:`orbit_plan`.
+    full
+        The propagation of ``plan.full_states`` (``None`` when empty).
+    progress
+        Progress bars of the nominal and STM propagations.
+    """
+    scenario, x0, rot = plan.scenario, plan.x0, plan.rotations
+    if not plan.linear and not plan.evaluation_linear:
+        assert full is not None
+        traj = full
+    else:
+        with orbit_bar("nominal orbit", scenario.horizon,
+                       progress=progress) as tick:
+            nominal = propagate_eci(scenario, x0[None], tick=tick)
+        nom = to_trajectories(scenario, nominal, rot)
+        if plan.linear and plan.evaluation_linear:
+            devs = [np.vstack([plan.dev_plan, plan.dev_eval])]
+        else:  # mixed: one block linearised, the other propagated in full
+            devs = [plan.dev_plan if plan.linear else None,
+                    plan.dev_eval if plan.evaluation_linear else None]
+        parts = [full if dev is None else linear_ensemble(
+            scenario, x0, dev, nominal_eci=nominal[0], rotations=rot,
+            progress=progress) for dev in devs]
+        traj = Trajectories(
+            nom.t, np.concatenate([nom.r] + [p.r for p in parts]),
+            np.concatenate([nom.v] + [p.v for p in parts]), rot, nom.epoch)
+    if scenario.orbit.propagator == "sgp4":
+        traj = with_sgp4_nominal(scenario, traj)
+    return traj
 
 
 def instance_from_trajectories(

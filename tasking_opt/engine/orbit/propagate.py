@@ -34,6 +34,7 @@ __all__ = [
     "orbit_bar",
     "propagate",
     "propagate_eci",
+    "propagate_many",
     "propagate_to_end",
     "to_trajectories",
 ]
@@ -194,10 +195,6 @@ def to_trajectories(
     return Trajectories(t, r, v, rot, scenario.orbit.epoch)
 
 
-def _split(n: int, parts: int) -> list[NDArray]:
-    return [a for a in np.array_split(np.arange(n), parts) if a.size]
-
-
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Drop the queued tasks and end the workers at once.
 
@@ -217,27 +214,36 @@ def _stop(pool: ProcessPoolExecutor) -> None:
             p.join()
 
 
-def _run_local(scenario: Scenario, states: NDArray, workers: int,
-               bar: Any) -> NDArray:
-    out = np.empty((states.shape[0], time_grid(
-        scenario.horizon, scenario.grid_step).size, 6))
-    if workers <= 1 or states.shape[0] <= 1:
-        for i in range(states.shape[0]):
+#: One propagation task: a scenario (force model, epoch, grid) and one
+#: ``(6,)`` initial state; a fleet mixes the scenarios of its satellites.
+Task = tuple[Scenario, NDArray]
+
+
+def _grid_size(tasks: Sequence[Task]) -> int:
+    sizes = {time_grid(sc.horizon, sc.grid_step).size for sc, _ in tasks}
+    if len(sizes) != 1:
+        raise ValueError("the tasks must share one time grid")
+    return sizes.pop()
+
+
+def _run_local(tasks: Sequence[Task], workers: int, bar: Any) -> NDArray:
+    out = np.empty((len(tasks), _grid_size(tasks), 6))
+    if workers <= 1 or len(tasks) <= 1:
+        for i, (sc, x) in enumerate(tasks):
             # pieces let Ctrl-C through between brahe calls
-            out[i] = propagate_eci(scenario, states[i:i + 1],
-                                   tick=lambda _: None)[0]
+            out[i] = propagate_eci(sc, x[None], tick=lambda _: None)[0]
             bar.update(1)
         return out
-    idx = _split(states.shape[0], states.shape[0])  # one task a state
     ctx = mp.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=ctx,
                                initializer=_worker_init)
     try:
-        with _sigint_ignored():
-            futs = {pool.submit(_chunk, scenario, states[i]): i for i in idx}
+        with _sigint_ignored():  # one task a state
+            futs = {pool.submit(_chunk, sc, x[None]): i
+                    for i, (sc, x) in enumerate(tasks)}
         for f in as_completed(futs):
-            out[futs[f]] = f.result()
-            bar.update(futs[f].size)
+            out[futs[f]] = f.result()[0]
+            bar.update(1)
     except BaseException:  # Ctrl-C, or a failed trajectory: stop the rest
         _stop(pool)
         raise
@@ -245,26 +251,26 @@ def _run_local(scenario: Scenario, states: NDArray, workers: int,
     return out
 
 
-def _run_dask(scenario: Scenario, states: NDArray, scheduler: Any,
-              bar: Any) -> NDArray:
+def _run_dask(tasks: Sequence[Task], scheduler: Any, bar: Any) -> NDArray:
     from distributed import Client
     from distributed import as_completed as dask_completed
 
     own = isinstance(scheduler, str)
     client = Client(scheduler) if own else scheduler
     try:
-        out = np.empty((states.shape[0], time_grid(
-            scenario.horizon, scenario.grid_step).size, 6))
-        idx = _split(states.shape[0], states.shape[0])
-        sc = client.scatter(scenario, broadcast=True)
-        futs = [client.submit(_chunk, sc, states[i], pure=False)
-                for i in idx]
-        where = {f.key: i for f, i in zip(futs, idx, strict=True)}
+        out = np.empty((len(tasks), _grid_size(tasks), 6))
+        # each distinct scenario (satellite) goes to the workers once
+        shared: dict[int, Any] = {}
+        for sc, _ in tasks:
+            if id(sc) not in shared:
+                shared[id(sc)] = client.scatter(sc, broadcast=True)
+        futs = [client.submit(_chunk, shared[id(sc)], x[None], pure=False)
+                for sc, x in tasks]
+        where = {f.key: i for i, f in enumerate(futs)}
         try:
             for f in dask_completed(futs):
-                i = where[f.key]
-                out[i] = f.result()
-                bar.update(i.size)
+                out[where[f.key]] = f.result()[0]
+                bar.update(1)
         except BaseException:  # Ctrl-C or a failed task: drop the rest
             client.cancel(futs)
             raise
@@ -308,15 +314,64 @@ def propagate(
         ``S`` trajectories on the scenario's grid, ITRF.
     """
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    return propagate_many([(scenario, states)], scheduler=scheduler,
+                          workers=workers, progress=progress,
+                          rotations=rotations)[0]
+
+
+def propagate_many(
+    jobs: Sequence[tuple[Scenario, NDArray]],
+    *,
+    scheduler: str | Any | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    rotations: NDArray | None = None,
+) -> list[Trajectories]:
+    """Propagate the initial states of several scenarios on one pool.
+
+    The satellites of a fleet share the grid but not the force model or
+    the spacecraft: one pool (or Dask client) takes every state of every
+    satellite, so the workers stay busy across satellites.
+
+    Parameters
+    ----------
+    jobs
+        ``(scenario, (S_j, 6) states)`` per satellite; the scenarios share
+        epoch, horizon and grid step. ``S_j`` may be 0.
+    scheduler, workers, progress, rotations
+        As for :func:`propagate` (``workers`` defaults to the number of
+        CPU cores, at most the number of states).
+
+    Returns
+    -------
+    list of Trajectories
+        One per job, ``S_j`` trajectories each (``None`` for ``S_j = 0``).
+    """
+    arrays = [np.atleast_2d(np.asarray(x, dtype=np.float64)).reshape(-1, 6)
+              for _, x in jobs]
+    tasks = [(sc, x) for (sc, _), xs in zip(jobs, arrays, strict=True)
+             for x in xs]
     if workers is None:
-        workers = min(os.cpu_count() or 1, states.shape[0])
-    with tqdm(total=states.shape[0], desc="propagate", unit="traj",
-              disable=not progress, leave=False) as bar:
-        if scheduler is not None:
-            x = _run_dask(scenario, states, scheduler, bar)
+        workers = min(os.cpu_count() or 1, max(len(tasks), 1))
+    out: NDArray | None = None
+    with tqdm(total=len(tasks), desc="propagate", unit="traj",
+              disable=not progress or not tasks, leave=False) as bar:
+        if not tasks:
+            pass
+        elif scheduler is not None:
+            out = _run_dask(tasks, scheduler, bar)
         else:
-            x = _run_local(scenario, states, workers, bar)
-    return to_trajectories(scenario, x, rotations)
+            out = _run_local(tasks, workers, bar)
+    result: list[Any] = []
+    lo = 0
+    for (sc, _), xs in zip(jobs, arrays, strict=True):
+        if xs.shape[0] == 0 or out is None:
+            result.append(None)
+            continue
+        result.append(to_trajectories(sc, out[lo:lo + xs.shape[0]],
+                                      rotations))
+        lo += xs.shape[0]
+    return result
 
 
 def nominal_grid_epochs(scenario: Scenario) -> Sequence:

@@ -1,0 +1,159 @@
+"""Fleet scenario -> one single-satellite instance per satellite -> a fleet
+instance.
+
+Each satellite of a fleet is a single-satellite scenario
+(:meth:`~.scenario.Scenario.satellite_scenarios`) over the fleet's common
+targets, horizon, grid, K, M and seed; its random streams follow its index
+(:func:`~.orbit.initial.satellite_streams`), so the draws are independent
+across satellites and satellite 0 draws what the one-satellite scenario
+draws. Column ``k`` of every satellite's feasibility is the same joint
+scenario ``k`` of the whole fleet: one draw of every satellite's orbit.
+
+The full-model propagations of every satellite go to one pool (local
+processes or Dask), so the workers stay busy across satellites; windows,
+collects and transitions then run satellite by satellite with the
+single-satellite pipeline (:func:`~.generate.instance_from_trajectories`).
+:func:`fleet_instance` joins the parts with the fleet data model's
+``combine`` functions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from tqdm.auto import tqdm
+
+from ..instance import EvaluationSet, Instance, Targets
+from .generate import (
+    _stage,
+    assemble_trajectories,
+    instance_from_trajectories,
+    load_targets,
+    orbit_plan,
+)
+from .orbit.initial import scenario_streams
+from .orbit.propagate import propagate_many
+from .scenario import Scenario
+
+__all__ = ["fleet_instance", "generate_fleet", "generate_parts"]
+
+
+def generate_parts(
+    scenario: Scenario,
+    *,
+    targets: Targets | None = None,
+    linear: bool = False,
+    evaluation_linear: bool | None = None,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+    timings: dict[str, float] | None = None,
+) -> list[tuple[Instance, EvaluationSet]]:
+    """One single-satellite instance and evaluation set per satellite.
+
+    Parameters
+    ----------
+    scenario
+        A fleet scenario (or a one-satellite one: one part).
+    targets
+        Use these targets instead of the scenario's target source; every
+        satellite sees the same targets either way.
+    linear, evaluation_linear, scheduler, workers, progress, timings
+        As for :func:`~.generate.generate`; the stages are timed over the
+        whole fleet.
+
+    Returns
+    -------
+    list of (Instance, EvaluationSet)
+        In fleet order (:attr:`~.scenario.Scenario.satellite_names`).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.scenario import parse_scenario
+    >>> s = parse_scenario({
+    ...     "horizon": 1200.0, "planning_scenarios": 2,
+    ...     "evaluation_scenarios": 2,
+    ...     "targets": {"source": "random", "count": 10},
+    ...     "orbit": {"epoch": "2024-06-01T00:00:00Z", "altitude": 550e3,
+    ...               "inclination": 90.0},
+    ...     "force_model": {"gravity_degree": 2},
+    ...     "uncertainty": {"position_sigma": 100.0},
+    ...     "walker": {"pattern": "90:2/2/0", "altitude": 550e3}})
+    >>> parts = generate_parts(s, linear=True, progress=False)
+    >>> [p[0].meta.scenario["satellite"] for p in parts]
+    ['sat-1-1', 'sat-2-1']
+    """
+    _, _, target_ss = scenario_streams(scenario.seed)
+    with _stage(timings, "targets"):
+        tg = load_targets(scenario, target_ss, progress=progress) \
+            if targets is None else targets
+    members = scenario.satellite_scenarios()
+    plans = [orbit_plan(m, linear=linear, evaluation_linear=evaluation_linear)
+             for m in members]
+    with _stage(timings, "propagation"):
+        # every satellite's full-model states on one pool
+        full = propagate_many([(p.scenario, p.full_states) for p in plans],
+                              scheduler=scheduler, workers=workers,
+                              progress=progress,
+                              rotations=plans[0].rotations)
+    parts = []
+    for plan, done in tqdm(list(zip(plans, full, strict=True)),
+                           desc="satellites", unit="sat", leave=False,
+                           disable=not progress or len(plans) == 1):
+        with _stage(timings, "propagation"):
+            traj = assemble_trajectories(plan, done, progress=progress)
+        parts.append(instance_from_trajectories(
+            plan.scenario, traj, tg, linear=linear,
+            evaluation_linear=evaluation_linear, progress=progress,
+            timings=timings))
+        del traj  # one satellite's trajectories in memory at a time
+    return parts
+
+
+def fleet_instance(
+    parts: Sequence[tuple[Instance, EvaluationSet]], names: Sequence[str],
+) -> tuple[Instance, EvaluationSet]:
+    """The fleet instance and evaluation set of per-satellite parts.
+
+    Parameters
+    ----------
+    parts
+        From :func:`generate_parts`: single-satellite instances over the
+        same targets and the same joint scenarios.
+    names
+        Satellite names, in the order of ``parts``.
+
+    Raises
+    ------
+    RuntimeError
+        If the fleet data model (``tasking_opt.engine.fleet``, file format
+        3) is not installed in this version.
+    """
+    try:
+        from .fleet import combine, combine_evaluation
+    except ImportError as exc:
+        raise RuntimeError(
+            "a fleet instance needs the fleet data model "
+            "(tasking_opt.engine.fleet.combine, file format 3), which this "
+            "version lacks; write one instance per satellite instead "
+            "(tasking-opt generate --per-satellite)") from exc
+    fleet = combine([p[0] for p in parts], list(names))
+    evaluation = combine_evaluation([p[1] for p in parts], fleet)
+    return fleet, evaluation
+
+
+def generate_fleet(
+    scenario: Scenario, **options: Any,
+) -> tuple[Instance, EvaluationSet]:
+    """The fleet instance and evaluation set of a fleet scenario.
+
+    Parameters
+    ----------
+    scenario
+        The fleet scenario.
+    **options
+        As for :func:`generate_parts`.
+    """
+    parts = generate_parts(scenario, **options)
+    return fleet_instance(parts, scenario.satellite_names)
