@@ -137,6 +137,28 @@ BAD = {
     "FileSourceWithoutPath": "targets.path: source 'file' needs a path",
     "NotToml": "file: is not valid TOML",
     "OrderAboveDegree": "force_model.gravity_order: order 12 exceeds",
+    # fleets: each message names the satellite and the field
+    "FleetTleBadChecksum": r"satellites\[b\]\.orbit\.tle\[0\]: bad checksum",
+    "FleetCovarianceNotSixBySix":
+        r"satellites\[od\]\.uncertainty\.covariance: must be 6 rows of 6",
+    "FleetCovarianceNotPsd": r"satellites\[od\]\.uncertainty\.covariance: "
+                             "is not positive semi-definite",
+    "FleetCovarianceNotSymmetric":
+        r"satellites\[od\]\.uncertainty\.covariance: is not symmetric",
+    "FleetSigmaAndCovariance": r"satellites\[a\]\.uncertainty\."
+                               "position_sigma: give per-axis sigmas or",
+    "FleetDuplicateName": r"satellites\[a\]\.name: 'a' is used twice",
+    "FleetWalkerNotMultiple":
+        "walker.pattern: t = 10 is not a multiple of p = 3",
+    "FleetWalkerBadPattern": "walker.pattern: .* is not 'i:t/p/f'",
+    "FleetPerigeeBelowAtmosphere": r"satellites\[low\]\.orbit\."
+                                   "eccentricity: perigee altitude 61 km",
+    "FleetStateBelowAtmosphere": r"satellites\[c\]\.orbit\.state: perigee "
+                                 "altitude .* below the atmosphere",
+    "FleetEpochsDiffer": r"satellites\[b\]\.orbit\.epoch: .* differs",
+    "FleetSgp4WithoutTle": r"satellites\[k\]\.orbit\.propagator: 'sgp4' "
+                           "needs a tle",
+    "FleetUnknownSatelliteKey": r"satellites\[a\]\.colour: unknown",
 }
 
 
