@@ -1,0 +1,188 @@
+"""Fleet generation: one single-satellite part per satellite over common
+targets, joint scenarios, independent draws, SGP4 nominals, and the
+one-satellite files giving the very bytes they gave before fleets."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tasking_opt.engine.fleet_generate import fleet_instance, generate_parts
+from tasking_opt.engine.generate import generate, trajectories
+from tasking_opt.engine.orbit.frames import brahe
+from tasking_opt.engine.orbit.propagate import propagate
+from tasking_opt.engine.orbit.sgp4 import sgp4_states
+from tasking_opt.engine.scenario import (
+    default_scenario_path,
+    load_scenario,
+    parse_scenario,
+)
+from tasking_opt.io import write
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = {"horizon": 1800.0, "planning_scenarios": 2, "evaluation_scenarios": 3,
+        "targets": {"source": "random", "count": 40}}
+ORBIT = {"epoch": "2024-06-01T00:00:00Z", "altitude": 550e3,
+         "inclination": 90.0}
+TLE = ["1 90001U 24001A   24153.00000000  .00000000  00000+0  25000-4 0 "
+       "09992",
+       "2 90001  97.4000   0.0000 0010000  90.0000   0.0000 15.22000000001"
+       "003"]
+
+
+def tiny_fleet(satellites=None, walker=None, **top):
+    data = {**TINY, "orbit": ORBIT, "force_model": {"gravity_degree": 4},
+            "uncertainty": {"position_sigma": 1000.0}, **top}
+    if satellites is not None:
+        data["satellites"] = satellites
+    if walker is not None:
+        data["walker"] = walker
+    return parse_scenario(data)
+
+
+#: sha256 of the instance and evaluation files made from the shipped
+#: models (cut to 30 min, K = 2, M = 3, 40 random targets) by the code
+#: before fleets existed, with the generator version at 0.1.0
+BEFORE_FLEETS = {
+    "default.toml": (
+        "7d560f1dbb7ac2d03151509aff12302c3f8e134eec5a65a9ebdcfd37250f81b0",
+        "dd28c757d77c698f209178a3347e09db634edc5a142c80c079977464cc28a434"),
+    "paper.toml": (
+        "c77402f3130277779e82bac177070431dbffa81437f5f3859737a1d6a6bf3c1d",
+        "b4e0f4500acf9a0a5be52bf3779c02ca8771e9e69791650bc78ca53da40a8cf5"),
+}
+
+
+@pytest.mark.parametrize("model", sorted(BEFORE_FLEETS))
+def test_one_satellite_models_give_the_bytes_of_before(model, tmp_path,
+                                                       monkeypatch):
+    import tasking_opt.engine.generate as gen
+
+    monkeypatch.setattr(gen, "__version__", "0.1.0")
+    case = "sigma-100m" if model == "paper.toml" else None
+    s = load_scenario(ROOT / "models" / model, case=case, **TINY)
+    inst, ev = generate(s, linear=model == "paper.toml", progress=False,
+                        workers=1)
+    digests = []
+    for obj, name in ((inst, "i.npz"), (ev, "e.npz")):
+        write(obj, tmp_path / name)
+        digests.append(hashlib.sha256((tmp_path / name).read_bytes())
+                       .hexdigest())
+    assert tuple(digests) == BEFORE_FLEETS[model]
+
+
+@pytest.fixture(scope="module")
+def walker_parts():
+    s = tiny_fleet(walker={"pattern": "90:2/2/1", "altitude": 550e3})
+    return s, generate_parts(s, progress=False, workers=1)
+
+
+def test_fleet_of_one_draws_the_single_satellite_scenarios():
+    single = load_scenario(default_scenario_path(), **TINY)
+    inst, ev = generate(single, progress=False, workers=1)
+    fleet = load_scenario(default_scenario_path(), **TINY,
+                          satellites=[{"name": "only"}])
+    [(part, part_ev)] = generate_parts(fleet, progress=False, workers=1)
+    assert part.collects == inst.collects and part.windows == inst.windows
+    assert np.array_equal(part.feasible, inst.feasible)
+    assert np.array_equal(part_ev.feasible, ev.feasible)
+    assert part.meta.scenario["satellite"] == "only"
+    assert part.name == inst.name.replace("default-", "default-only-")
+
+
+def test_parts_share_targets_and_joint_scenarios(walker_parts):
+    s, parts = walker_parts
+    assert len(parts) == 2
+    (a, ea), (b, eb) = parts
+    assert a.targets == b.targets
+    assert (a.num_scenarios, ea.num_scenarios) == (2, 3)
+    assert (b.num_scenarios, eb.num_scenarios) == (2, 3)
+    # index 0 is the default, left out of the settings like every default
+    assert [p[0].meta.scenario.get("satellite_index", 0) for p in parts] \
+        == [0, 1]
+    # planes 180 deg apart see different targets
+    assert not np.array_equal(np.unique(a.windows.target),
+                              np.unique(b.windows.target))
+
+
+def test_satellite_draws_are_independent(walker_parts):
+    s, _ = walker_parts
+    one, two = s.satellite_scenarios()
+    t1 = trajectories(one, progress=False, workers=1)
+    t2 = trajectories(two, progress=False, workers=1)
+    # along-track drift of each sample from its nominal after 30 min
+    d1 = np.linalg.norm(t1.r[1:, -1] - t1.r[0, -1], axis=-1)
+    d2 = np.linalg.norm(t2.r[1:, -1] - t2.r[0, -1], axis=-1)
+    assert d1.min() > 0 and d2.min() > 0
+    assert not np.allclose(d1, d2, rtol=0.01)
+
+
+def test_pooled_mixed_ensemble_equals_satellite_by_satellite():
+    s = tiny_fleet(satellites=[{"name": "a"},
+                               {"name": "b", "orbit": {"raan": 60.0}}])
+    pooled = generate_parts(s, linear=True, evaluation_linear=False,
+                            progress=False, workers=2)
+    for (inst, ev), member in zip(pooled, s.satellite_scenarios(),
+                                  strict=True):
+        alone, alone_ev = generate(member, linear=True,
+                                   evaluation_linear=False, progress=False,
+                                   workers=1)
+        assert inst == alone and ev == alone_ev
+        assert inst.meta.scenario["ensemble"] == \
+            "linear planning, nonlinear evaluation"
+
+
+def test_sgp4_nominal_and_force_model_errors():
+    bh = brahe()
+    s = tiny_fleet(satellites=[{"name": "t", "orbit": {"tle": TLE}}],
+                   horizon=1200.0)
+    [member] = s.satellite_scenarios()
+    traj = trajectories(member, progress=False, workers=1)
+    ref = sgp4_states(member)
+    r_ecef = np.einsum("tij,tj->ti", traj.eci_to_ecef, ref[:, :3])
+    assert np.abs(traj.r[0] - r_ecef).max() < 1e-6
+    # sample k: the SGP4 nominal plus the force model's sample - nominal
+    numerical = trajectories(member.replace(orbit=member.orbit.__class__(
+        member.orbit.epoch, "tle", tle=member.orbit.tle,
+        propagator="numerical")), progress=False, workers=1)
+    assert np.allclose(traj.r[1:] - traj.r[0],
+                       numerical.r[1:] - numerical.r[0], atol=1e-6)
+    # the numerical nominal starts on the SGP4 state and then departs
+    e0 = np.linalg.norm(numerical.r[0, 0] - traj.r[0, 0])
+    e1 = np.linalg.norm(numerical.r[0, -1] - traj.r[0, -1])
+    assert e0 < 1e-3 and e1 > 1.0
+    assert bh.validate_tle_lines(*TLE)
+
+
+def test_covariance_fleet_generates(tmp_path):
+    s = load_scenario(ROOT / "models" / "fleet-covariance.toml", **TINY,
+                      force_model={"gravity_degree": 4})
+    parts = generate_parts(s, linear=True, progress=False)
+    assert [p[0].meta.scenario["satellite"] for p in parts] == ["od-a",
+                                                                "od-b"]
+    b = parts[1][0]
+    assert b.meta.scenario["uncertainty"]["frame"] == "eci"
+    assert len(b.meta.scenario["uncertainty"]["covariance"]) == 6
+
+
+def test_propagate_of_no_states_is_empty():
+    s = load_scenario(default_scenario_path(), **TINY)
+    from tasking_opt.engine.orbit.propagate import propagate_many
+
+    assert propagate_many([(s, np.empty((0, 6)))], progress=False) == [None]
+    one = propagate(s, np.array([[7e6, 0, 0, 0, 7.6e3, 0]]), progress=False,
+                    workers=1)
+    assert one.num_trajectories == 1
+
+
+@pytest.mark.skipif(importlib.util.find_spec("tasking_opt.engine.fleet")
+                    is not None, reason="the fleet data model is installed")
+def test_fleet_instance_without_the_data_model_says_what_to_do(
+        walker_parts):
+    s, parts = walker_parts
+    with pytest.raises(RuntimeError, match="--per-satellite"):
+        fleet_instance(parts, s.satellite_names)
