@@ -4,7 +4,9 @@ evaluation set with the orbit engine.
 ``-o out/paper-600`` writes ``out/paper-600.npz`` (the instance, what
 planners see) and ``out/paper-600.eval.npz`` (the held-out evaluation
 scenarios). The output paths are checked before the work starts, and the
-two files are written all-or-nothing: either both are there or neither.
+files are written all-or-nothing. A fleet scenario (``[[satellites]]`` or
+``[walker]``) gives one fleet instance, or with ``--per-satellite`` one
+single-satellite instance per satellite (``OUT-<satellite>.npz``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,11 @@ from ..io import write_together
 from ._options import add_ensemble_flags, add_progress_flags, check_outputs
 from ._table import table
 
-__all__ = ["add_parser", "output_paths", "run", "scenario_from_args"]
+__all__ = ["ENSEMBLES", "add_parser", "ensembles_from_args", "output_paths",
+           "run", "scenario_from_args"]
+
+#: ``--planning-ensemble`` / ``--evaluation-ensemble`` choices
+ENSEMBLES = ("linear", "monte-carlo")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +44,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path, required=True,
                    metavar="OUT", help="output stem: writes OUT.npz and "
                    "OUT.eval.npz (folders are created)")
+    p.add_argument("--per-satellite", action="store_true",
+                   help="fleet scenario: one single-satellite instance per "
+                   "satellite, OUT-<satellite>.npz and "
+                   "OUT-<satellite>.eval.npz, over the common targets and "
+                   "joint scenarios")
     p.set_defaults(func=run)
 
 
@@ -57,7 +68,21 @@ def add_scenario_arguments(p: argparse.ArgumentParser, *,
                    help="CSV (id, lat, lon[, reward]) or GeoJSON points")
     p.add_argument("--seed", type=int, help="seed (default: the "
                    "scenario's)")
+    p.add_argument("--planning-scenarios", type=int, metavar="K",
+                   help="planning scenarios K (default: the scenario's "
+                   "planning_scenarios)")
+    p.add_argument("--evaluation-scenarios", type=int, metavar="M",
+                   help="held-out evaluation scenarios M (default: the "
+                   "scenario's evaluation_scenarios)")
     add_ensemble_flags(p, linear=False)
+    p.add_argument("--planning-ensemble", choices=ENSEMBLES,
+                   help="how the K planning orbits are made: linear (STM "
+                   "ensemble) or monte-carlo (each propagated with the full "
+                   "force model); default: as --linear/--nonlinear")
+    p.add_argument("--evaluation-ensemble", choices=ENSEMBLES,
+                   help="the same for the M evaluation orbits; with "
+                   "--planning-ensemble linear, monte-carlo plans on many "
+                   "cheap scenarios and scores on fully propagated ones")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="Dask scheduler address for the propagation "
                    "(default: local processes)")
@@ -92,10 +117,28 @@ def scenario_from_args(args: argparse.Namespace,
                 f"{args.targets_file}: file: does not exist")
         over["targets"] = {"source": "file",
                            "path": str(args.targets_file.resolve())}
+    for flag, key in (("planning_scenarios", "planning_scenarios"),
+                      ("evaluation_scenarios", "evaluation_scenarios")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            if value < 1:
+                raise InvalidScenarioError(
+                    f"--{flag.replace('_', '-')}: must be >= 1, got {value}")
+            over[key] = value
     if args.workers is not None and args.workers < 1:
         raise InvalidScenarioError(f"--workers: must be >= 1, got "
                                    f"{args.workers}")
     return load_scenario(path, case=args.case, **over) if over else base
+
+
+def ensembles_from_args(args: argparse.Namespace) -> tuple[bool, bool]:
+    """``(linear, evaluation_linear)``: ``--linear``/``--nonlinear`` for
+    both blocks, each replaced by its ``--<block>-ensemble`` if given."""
+    plan = getattr(args, "planning_ensemble", None)
+    ev = getattr(args, "evaluation_ensemble", None)
+    linear = args.linear if plan is None else plan == "linear"
+    evaluation_linear = args.linear if ev is None else ev == "linear"
+    return linear, evaluation_linear
 
 
 def output_paths(stem: Path) -> tuple[Path, Path]:
@@ -132,22 +175,50 @@ def summary_rows(inst: Instance, ev: EvaluationSet,
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..engine.fleet_generate import (
+        MISSING_FLEET_MODEL,
+        fleet_instance,
+        fleet_model_available,
+        generate_parts,
+    )
     from ..engine.generate import generate
 
     scenario = scenario_from_args(args)
-    inst_path, eval_path = output_paths(args.output)
-    check_outputs([inst_path, eval_path],
-                  inputs=[args.scenario, args.targets_file])
+    if args.per_satellite and not scenario.is_fleet:
+        raise InvalidScenarioError(f"{args.scenario}: --per-satellite: the "
+                                   "scenario lists no satellites")
+    if scenario.is_fleet and not args.per_satellite and \
+            not fleet_model_available():
+        # said before the work, not after an hour of propagation
+        raise InvalidScenarioError(f"{args.scenario}: satellites: "
+                                   f"{MISSING_FLEET_MODEL}")
+    names = scenario.satellite_names
+    stems = [args.output.with_name(f"{output_paths(args.output)[0].stem}-"
+                                   f"{n}") for n in names] \
+        if args.per_satellite else [args.output]
+    outputs = [p for stem in stems for p in output_paths(stem)]
+    check_outputs(outputs, inputs=[args.scenario, args.targets_file])
+    linear, evaluation_linear = ensembles_from_args(args)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    inst, ev = generate(scenario, linear=args.linear,
-                        scheduler=args.scheduler, workers=args.workers,
-                        progress=not args.quiet, timings=timings)
-    inst_path.parent.mkdir(parents=True, exist_ok=True)
+    opts = {"linear": linear, "evaluation_linear": evaluation_linear,
+            "scheduler": args.scheduler, "workers": args.workers,
+            "progress": not args.quiet, "timings": timings}
+    if not scenario.is_fleet:
+        made = [generate(scenario, **opts)]
+    else:
+        parts = generate_parts(scenario, **opts)
+        made = parts if args.per_satellite else \
+            [fleet_instance(parts, names)]
+    outputs[0].parent.mkdir(parents=True, exist_ok=True)
     t1 = time.perf_counter()
-    write_together([(inst, inst_path), (ev, eval_path)])
+    write_together([(obj, path) for pair, stem in zip(made, stems,
+                                                      strict=True)
+                    for obj, path in zip(pair, output_paths(stem),
+                                         strict=True)])
     timings["write"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
-    print(table(summary_rows(inst, ev, timings)))
-    print(f"wrote {inst_path} and {eval_path}")
+    for inst, ev in made:
+        print(table(summary_rows(inst, ev, timings)))
+    print("wrote " + ", ".join(str(p) for p in outputs))
     return 0

@@ -14,11 +14,16 @@ from pathlib import Path
 
 from ..engine.scenario import default_scenario_path
 from ..evaluate import score
-from ..exceptions import SolverError
+from ..exceptions import InvalidScenarioError, SolverError
 from ..io import write, write_together
 from ._options import check_outputs
 from ._table import table
-from .generate import add_scenario_arguments, scenario_from_args, summary_rows
+from .generate import (
+    add_scenario_arguments,
+    ensembles_from_args,
+    scenario_from_args,
+    summary_rows,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -55,7 +60,13 @@ def run(args: argparse.Namespace) -> int:
         check_outputs([], folders=[args.output],
                       inputs=[args.scenario, args.targets_file])
     timings: dict[str, float] = {}
-    inst, ev = generate(scenario, linear=args.linear,
+    if scenario.is_fleet:
+        raise InvalidScenarioError(
+            f"{path}: satellites: run takes a one-satellite scenario; "
+            "make a fleet instance with tasking-opt generate")
+    linear, evaluation_linear = ensembles_from_args(args)
+    inst, ev = generate(scenario, linear=linear,
+                        evaluation_linear=evaluation_linear,
                         scheduler=args.scheduler, workers=args.workers,
                         progress=not args.quiet, timings=timings)
     print(table(summary_rows(inst, ev, timings)))

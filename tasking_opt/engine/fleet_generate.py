@@ -36,7 +36,23 @@ from .orbit.initial import scenario_streams
 from .orbit.propagate import propagate_many
 from .scenario import Scenario
 
-__all__ = ["fleet_instance", "generate_fleet", "generate_parts"]
+__all__ = ["fleet_instance", "fleet_model_available", "generate_fleet",
+           "generate_parts"]
+
+#: What a fleet instance needs and this version may lack.
+MISSING_FLEET_MODEL = (
+    "a fleet instance needs the fleet data model "
+    "(tasking_opt.engine.fleet.combine, file format 3), which this version "
+    "lacks; write one instance per satellite instead (tasking-opt generate "
+    "--per-satellite)")
+
+
+def fleet_model_available() -> bool:
+    """Whether the fleet data model's ``combine`` functions are installed
+    (so that :func:`fleet_instance` can join parts)."""
+    import importlib.util
+
+    return importlib.util.find_spec(f"{__package__}.fleet") is not None
 
 
 def generate_parts(
@@ -133,11 +149,7 @@ def fleet_instance(
     try:
         from .fleet import combine, combine_evaluation
     except ImportError as exc:
-        raise RuntimeError(
-            "a fleet instance needs the fleet data model "
-            "(tasking_opt.engine.fleet.combine, file format 3), which this "
-            "version lacks; write one instance per satellite instead "
-            "(tasking-opt generate --per-satellite)") from exc
+        raise RuntimeError(MISSING_FLEET_MODEL) from exc
     fleet = combine([p[0] for p in parts], list(names))
     evaluation = combine_evaluation([p[1] for p in parts], fleet)
     return fleet, evaluation
