@@ -821,6 +821,10 @@ def _check_scenario(s: Scenario, w: _Where) -> None:
         raise w.fail("grid_step", f"{s.grid_step:g} s exceeds the horizon")
     if s.sensor.collect_duration >= s.horizon:
         raise w.fail("sensor.collect_duration", "exceeds the horizon")
+    for sat in s.satellites:
+        if sat.sensor.collect_duration >= s.horizon:
+            raise w.fail(f"satellites[{sat.name}].sensor.collect_duration",
+                         "exceeds the horizon")
 
 
 # -- entry points ------------------------------------------------------------

@@ -88,9 +88,11 @@ def initial_state(scenario: Scenario) -> NDArray[np.float64]:
     try:
         sgp = bh.SGPPropagator.from_tle(orb.tle[0], orb.tle[1], 60.0)
     except (RuntimeError, ValueError) as exc:
+        sat = f"satellites[{scenario.satellite}]." if scenario.satellite \
+            else ""
         raise InvalidScenarioError(
-            f"{scenario.file or 'scenario'}: orbit.tle: not a valid TLE "
-            f"({exc})"
+            f"{scenario.file or 'scenario'}: {sat}orbit.tle: not a valid "
+            f"TLE ({exc})"
         ) from None
     return np.asarray(sgp.state_gcrf(epoch_of(orb.epoch)), dtype=np.float64)
 
