@@ -201,9 +201,10 @@ def run(args: argparse.Namespace) -> int:
     linear, evaluation_linear = ensembles_from_args(args)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    opts = {"linear": linear, "evaluation_linear": evaluation_linear,
+    opts: dict[str, Any] = {"linear": linear, "evaluation_linear": evaluation_linear,
             "scheduler": args.scheduler, "workers": args.workers,
             "progress": not args.quiet, "timings": timings}
+    made: list[tuple[Instance, EvaluationSet]]
     if not scenario.is_fleet:
         made = [generate(scenario, **opts)]
     else:
@@ -212,10 +213,11 @@ def run(args: argparse.Namespace) -> int:
             [fleet_instance(parts, names)]
     outputs[0].parent.mkdir(parents=True, exist_ok=True)
     t1 = time.perf_counter()
-    write_together([(obj, path) for pair, stem in zip(made, stems,
-                                                      strict=True)
-                    for obj, path in zip(pair, output_paths(stem),
-                                         strict=True)])
+    files: list[tuple[Instance | EvaluationSet, Path]] = []
+    for (inst, ev), stem in zip(made, stems, strict=True):
+        inst_path, eval_path = output_paths(stem)
+        files += [(inst, inst_path), (ev, eval_path)]
+    write_together(files)
     timings["write"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     for inst, ev in made:

@@ -259,12 +259,13 @@ def assemble_trajectories(plan: OrbitPlan, full: Trajectories | None, *,
                        progress=progress) as tick:
             nominal = propagate_eci(scenario, x0[None], tick=tick)
         nom = to_trajectories(scenario, nominal, rot)
+        devs: list[NDArray | None]
         if plan.linear and plan.evaluation_linear:
             devs = [np.vstack([plan.dev_plan, plan.dev_eval])]
         else:  # mixed: one block linearised, the other propagated in full
             devs = [plan.dev_plan if plan.linear else None,
                     plan.dev_eval if plan.evaluation_linear else None]
-        parts = [full if dev is None else linear_ensemble(
+        parts: list[Any] = [full if dev is None else linear_ensemble(
             scenario, x0, dev, nominal_eci=nominal[0], rotations=rot,
             progress=progress) for dev in devs]
         traj = Trajectories(

@@ -1075,18 +1075,19 @@ def _walker(w: _Where, d: Any) -> list[dict[str, Any]]:
         if m is None:
             raise w.fail("walker.pattern", f"{d['pattern']!r} is not "
                          "'i:t/p/f' (e.g. '53:24/3/1') or 't/p/f'")
-        for k in ("t", "p", "f"):
-            if k in d:
-                raise w.fail(f"walker.{k}", "give a pattern or t, p, f, "
+        for key in ("t", "p", "f"):
+            if key in d:
+                raise w.fail(f"walker.{key}", "give a pattern or t, p, f, "
                              "not both")
         if m.group(1) is not None:
             if inc is not None:
                 raise w.fail("walker.inclination", "the pattern gives it")
             inc = float(m.group(1))
-        t, p, f = (int(m.group(k)) for k in (2, 3, 4))
+        t, p, f = (int(m.group(g)) for g in (2, 3, 4))
     else:
-        t, p, f = (_int(w, d, k, f"walker.{k}", 0 if k == "f" else None,
-                        lo=0 if k == "f" else 1) for k in ("t", "p", "f"))
+        t, p, f = (_int(w, d, key, f"walker.{key}",
+                        0 if key == "f" else None, lo=0 if key == "f" else 1)
+                   for key in ("t", "p", "f"))
     field = "walker.pattern" if "pattern" in d else "walker.t"
     if t < 1 or p < 1:
         raise w.fail(field, f"needs t >= 1 and p >= 1, got {t}/{p}")
@@ -1106,9 +1107,9 @@ def _walker(w: _Where, d: Any) -> list[dict[str, Any]]:
     per_plane = t // p
     out = []
     for j in range(p):
-        for k in range(per_plane):
-            u = (360.0 * k / per_plane + 360.0 * f * j / t) % 360.0
-            out.append({"name": f"{prefix}-{j + 1}-{k + 1}", "orbit": {
+        for slot in range(per_plane):
+            u = (360.0 * slot / per_plane + 360.0 * f * j / t) % 360.0
+            out.append({"name": f"{prefix}-{j + 1}-{slot + 1}", "orbit": {
                 "altitude": alt, "eccentricity": 0.0, "inclination": inc,
                 "raan": (raan0 + 360.0 * j / p) % 360.0,
                 "arg_perigee": 0.0, "mean_anomaly": u}})

@@ -95,7 +95,7 @@ def test_fleet_of_one_draws_the_single_satellite_scenarios():
 
 
 def test_parts_share_targets_and_joint_scenarios(walker_parts):
-    s, parts = walker_parts
+    _, parts = walker_parts
     assert len(parts) == 2
     (a, ea), (b, eb) = parts
     assert a.targets == b.targets

@@ -168,7 +168,7 @@ def test_rtn_covariance_is_rotated_like_rtn_sigmas():
     x0 = np.array([0.0, R_EARTH + 5e5, 0.0, -7600.0, 0.0, 0.0])
     sig = (10.0, 20.0, 30.0)
     diag = Uncertainty("rtn", covariance=tuple(map(tuple, np.diag(
-        np.square(sig + (0.0, 0.0, 0.0))))))
+        np.square((*sig, 0.0, 0.0, 0.0))))))
     axes = Uncertainty("rtn", position_sigma=sig)
     a = sample_deviations(diag, x0, 20000, 5)
     b = sample_deviations(axes, x0, 20000, 5)
