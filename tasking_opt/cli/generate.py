@@ -210,7 +210,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         parts = generate_parts(scenario, **opts)
         made = parts if args.per_satellite else \
-            [fleet_instance(parts, names)]
+            [fleet_instance(parts, scenario)]
     outputs[0].parent.mkdir(parents=True, exist_ok=True)
     t1 = time.perf_counter()
     files: list[tuple[Instance | EvaluationSet, Path]] = []

@@ -29,6 +29,7 @@ from .generate import (
     _stage,
     assemble_trajectories,
     instance_from_trajectories,
+    instance_name,
     load_targets,
     orbit_plan,
 )
@@ -127,8 +128,12 @@ def generate_parts(
     return parts
 
 
+#: The fleet data model's names of the orbit kinds of a scenario.
+ORBIT_SOURCE = {"keplerian": "keplerian", "tle": "tle", "cartesian": "state"}
+
+
 def fleet_instance(
-    parts: Sequence[tuple[Instance, EvaluationSet]], names: Sequence[str],
+    parts: Sequence[tuple[Instance, EvaluationSet]], scenario: Scenario,
 ) -> tuple[Instance, EvaluationSet]:
     """The fleet instance and evaluation set of per-satellite parts.
 
@@ -136,9 +141,16 @@ def fleet_instance(
     ----------
     parts
         From :func:`generate_parts`: single-satellite instances over the
-        same targets and the same joint scenarios.
-    names
-        Satellite names, in the order of ``parts``.
+        same targets and the same joint scenarios, in fleet order.
+    scenario
+        The fleet scenario that made them (satellite names, orbit kinds,
+        the fleet instance's name).
+
+    Returns
+    -------
+    instance, evaluation
+        Satellite ``s`` owns the windows and collects of ``parts[s]``;
+        its metadata keeps each part's settings by satellite name.
 
     Raises
     ------
@@ -147,11 +159,15 @@ def fleet_instance(
         3) is not installed in this version.
     """
     try:
-        from .fleet import combine, combine_evaluation
+        from .fleet import combine, combine_evaluations
     except ImportError as exc:
         raise RuntimeError(MISSING_FLEET_MODEL) from exc
-    fleet = combine([p[0] for p in parts], list(names))
-    evaluation = combine_evaluation([p[1] for p in parts], fleet)
+    members = scenario.satellite_scenarios()
+    fleet = combine(
+        [p[0] for p in parts], list(scenario.satellite_names),
+        orbit_sources=[ORBIT_SOURCE[m.orbit.kind] for m in members],
+        name=instance_name(scenario, parts[0][0].num_targets))
+    evaluation = combine_evaluations([p[1] for p in parts], fleet)
     return fleet, evaluation
 
 
@@ -167,5 +183,4 @@ def generate_fleet(
     **options
         As for :func:`generate_parts`.
     """
-    parts = generate_parts(scenario, **options)
-    return fleet_instance(parts, scenario.satellite_names)
+    return fleet_instance(generate_parts(scenario, **options), scenario)

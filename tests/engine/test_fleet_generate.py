@@ -185,4 +185,22 @@ def test_fleet_instance_without_the_data_model_says_what_to_do(
         walker_parts):
     s, parts = walker_parts
     with pytest.raises(RuntimeError, match="--per-satellite"):
-        fleet_instance(parts, s.satellite_names)
+        fleet_instance(parts, s)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("tasking_opt.engine.fleet")
+                    is None, reason="needs the fleet data model (format 3)")
+def test_fleet_instance_joins_the_parts(walker_parts):
+    s, parts = walker_parts
+    fleet, ev = fleet_instance(parts, s)
+    assert fleet.num_satellites == 2
+    assert fleet.satellites.name == s.satellite_names
+    assert fleet.satellites.orbit_source == ("keplerian", "keplerian")
+    assert fleet.num_collects == sum(p[0].num_collects for p in parts)
+    # column k of the fleet is the joint draw k of both satellites
+    assert np.array_equal(fleet.feasible,
+                          np.vstack([p[0].feasible for p in parts]))
+    assert np.array_equal(ev.feasible,
+                          np.vstack([p[1].feasible for p in parts]))
+    assert fleet.name == "scenario-40t-s0"
+    ev.check_matches(fleet)
