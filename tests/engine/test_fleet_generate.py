@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,6 @@ from tasking_opt.engine.scenario import (
     load_scenario,
     parse_scenario,
 )
-from tasking_opt.io import write
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = {"horizon": 1800.0, "planning_scenarios": 2, "evaluation_scenarios": 3,
@@ -44,35 +44,44 @@ def tiny_fleet(satellites=None, walker=None, **top):
     return parse_scenario(data)
 
 
-#: sha256 of the instance and evaluation files made from the shipped
-#: models (cut to 30 min, K = 2, M = 3, 40 random targets) by the code
-#: before fleets existed, with the generator version at 0.1.0
+def content_digest(inst, ev) -> str:
+    """sha256 of everything an instance and its evaluation set say: targets,
+    windows, collects, the may-follow relation of every pair, feasibility,
+    agility and metadata (independent of the file format's layout)."""
+    h = hashlib.sha256()
+    t, w, c = inst.targets, inst.windows, inst.collects
+    n = inst.num_collects
+    a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    follow = inst.transitions.may_follow(a.ravel(), b.ravel())
+    for arr in (t.lat, t.lon, t.alt, t.reward, w.target, w.start, w.end,
+                c.target, c.window, c.start, c.end, c.los_start, c.los_end,
+                follow, inst.feasible, ev.feasible):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    m = inst.meta
+    h.update(json.dumps([t.id, m.name, m.epoch, m.horizon, m.seed,
+                         m.scenario, inst.slew.rate, inst.slew.settle],
+                        sort_keys=True).encode())
+    return h.hexdigest()
+
+
+#: content_digest of the instances made from the shipped models (cut to
+#: 30 min, K = 2, M = 3, 40 random targets) by the code before fleets
+#: existed (commit 4d818df); the generator version is not part of it
 BEFORE_FLEETS = {
-    "default.toml": (
-        "7d560f1dbb7ac2d03151509aff12302c3f8e134eec5a65a9ebdcfd37250f81b0",
-        "dd28c757d77c698f209178a3347e09db634edc5a142c80c079977464cc28a434"),
-    "paper.toml": (
-        "c77402f3130277779e82bac177070431dbffa81437f5f3859737a1d6a6bf3c1d",
-        "b4e0f4500acf9a0a5be52bf3779c02ca8771e9e69791650bc78ca53da40a8cf5"),
+    "default.toml":
+        "f4b59353caf8543fc83e49357458cc223fc0e2f9dc817d5d03ca2bcc561c502b",
+    "paper.toml":
+        "21b0e6750e170f5b0d436b0b0966755029b8b461eb11ae6ca7ec84bcd48f34e0",
 }
 
 
 @pytest.mark.parametrize("model", sorted(BEFORE_FLEETS))
-def test_one_satellite_models_give_the_bytes_of_before(model, tmp_path,
-                                                       monkeypatch):
-    import tasking_opt.engine.generate as gen
-
-    monkeypatch.setattr(gen, "__version__", "0.1.0")
+def test_one_satellite_models_give_what_they_gave_before(model):
     case = "sigma-100m" if model == "paper.toml" else None
     s = load_scenario(ROOT / "models" / model, case=case, **TINY)
     inst, ev = generate(s, linear=model == "paper.toml", progress=False,
                         workers=1)
-    digests = []
-    for obj, name in ((inst, "i.npz"), (ev, "e.npz")):
-        write(obj, tmp_path / name)
-        digests.append(hashlib.sha256((tmp_path / name).read_bytes())
-                       .hexdigest())
-    assert tuple(digests) == BEFORE_FLEETS[model]
+    assert content_digest(inst, ev) == BEFORE_FLEETS[model]
 
 
 @pytest.fixture(scope="module")
