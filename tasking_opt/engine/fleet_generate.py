@@ -9,17 +9,24 @@ across satellites and satellite 0 draws what the one-satellite scenario
 draws. Column ``k`` of every satellite's feasibility is the same joint
 scenario ``k`` of the whole fleet: one draw of every satellite's orbit.
 
-The full-model propagations of every satellite go to one pool (local
-processes or Dask), so the workers stay busy across satellites; windows,
-collects and transitions then run satellite by satellite with the
-single-satellite pipeline (:func:`~.generate.instance_from_trajectories`).
+With full-model (Monte Carlo) draws, the propagations of every satellite
+go to one pool (local processes or Dask), so the workers stay busy across
+satellites; windows, collects and transitions then run satellite by
+satellite with the single-satellite pipeline
+(:func:`~.generate.instance_from_trajectories`). With linearised draws
+only, a satellite is one STM propagation and its windows, and whole
+satellites go to the workers (:func:`satellite_part`). Either way the
+parts are the same, whatever the number or kind of workers.
 :func:`fleet_instance` joins the parts with the fleet data model's
 ``combine`` functions.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import multiprocessing as mp
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -34,11 +41,17 @@ from .generate import (
     orbit_plan,
 )
 from .orbit.initial import scenario_streams
-from .orbit.propagate import propagate_many
+from .orbit.propagate import (
+    propagate,
+    propagate_many,
+    sigint_ignored,
+    stop_pool,
+    worker_init,
+)
 from .scenario import Scenario
 
 __all__ = ["fleet_instance", "fleet_model_available", "generate_fleet",
-           "generate_parts"]
+           "generate_parts", "satellite_part"]
 
 #: What a fleet instance needs and this version may lack.
 MISSING_FLEET_MODEL = (
@@ -108,6 +121,14 @@ def generate_parts(
     members = scenario.satellite_scenarios()
     plans = [orbit_plan(m, linear=linear, evaluation_linear=evaluation_linear)
              for m in members]
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if len(members) > 1 and not any(len(p.full_states) for p in plans) \
+            and (workers > 1 or scheduler is not None):
+        # linearised: a satellite is one STM propagation and its windows,
+        # so whole satellites go to the workers
+        return _by_satellite(members, tg, linear, evaluation_linear,
+                             scheduler, workers, progress, timings)
     with _stage(timings, "propagation"):
         # every satellite's full-model states on one pool
         full = propagate_many([(p.scenario, p.full_states) for p in plans],
@@ -126,6 +147,89 @@ def generate_parts(
             timings=timings))
         del traj  # one satellite's trajectories in memory at a time
     return parts
+
+
+def satellite_part(
+    member: Scenario, targets: Targets, linear: bool,
+    evaluation_linear: bool | None,
+) -> tuple[Instance, EvaluationSet, dict[str, float]]:
+    """One satellite's instance, evaluation set and stage times, made in
+    this process without progress bars (the worker task of
+    :func:`generate_parts` for linearised fleets)."""
+    timings: dict[str, float] = {}
+    plan = orbit_plan(member, linear=linear,
+                      evaluation_linear=evaluation_linear)
+    with _stage(timings, "propagation"):
+        full = propagate(member, plan.full_states, workers=1,
+                         progress=False, rotations=plan.rotations) \
+            if len(plan.full_states) else None
+        traj = assemble_trajectories(plan, full, progress=False)
+    inst, ev = instance_from_trajectories(
+        member, traj, targets, linear=linear,
+        evaluation_linear=evaluation_linear, progress=False,
+        timings=timings)
+    return inst, ev, timings
+
+
+def _by_satellite(
+    members: Sequence[Scenario], targets: Targets, linear: bool,
+    evaluation_linear: bool | None, scheduler: Any, workers: int,
+    progress: bool, timings: dict[str, float] | None,
+) -> list[tuple[Instance, EvaluationSet]]:
+    """:func:`satellite_part` of every satellite on local processes or
+    Dask, in fleet order (the stage times are summed over satellites)."""
+    out: list[Any] = [None] * len(members)
+    with tqdm(total=len(members), desc="satellites", unit="sat",
+              leave=False, disable=not progress) as bar:
+        for i, part in _run_parts(members, targets, linear,
+                                  evaluation_linear, scheduler, workers):
+            out[i] = part[:2]
+            if timings is not None:
+                for k, v in part[2].items():
+                    timings[k] = timings.get(k, 0.0) + v
+            bar.update(1)
+    return out
+
+
+def _run_parts(members: Sequence[Scenario], targets: Targets, linear: bool,
+               evaluation_linear: bool | None, scheduler: Any,
+               workers: int) -> Iterator[tuple[int, Any]]:
+    """``(index, satellite_part(...))`` as the workers finish them."""
+    args = (targets, linear, evaluation_linear)
+    if scheduler is not None:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+
+        own = isinstance(scheduler, str)
+        client = Client(scheduler) if own else scheduler
+        try:
+            shared = client.scatter(targets, broadcast=True)
+            futs = [client.submit(satellite_part, m, shared, *args[1:],
+                                  pure=False) for m in members]
+            where = {f.key: i for i, f in enumerate(futs)}
+            try:
+                for f in dask_completed(futs):
+                    yield where[f.key], f.result()
+            except BaseException:  # Ctrl-C or a failed task: drop the rest
+                client.cancel(futs)
+                raise
+        finally:
+            if own:
+                client.close()
+        return
+    pool = ProcessPoolExecutor(min(workers, len(members)),
+                               mp_context=mp.get_context("spawn"),
+                               initializer=worker_init)
+    try:
+        with sigint_ignored():
+            futs = {pool.submit(satellite_part, m, *args): i
+                    for i, m in enumerate(members)}
+        for f in as_completed(futs):
+            yield futs[f], f.result()
+    except BaseException:  # Ctrl-C, or a failed satellite: stop the rest
+        stop_pool(pool)
+        raise
+    pool.shutdown()
 
 
 #: The fleet data model's names of the orbit kinds of a scenario.

@@ -213,3 +213,16 @@ def test_fleet_instance_joins_the_parts(walker_parts):
                           np.vstack([p[1].feasible for p in parts]))
     assert fleet.name == "scenario-40t-s0"
     ev.check_matches(fleet)
+
+
+def test_linear_fleet_by_satellite_processes_equals_in_process():
+    s = tiny_fleet(walker={"pattern": "90:2/2/0", "altitude": 550e3},
+                   horizon=1200.0)
+    timings: dict[str, float] = {}
+    pooled = generate_parts(s, linear=True, progress=False, workers=2,
+                            timings=timings)
+    for (inst, ev), member in zip(pooled, s.satellite_scenarios(),
+                                  strict=True):
+        alone, alone_ev = generate(member, linear=True, progress=False)
+        assert inst == alone and ev == alone_ev
+    assert {"targets", "propagation", "access", "collects"} <= set(timings)

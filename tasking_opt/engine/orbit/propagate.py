@@ -36,6 +36,9 @@ __all__ = [
     "propagate_eci",
     "propagate_many",
     "propagate_to_end",
+    "sigint_ignored",
+    "stop_pool",
+    "worker_init",
     "to_trajectories",
 ]
 
@@ -149,9 +152,12 @@ def propagate_eci(
     return out
 
 
-def _worker_init() -> None:
+def worker_init() -> None:
+    """Initialiser of a spawned worker: brahe offline with one thread, and
+    SIGINT ignored."""
     # Ctrl-C reaches the whole process group; the parent alone handles it
-    # and ends the workers (_stop), so a worker never dies with a traceback
+    # and ends the workers (stop_pool), so a worker never dies with a
+    # traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     bh = brahe()
     # one rayon thread per process: the processes already fill the cores
@@ -159,7 +165,7 @@ def _worker_init() -> None:
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
+def sigint_ignored() -> Iterator[None]:
     """SIGINT ignored in this process for the block (main thread only).
 
     The pool's workers start during the submits; started with SIGINT
@@ -195,7 +201,7 @@ def to_trajectories(
     return Trajectories(t, r, v, rot, scenario.orbit.epoch)
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
+def stop_pool(pool: ProcessPoolExecutor) -> None:
     """Drop the queued tasks and end the workers at once.
 
     ``shutdown`` alone waits for the running tasks, and a worker inside
@@ -236,16 +242,16 @@ def _run_local(tasks: Sequence[Task], workers: int, bar: Any) -> NDArray:
         return out
     ctx = mp.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=ctx,
-                               initializer=_worker_init)
+                               initializer=worker_init)
     try:
-        with _sigint_ignored():  # one task a state
+        with sigint_ignored():  # one task a state
             futs = {pool.submit(_chunk, sc, x[None]): i
                     for i, (sc, x) in enumerate(tasks)}
         for f in as_completed(futs):
             out[futs[f]] = f.result()[0]
             bar.update(1)
     except BaseException:  # Ctrl-C, or a failed trajectory: stop the rest
-        _stop(pool)
+        stop_pool(pool)
         raise
     pool.shutdown()
     return out
