@@ -3,20 +3,24 @@
 Usage: python benchmarks/bench_fleet_generate.py [--scenario models/fleet-walker.toml]
        [--targets 5000] [--planning 10] [--evaluation 100]
        [--planning-ensemble linear] [--evaluation-ensemble linear]
-       [--workers 2] [-o benchmarks/results/bench_fleet_generate.json]
+       [--workers 2] [--satellites N]
+       [-o benchmarks/results/bench_fleet_generate.json]
 
 Runs :func:`tasking_opt.engine.fleet_generate.generate_parts` (every
 satellite's single-satellite instance and evaluation set over the common
 targets, the full-model propagations of all satellites on one pool) and
-records the wall time of each stage summed over the fleet, the total, the
-peak resident memory of this process (``ru_maxrss``; the worker processes
-are not included) and per satellite the windows, collects, transition
-entries and mean p(collect).
+records the wall time of each stage summed over the fleet (over the
+workers' processes when whole satellites go to them, so the stages may
+add up to more than the total), the total, the peak resident memory of
+this process and of the largest worker process (``ru_maxrss``), and per
+satellite the windows, collects, transition entries and mean p(collect).
+``--satellites N`` keeps the first N satellites of the scenario.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import resource
 import time
 from pathlib import Path
@@ -39,6 +43,7 @@ def main() -> None:
     ap.add_argument("--evaluation-ensemble", default="linear",
                     choices=("linear", "monte-carlo"))
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--satellites", type=int, default=None)
     ap.add_argument("-o", "--output", type=Path,
                     default=Path("benchmarks/results/bench_fleet_generate"
                                  ".json"))
@@ -49,6 +54,8 @@ def main() -> None:
                       evaluation_scenarios=args.evaluation,
                       targets={"source": base.targets.source,
                                "count": args.targets})
+    if args.satellites is not None:
+        s = dataclasses.replace(s, satellites=s.satellites[:args.satellites])
     rec["settings"] = {
         "scenario": str(args.scenario), "satellites": len(s.satellites),
         "targets": args.targets, "planning": args.planning,
@@ -67,13 +74,16 @@ def main() -> None:
     rec["seconds"]["total"] = round(total, 1)
     rec["peak_rss_gib"] = round(
         resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, 2)
+    rec["peak_rss_largest_worker_gib"] = round(
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20, 2)
     rec["parts"] = [{
         "satellite": inst.meta.scenario["satellite"],
         "windows": inst.num_windows, "collects": inst.num_collects,
         "transition_entries": int(inst.transitions.num_entries),
         "p_mean": round(float(inst.p.mean()), 4) if inst.num_collects
         else None} for inst, _ in parts]
-    print(rec["seconds"], rec["peak_rss_gib"], "GiB")
+    print(rec["seconds"], rec["peak_rss_gib"], "GiB,",
+          rec["peak_rss_largest_worker_gib"], "GiB in the largest worker")
     for p in rec["parts"]:
         print(p)
     write(args.output, rec)
