@@ -167,15 +167,23 @@ def test_sgp4_nominal_and_force_model_errors():
     assert bh.validate_tle_lines(*TLE)
 
 
-def test_covariance_fleet_generates(tmp_path):
-    s = load_scenario(ROOT / "models" / "fleet-covariance.toml", **TINY,
+@pytest.mark.parametrize("model", ["walker", "tle", "covariance"])
+def test_fleet_models_generate_a_tiny_piece(model):
+    s = load_scenario(ROOT / "models" / f"fleet-{model}.toml", **TINY,
                       force_model={"gravity_degree": 4})
-    parts = generate_parts(s, linear=True, progress=False)
-    assert [p[0].meta.scenario["satellite"] for p in parts] == ["od-a",
-                                                                "od-b"]
-    b = parts[1][0]
-    assert b.meta.scenario["uncertainty"]["frame"] == "eci"
-    assert len(b.meta.scenario["uncertainty"]["covariance"]) == 6
+    # in this process: spawning workers would cost more than the work
+    parts = generate_parts(s, linear=True, progress=False, workers=1)
+    assert [p[0].meta.scenario["satellite"] for p in parts] == \
+        list(s.satellite_names)
+    assert all(p[0].targets == parts[0][0].targets for p in parts)
+    assert sum(p[0].num_windows for p in parts) > 0
+    if model == "covariance":
+        b = parts[1][0].meta.scenario["uncertainty"]
+        assert b["frame"] == "eci" and len(b["covariance"]) == 6
+    if model == "tle":
+        props = [p[0].meta.scenario["orbit"].get("propagator", "numerical")
+                 for p in parts]
+        assert props == ["sgp4", "sgp4", "sgp4", "numerical"]
 
 
 def test_propagate_of_no_states_is_empty():
