@@ -13,7 +13,8 @@ from ..instance import EvaluationSet, Instance
 from ..io import read_evaluation, read_instance, read_plan, write
 from ..plan import Plan
 from ..solvers import solve
-from ._options import check_outputs
+from ._options import add_progress_flags, check_outputs
+from ._progress import clock_bar
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="also score the plan on this evaluation set")
     p.add_argument("--verbose-solver", action="store_true",
                    help="show the backend's log")
+    add_progress_flags(p)
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="plan .json to write")
     p.set_defaults(func=run)
@@ -123,6 +125,14 @@ def read_warm_start(path: Path, inst: Instance) -> Plan:
     return plan
 
 
+def _limit(kw: dict[str, Any]) -> float | None:
+    """The time limit the solve will keep, s, if one was given."""
+    try:
+        return float(kw["time_limit"])
+    except (KeyError, TypeError, ValueError):
+        return None  # none given, or a bad value the solver refuses
+
+
 def run(args: argparse.Namespace) -> int:
     check_outputs([args.output], create=False, inputs=[
         args.instance, args.evaluation, args.warm_start, args.config])
@@ -134,7 +144,9 @@ def run(args: argparse.Namespace) -> int:
           else None)
     if args.warm_start:
         kw["initial_plan"] = read_warm_start(args.warm_start, inst)
-    res = solve(inst, solver=solver, **kw)
+    with clock_bar(f"solve ({solver})", _limit(kw),
+                   enabled=not args.quiet):
+        res = solve(inst, solver=solver, **kw)
     write(res.plan, args.output)
     print(res.summary())
     if ev is not None:

@@ -144,17 +144,8 @@ def scenario_count_rows(
         planning scenarios (in sample), the ``realised_*`` columns over
         the evaluation scenarios (CVaR of the worst ``alpha`` share).
     """
-    from ..solvers import solve
-
     evaluation.check_matches(instance)
-    ks = sorted({int(k) for k in ks})
-    if not ks:
-        raise InvalidInstanceError("k", "no planning scenario count given")
-    if ks[0] < 1 or ks[-1] > instance.num_scenarios:
-        raise InvalidInstanceError(
-            "scenarios.feasible",
-            f"K must lie in [1, {instance.num_scenarios}] (the instance's "
-            f"planning scenarios), got {ks[0]}..{ks[-1]}")
+    ks = _checked_counts(ks, instance.num_scenarios)
     finished = {(int(r["k"]), str(r["label"]), str(r["settings"])): dict(r)
                 for r in done}
     common: dict[str, Any] = {"seed": seed}
@@ -170,29 +161,52 @@ def scenario_count_rows(
             if key in finished:
                 rows.append(finished[key])
                 continue
-            t0 = time.perf_counter()
-            res = solve(sub, solver=pl.solver, **{**common, **pl.options})
-            wall = time.perf_counter() - t0
-            s = score(res.plan, sub, evaluation, alpha=alpha)
-            row = {
-                "k": k, "label": pl.label, "solver": pl.solver,
-                "settings": pl.settings, "status": res.status.value,
-                "runtime": round(wall, 3), "objective": res.objective,
-                "bound": _num(res.bound), "gap": _num(res.gap),
-                "collects": len(res.plan), "feasible": s.feasible,
-                "nominal": s.nominal, "expected": s.expected,
-                "planning_mean": s.planning_mean,
-                "planning_cvar": s.planning_cvar,
-                "realised_mean": s.realised_mean,
-                "realised_sd": s.realised_sd,
-                "realised_cvar": s.realised_cvar,
-                "realised_q05": s.realised_q05,
-                "num_evaluation": s.num_evaluation,
-            }
+            row = _run_row(sub, evaluation, k, pl, common, alpha)
             rows.append(row)
             if on_row is not None:
                 on_row(row)
     return rows
+
+
+def _checked_counts(ks: Sequence[int], available: int) -> list[int]:
+    """The distinct planning scenario counts, sorted; refused unless each
+    lies in ``[1, available]``."""
+    out = sorted({int(k) for k in ks})
+    if not out:
+        raise InvalidInstanceError("k", "no planning scenario count given")
+    if out[0] < 1 or out[-1] > available:
+        raise InvalidInstanceError(
+            "scenarios.feasible",
+            f"K must lie in [1, {available}] (the instance's "
+            f"planning scenarios), got {out[0]}..{out[-1]}")
+    return out
+
+
+def _run_row(sub: Instance, evaluation: EvaluationSet, k: int,
+             pl: Planner, common: Mapping[str, Any],
+             alpha: float) -> dict[str, Any]:
+    """One planner on the instance cut to ``k`` scenarios: its row."""
+    from ..solvers import solve
+
+    t0 = time.perf_counter()
+    res = solve(sub, solver=pl.solver, **{**common, **pl.options})
+    wall = time.perf_counter() - t0
+    s = score(res.plan, sub, evaluation, alpha=alpha)
+    return {
+        "k": k, "label": pl.label, "solver": pl.solver,
+        "settings": pl.settings, "status": res.status.value,
+        "runtime": round(wall, 3), "objective": res.objective,
+        "bound": _num(res.bound), "gap": _num(res.gap),
+        "collects": len(res.plan), "feasible": s.feasible,
+        "nominal": s.nominal, "expected": s.expected,
+        "planning_mean": s.planning_mean,
+        "planning_cvar": s.planning_cvar,
+        "realised_mean": s.realised_mean,
+        "realised_sd": s.realised_sd,
+        "realised_cvar": s.realised_cvar,
+        "realised_q05": s.realised_q05,
+        "num_evaluation": s.num_evaluation,
+    }
 
 
 def scenario_count_study(

@@ -96,3 +96,13 @@ def test_solve_accepts_a_warm_start_of_its_instance(tmp_path: Path,
         main(["solve", str(DATA / "random8.npz"), "-s", "greedy",
               "--warm-start", str(warm), "-o", str(tmp_path / "p.json")])
     assert seen["initial_plan"].collects.tolist() == [0, inst.num_collects - 1]
+
+
+def test_solve_takes_quiet_like_the_other_commands(tmp_path: Path, capsys):
+    loud, quiet = tmp_path / "loud.json", tmp_path / "quiet.json"
+    args = ["solve", str(DATA / "random8.npz"), "-s", "greedy",
+            "--time-limit", "5"]
+    assert main([*args, "-o", str(loud)]) == 0
+    assert main([*args, "-q", "-o", str(quiet)]) == 0
+    assert quiet.read_bytes() == loud.read_bytes()
+    assert capsys.readouterr().err == ""
