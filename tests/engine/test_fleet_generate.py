@@ -234,3 +234,19 @@ def test_linear_fleet_by_satellite_processes_equals_in_process():
         alone, alone_ev = generate(member, linear=True, progress=False)
         assert inst == alone and ev == alone_ev
     assert {"targets", "propagation", "access", "collects"} <= set(timings)
+
+
+@pytest.mark.parametrize("linear", [True, False])
+def test_dask_fleet_equals_in_process(linear):
+    from distributed import Client, LocalCluster
+
+    s = tiny_fleet(walker={"pattern": "90:2/2/0", "altitude": 550e3},
+                   horizon=900.0)
+    local = generate_parts(s, linear=linear, progress=False, workers=1)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        # linear: whole satellites to Dask; Monte Carlo: every draw
+        remote = generate_parts(s, linear=linear, progress=False,
+                                scheduler=client)
+    assert local == remote
