@@ -9,6 +9,15 @@ line overrides, and checks every value; any problem raises
 :class:`~tasking_opt.exceptions.InvalidScenarioError` naming the file, the
 field (``orbit.epoch``) and the problem.
 
+A fleet lists its satellites in ``[[satellites]]`` tables and/or a
+``[walker]`` delta pattern; the top-level ``[orbit]``, ``[spacecraft]``,
+``[force_model]``, ``[uncertainty]`` and ``[sensor]`` tables are the
+defaults each satellite's own tables are merged over
+(:data:`SATELLITE_TABLES`), so a file without satellites is the
+one-satellite scenario it always was. Orbits come as Keplerian elements,
+a GCRF state or a TLE (checked lines, SGP4 or numerical); uncertainty as
+per-axis sigmas or a full 6 x 6 covariance.
+
 Named cases (``[cases.<name>]``) are partial scenarios merged over the base
 settings, so one file holds the paper's six uncertainty levels. Named
 variants (``[variants.<name>]``) are cases too, loaded by name the same way,
