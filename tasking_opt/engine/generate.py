@@ -223,6 +223,13 @@ def orbit_plan(scenario: Scenario, *, linear: bool = False,
                evaluation_linear: bool | None = None) -> OrbitPlan:
     """The :class:`OrbitPlan` of a single-satellite scenario (of one
     satellite of a fleet: its streams follow ``satellite_index``)."""
+    if scenario.is_fleet:
+        # the fleet's own tables are its first satellite's: generating
+        # them alone would drop the other satellites without a word
+        raise InvalidScenarioError(
+            f"{scenario.file or 'scenario'}: satellites: a fleet scenario "
+            "makes one instance per satellite (engine.fleet_generate."
+            "generate_parts, or tasking-opt generate)")
     plan_ss, eval_ss = satellite_streams(scenario.seed,
                                          scenario.satellite_index)
     x0 = initial_state(scenario)

@@ -22,6 +22,7 @@ from tasking_opt.engine.scenario import (
     load_scenario,
     parse_scenario,
 )
+from tasking_opt.exceptions import InvalidScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = {"horizon": 1800.0, "planning_scenarios": 2, "evaluation_scenarios": 3,
@@ -250,3 +251,13 @@ def test_dask_fleet_equals_in_process(linear):
         remote = generate_parts(s, linear=linear, progress=False,
                                 scheduler=client)
     assert local == remote
+
+
+def test_single_satellite_entry_points_refuse_a_fleet():
+    s = tiny_fleet(satellites=[{"name": "a"}, {"name": "b"}])
+    for call in (lambda: generate(s, progress=False),
+                 lambda: trajectories(s, progress=False)):
+        with pytest.raises(InvalidScenarioError,
+                           match="satellites: a fleet scenario makes one "
+                           "instance per satellite"):
+            call()
