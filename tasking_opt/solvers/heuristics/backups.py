@@ -11,6 +11,8 @@ once with numpy per round.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,6 +48,7 @@ def objective_values(
 def insert_backups(
     instance: Instance, plan: Plan, max_per_target: int, kind: str,
     alpha: float = 0.1, risk_weight: float = 1.0, max_rounds: int = 10_000,
+    deadline: float | None = None,
 ) -> Plan:
     """``plan`` with backups inserted greedily while they raise ``kind``.
 
@@ -61,6 +64,9 @@ def insert_backups(
         CVaR level and the weight of CVaR in ``mean-risk``.
     max_rounds
         Most backups added.
+    deadline
+        A :func:`time.monotonic` value: no round starts after it (each
+        round leaves a feasible plan, so the plan held is returned).
 
     Returns
     -------
@@ -91,6 +97,8 @@ def insert_backups(
     value = float(objective_values(total[None], kind, alpha,
                                    risk_weight)[0])
     for _ in range(max_rounds):
+        if deadline is not None and time.monotonic() >= deadline:
+            break
         t = c.target
         cand = np.flatnonzero((count[t] > 0) & (count[t] < max_per_target)
                               & ~used[c.window])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -53,7 +54,11 @@ from .methods.direct import (
 )
 from .methods.fixing import solve_lagrangian_fixing
 from .methods.lns import solve_decomposed
-from .methods.robust import robust_value, solve_robust
+from .methods.robust import (
+    CAPTURE_BUILD_S_PER_COLLECT,
+    robust_value,
+    solve_robust,
+)
 from .options import (
     AUTO_DIRECT_MAX,
     DIRECT_MAX_COLLECTS,
@@ -89,6 +94,10 @@ POLISH_SHARE_CPSAT = 0.05
 #: capture MILP could not improve: 1051.0, where the expected plan of the
 #: full 120 s is worth 1071.2).
 ROBUST_FIRST_SHARE = 0.7
+#: Where the rest of the limit cannot pay for the capture model's build
+#: (so the capture MILP is not started), the expected-reward start takes
+#: this share of the limit instead, and the backup insertion the rest.
+ROBUST_ALONE_SHARE = 0.8
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
@@ -196,12 +205,17 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
                     timer: Timer, details: dict[str, Any]) -> Plan | None:
     """The warm start of a robust objective: the expected-reward plan (one
     collect per target) by the usual method, within
-    :data:`ROBUST_FIRST_SHARE` of the limit, or ``init`` where that is
-    worth more. It is feasible for every robust objective, equals the
+    :data:`ROBUST_FIRST_SHARE` of the limit (:data:`ROBUST_ALONE_SHARE`
+    where the rest cannot pay for the capture model), or ``init`` where
+    that is worth more. It is feasible for every robust objective, equals the
     scenario optimum without backups, and the whole-day capture MILP
     improves it far more slowly than the components and the Lagrangian
     bound find it."""
-    budget = min(ROBUST_FIRST_SHARE * opts.time_limit, timer.remaining)
+    share = ROBUST_FIRST_SHARE
+    if (1.0 - share) * opts.time_limit < (
+            CAPTURE_BUILD_S_PER_COLLECT * instance.num_collects):
+        share = ROBUST_ALONE_SHARE
+    budget = min(share * opts.time_limit, timer.remaining)
     sub = replace(opts, objective="expected", max_per_target=1,
                   method=auto_method(opts.frontend, instance.num_collects),
                   time_limit=budget)
@@ -225,7 +239,8 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
         before = len(plan)
         plan = insert_backups(instance, plan, opts.max_per_target,
                               opts.objective, opts.cvar_alpha,
-                              opts.risk_weight)
+                              opts.risk_weight,
+                              deadline=time.monotonic() + timer.remaining)
         details["expected_start"]["backups_inserted"] = len(plan) - before
     return plan
 

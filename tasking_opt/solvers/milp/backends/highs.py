@@ -5,17 +5,21 @@ is fine for a few thousand collects and far too slow for 10^5-10^6 columns;
 this path hands HiGHS the CSC arrays directly, so model build time is numpy
 time. It also writes the model as ``.lp``/``.mps`` for other solvers.
 
-HiGHS checks its own ``time_limit`` between phases only (a root cut round
-can run far past it); its interrupt callbacks fire inside the simplex, IPM
-and MIP loops, so a wall-clock guard (:func:`guard_clock`) stops it there.
-Its presolve calls no callback and on dense models can run for minutes past
-the limit, so a run with a finite limit goes on a worker thread
-(:func:`run_by`): the caller gets its answer at the deadline, keeping its
-own plan, and HiGHS stops on its own at the first callback after presolve.
+HiGHS checks its own ``time_limit`` between phases and inside presolve
+(a root cut round can still run past it); its interrupt callbacks fire
+inside the simplex, IPM and MIP loops, so a wall-clock guard
+(:func:`guard_clock`) stops it there. Loading a model and setting up the
+MIP (its clique table: about 5 s for 17 million nonzeros with presolve
+off) call no callback, so a run with a finite limit goes on a worker
+thread (:func:`run_by`): the caller gets its answer at the deadline,
+keeping its own plan, and the run is told to stop, which HiGHS honours at
+its first callback. Runs still going at interpreter exit are stopped and
+joined (:func:`stop_runs`).
 """
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
 import sys
@@ -37,9 +41,10 @@ T = TypeVar("T")
 
 __all__ = [
     "EXIT_S", "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
-    "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "HighsOutcome", "guard_clock",
-    "highs_version", "load_model", "new_highs", "run_by", "solve_highs",
-    "solve_status", "valid_bound", "write_model",
+    "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "Abandoned", "HighsOutcome",
+    "guard_clock", "highs_version", "load_model", "new_highs", "run_by",
+    "running_runs", "solve_highs", "solve_status", "stop_runs",
+    "valid_bound", "write_model",
 ]
 
 #: ``presolve="auto"`` switches HiGHS's presolve off above this many
@@ -165,15 +170,18 @@ def write_model(model: LinearModel, path: str | Path) -> Path:
     return path
 
 
-def guard_clock(h: Any, deadline: float) -> None:
-    """Interrupt ``h`` from its simplex/IPM/MIP loops after ``deadline``.
+def guard_clock(h: Any, deadline: float,
+                stop: threading.Event | None = None) -> None:
+    """Interrupt ``h`` from its simplex/IPM/MIP loops after ``deadline``
+    or once ``stop`` is set.
 
     ``deadline`` is a :func:`time.monotonic` value. The check is one clock
     read per callback; HiGHS ends with ``kInterrupt`` and keeps its
     incumbent and dual bound.
     """
     def check(event: Any) -> None:
-        if time.monotonic() > deadline:
+        if time.monotonic() > deadline or (stop is not None
+                                           and stop.is_set()):
             event.interrupt()
 
     h.cbSimplexInterrupt += check
@@ -181,14 +189,70 @@ def guard_clock(h: Any, deadline: float) -> None:
     h.cbMipInterrupt += check
 
 
-def run_by(work: Callable[[], T], deadline: float) -> tuple[bool, T | None]:
+class Abandoned(BaseException):
+    """Raised inside a worker thread whose caller stopped waiting for it:
+    Python work there (cvxpy's or Pyomo's model build) ends at its next
+    bytecode instead of running on and keeping a core busy."""
+
+
+#: Worker threads still running, each with the callable that stops it:
+#: stopped and joined at interpreter exit (a HiGHS or CP-SAT thread still
+#: inside the engine when the C++ runtime is torn down aborts the process
+#: with "terminate called without an active exception").
+_RUNS: dict[threading.Thread, Callable[[], None]] = {}
+_RUNS_LOCK = threading.Lock()
+#: Seconds the exit hook waits for each stopped run to end.
+EXIT_WAIT_S = 30.0
+
+
+def _raise_in(thread: threading.Thread) -> None:
+    """Raise :class:`Abandoned` in ``thread`` at its next Python bytecode
+    (a thread inside C code sees it when the call returns)."""
+    import ctypes
+
+    if thread.ident is not None and thread.is_alive():
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(
+            ctypes.c_ulong(thread.ident), ctypes.py_object(Abandoned))
+
+
+def stop_runs(wait: float = EXIT_WAIT_S) -> int:
+    """Stop every worker thread still running and wait up to ``wait`` s
+    for each to end; the number still alive after that.
+
+    Runs at interpreter exit; a long-lived process (a notebook, a pool
+    worker) may call it too.
+    """
+    with _RUNS_LOCK:
+        runs = list(_RUNS.items())
+    for thread, stop in runs:
+        stop()
+    for thread, _ in runs:
+        thread.join(wait)
+    return sum(t.is_alive() for t, _ in runs)
+
+
+atexit.register(stop_runs)
+
+
+def running_runs() -> int:
+    """How many worker threads of :func:`run_by` are still running."""
+    with _RUNS_LOCK:
+        return sum(t.is_alive() for t in _RUNS)
+
+
+def run_by(work: Callable[[], T], deadline: float,
+           stop: Callable[[], None] | None = None,
+           ) -> tuple[bool, T | None]:
     """Run ``work`` on a daemon thread until ``deadline`` (monotonic s)
     plus :data:`WAIT_S`; ``(finished, its value)``.
 
-    For calls that cannot be interrupted (HiGHS's presolve, cvxpy's and
-    Pyomo's model builds): past the deadline the caller goes on without
-    the answer, and the thread ends by itself (a HiGHS run at its clock
-    guard's first callback). An exception in ``work`` is raised here.
+    For calls that cannot be interrupted from outside (HiGHS's set-up of a
+    big model, cvxpy's and Pyomo's model builds): past the deadline the
+    caller goes on without the answer, and the run is stopped: ``stop``
+    (a HiGHS run: the flag its interrupt callbacks read) is called and
+    :class:`Abandoned` is raised in the thread, which ends Python work at
+    once and C work when it returns. An exception in ``work`` is raised
+    here.
     """
     box: dict[str, Any] = {}
 
@@ -197,11 +261,23 @@ def run_by(work: Callable[[], T], deadline: float) -> tuple[bool, T | None]:
             box["value"] = work()
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
+        finally:
+            with _RUNS_LOCK:
+                _RUNS.pop(threading.current_thread(), None)
 
     t = threading.Thread(target=target, daemon=True, name="tasking-opt-run")
+
+    def halt() -> None:
+        if stop is not None:
+            stop()
+        _raise_in(t)
+
+    with _RUNS_LOCK:
+        _RUNS[t] = halt
     t.start()
     t.join(max(deadline + WAIT_S - time.monotonic(), 0.0))
     if t.is_alive():
+        halt()
         return False, None
     if "error" in box:
         raise box["error"]
@@ -275,13 +351,15 @@ def _set_start(h: Any, warm_start: NDArray[np.float64]) -> None:
     h.setSolution(sol)
 
 
-def _set_clock(h: Any, deadline: float, time_limit: float) -> None:
+def _set_clock(h: Any, deadline: float, time_limit: float,
+               stop: threading.Event | None = None) -> None:
     """HiGHS's limit and the guard, both :data:`EXIT_S` before the
-    deadline (at most 5 % of the limit)."""
-    stop = deadline - min(EXIT_S, 0.05 * time_limit)
-    left = max(stop - time.monotonic(), 0.01)
+    deadline (at most 5 % of the limit); the guard also fires once
+    ``stop`` is set."""
+    end = deadline - min(EXIT_S, 0.05 * time_limit)
+    left = max(end - time.monotonic(), 0.01)
     h.setOptionValue("time_limit", left)
-    guard_clock(h, time.monotonic() + left)
+    guard_clock(h, time.monotonic() + left, stop)
 
 
 def solve_status(
@@ -401,19 +479,34 @@ def solve_highs(
     # the limit counts from here: passing a big model to HiGHS takes
     # seconds that HiGHS's own clock does not see
     deadline = time.monotonic() + time_limit
-    h = load_model(model, relax=relax)
-    h.setOptionValue("output_flag", bool(verbose))
-    presolve_used = (None if relax
-                     else _mip_settings(h, model, time_limit, presolve))
-    _set_options(h, gap, seed, threads, relax, lp_solver)
-    if warm_start is not None and not relax:
-        _set_start(h, warm_start)
+
+    def prepared() -> tuple[Any, str | None]:
+        h = load_model(model, relax=relax)
+        h.setOptionValue("output_flag", bool(verbose))
+        used = (None if relax
+                else _mip_settings(h, model, time_limit, presolve))
+        _set_options(h, gap, seed, threads, relax, lp_solver)
+        if warm_start is not None and not relax:
+            _set_start(h, warm_start)
+        return h, used
+
     if math.isfinite(time_limit):
-        _set_clock(h, deadline, time_limit)
-        finished, _ = run_by(h.run, deadline)
-        if not finished:
+        # the load too runs on the worker: it cannot be interrupted, and
+        # the caller is not held by it past the deadline
+        stop = threading.Event()
+
+        def work() -> tuple[Any, str | None]:
+            h, used = prepared()
+            _set_clock(h, deadline, time_limit, stop)
+            h.run()
+            return h, used
+
+        finished, got = run_by(work, deadline, stop.set)
+        if not finished or got is None:
             return _abandoned(model, time_limit)
+        h, presolve_used = got
     else:
+        h, presolve_used = prepared()
         h.run()
     ms, info, values, obj = _solution(h)
     if warm_start is not None and not relax and _disagree(model, values,
@@ -437,12 +530,13 @@ def solve_highs(
 
 
 def _abandoned(model: LinearModel, time_limit: float) -> HighsOutcome:
-    """A run still in a phase without callbacks (presolve) at its
-    deadline: no solution, no bound."""
+    """A run still loading or in a phase without callbacks (its set-up)
+    at its deadline, and stopped: no solution, no bound."""
     return HighsOutcome(
         Termination.TIME_LIMIT, SolutionStatus.NONE, None, None, None,
         float(time_limit),
-        {"highs_status": "Abandoned at the deadline (in presolve)",
+        {"highs_status": "Abandoned at the deadline (loading or setting up "
+                         "the model)",
          "rows": model.num_rows, "cols": model.num_cols,
          "nonzeros": int(model.matrix().nnz)})
 

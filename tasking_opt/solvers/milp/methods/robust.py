@@ -8,6 +8,11 @@ components (for CVaR) applies. The day is one model
 (:mod:`..formulations.objective`, the capture model) solved from the warm
 start, and the bound reported is the least of the backend's and the
 everything-captured one.
+
+The model's build and the engine's set-up (loading the model, HiGHS's
+clique table, CP-SAT's translation) call no clock: each is started only
+when its estimate fits in the time left, else the warm start is the
+answer (``details["capture_model"]`` says which stage was left out).
 """
 
 from __future__ import annotations
@@ -26,7 +31,22 @@ from ..backends.select import solve_model
 from ..formulations.build import build
 from ..options import MilpOptions
 
-__all__ = ["capture_bound", "robust_value", "solve_robust"]
+__all__ = [
+    "CAPTURE_BUILD_S_PER_COLLECT", "SETUP_S_PER_NONZERO", "capture_bound",
+    "robust_value", "solve_robust",
+]
+
+#: Seconds per collect the capture model's build takes (K = 100 linearised
+#: scenarios, 2500 m: 1.8e-4 s on a 66,155-collect day, 0.9e-4 s on a
+#: 33,126-collect one, on a loaded 2-core machine): with less time left
+#: the warm start is the answer.
+CAPTURE_BUILD_S_PER_COLLECT = 1.6e-4
+#: Seconds per nonzero each engine spends before its first interrupt
+#: check: HiGHS loads the model and sets up the MIP (3 s + 5.7 s for 17.4
+#: million nonzeros with presolve off), CP-SAT's model is translated in
+#: Python (8e-7 s per nonzero), cvxpy canonicalises it.
+SETUP_S_PER_NONZERO = {"highs": 5e-7, "cpsat": 1e-6, "pyomo": 2e-6,
+                       "cvxpy": 2e-6}
 
 
 def robust_value(instance: Instance, plan: Plan, opts: MilpOptions) -> float:
@@ -64,13 +84,25 @@ def solve_robust(
         The plan (never worth less than ``init``; None without a start and
         a backend plan) and the run's termination, bound and details.
     """
+    frontend = (opts.frontend if opts.frontend != "highs"
+                else "cpsat" if opts.engine == "cpsat" else "highs")
+    if init is not None and timer.remaining < (
+            CAPTURE_BUILD_S_PER_COLLECT * instance.num_collects):
+        return _kept(instance, opts, init, timer,
+                     "not built (its build does not fit in the time left)")
     b = build(instance, opts.formulation, opts.objective,
               max_per_target=opts.max_per_target, alpha=opts.cvar_alpha,
               risk_weight=opts.risk_weight)
     build_s = timer.elapsed
+    nnz = int(b.model.matrix().nnz)
+    if init is not None and timer.remaining < (
+            SETUP_S_PER_NONZERO.get(frontend, 2e-6) * nnz):
+        plan, out = _kept(instance, opts, init, timer,
+                          f"built, not solved ({frontend}'s set-up of "
+                          f"{nnz:,} nonzeros does not fit in the time left)")
+        out.details["build_s"] = round(build_s, 3)
+        return plan, out
     warm = b.warm_start(init) if init is not None else None
-    frontend = (opts.frontend if opts.frontend != "highs"
-                else "cpsat" if opts.engine == "cpsat" else "highs")
     out = solve_model(frontend, b.model, opts.highs,
                       max(timer.remaining, 0.01), warm)
     out.details.update({
@@ -108,3 +140,21 @@ def solve_robust(
             out.termination = Termination.OPTIMAL
             out.status = SolutionStatus.OPTIMAL
     return plan, out
+
+
+def _kept(instance: Instance, opts: MilpOptions, init: Plan, timer: Timer,
+          why: str) -> tuple[Plan, HighsOutcome]:
+    """The warm start as the answer where the capture MILP cannot run in
+    the time left: cut by the limit, bounded by the captures bound (or
+    optimal where it meets it)."""
+    out = HighsOutcome(Termination.TIME_LIMIT, SolutionStatus.FEASIBLE,
+                       None, None, None, timer.elapsed,
+                       {"capture_model": why})
+    value = robust_value(instance, init, opts)
+    bound = capture_bound(instance, opts)
+    out.objective, out.bound = value, bound
+    out.details["bound_source"] = "captures"
+    if value >= bound - 1e-9 * max(1.0, abs(bound)):
+        out.termination = Termination.OPTIMAL
+        out.status = SolutionStatus.OPTIMAL
+    return init, out
