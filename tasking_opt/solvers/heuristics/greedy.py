@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -102,9 +103,24 @@ def greedy_completion(
 
 def scenario_greedy(
     instance: Instance, lookahead: float = 60.0, max_per_target: int = 1,
+    deadline: float | None = None,
 ) -> Plan:
     """The ``scenario`` greedy plan: by marginal scenario gain, with up to
     ``max_per_target`` collects of a target (one per window).
+
+    Parameters
+    ----------
+    instance
+        The day.
+    lookahead
+        Seconds past the earliest candidate within which the best gain is
+        taken.
+    max_per_target
+        Collects a target may hold.
+    deadline
+        A :func:`time.monotonic` value: past it the rest of the day is
+        completed by the ``probability`` rule (new targets only), which
+        reads no scenario and takes a fraction of the time.
 
     Examples
     --------
@@ -114,7 +130,6 @@ def scenario_greedy(
     """
     c = instance.collects
     k = instance.num_scenarios
-    feas = instance.feasible
     captured = np.zeros((instance.num_targets, k), dtype=bool)
     count = np.zeros(instance.num_targets, dtype=np.int64)
     win_taken = np.zeros(instance.num_windows, dtype=bool)
@@ -122,30 +137,63 @@ def scenario_greedy(
     chosen: list[int] = []
     cand = np.arange(instance.num_collects)
     while True:
+        if deadline is not None and time.monotonic() >= deadline:
+            return _completed(instance, chosen, lookahead, max_per_target)
         if chosen:
             cand = instance.successors(chosen[-1])
         t = c.target[cand]
         cand = cand[(count[t] < max_per_target) & ~win_taken[c.window[cand]]]
-        if cand.size == 0:
+        near, new = _near_gains(instance, cand, count, captured, lookahead)
+        if near.size == 0:
             break
-        t = c.target[cand]
-        new = (feas[cand] & ~captured[t]).sum(axis=1)
-        # a backup that captures no new scenario only spends time
-        cand, t, new = (a[(count[t] == 0) | (new > 0)]
-                        for a in (cand, t, new))
-        if cand.size == 0:
-            break
-        t0 = c.start[cand].min()
-        near = c.start[cand] <= t0 + lookahead
-        gain = reward[t[near]] * new[near] / k
-        best = int(cand[near][np.lexsort((c.end[cand[near]], -gain))[0]])
+        gain = reward[c.target[near]] * new / k
+        best = int(near[np.lexsort((c.end[near], -gain))[0]])
         chosen.append(best)
         tb = int(c.target[best])
-        captured[tb] |= feas[best]
+        captured[tb] |= instance.feasible[best]
         count[tb] += 1
         win_taken[c.window[best]] = True
     return Plan(np.asarray(chosen, dtype=np.int64),
                 max_collects_per_target=max_per_target)
+
+
+def _near_gains(
+    instance: Instance, cand: NDArray[np.int64], count: NDArray[np.int64],
+    captured: NDArray[np.bool_], lookahead: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The candidates within ``lookahead`` of the earliest one worth
+    taking (a first collect of its target, or a backup that captures a new
+    scenario), in ``cand``'s order, and the new scenarios each captures.
+
+    Only the backups that could be the earliest and the candidates near it
+    read the ``(collects, K)`` feasibility rows: a day's candidates are
+    tens of thousands, the ones near the earliest a few dozen.
+    """
+    c = instance.collects
+    feas = instance.feasible
+    start = c.start[cand]
+    fresh = count[c.target[cand]] == 0
+    t_fresh = float(start[fresh].min()) if fresh.any() else np.inf
+    keep = fresh.copy()
+    # a backup counts only where it captures a new scenario
+    maybe = np.flatnonzero(~fresh & (start <= t_fresh + lookahead))
+    if maybe.size:
+        b = cand[maybe]
+        keep[maybe] = (feas[b] & ~captured[c.target[b]]).any(axis=1)
+    if not keep.any():
+        return cand[:0], np.zeros(0, dtype=np.int64)
+    t0 = float(start[keep].min())
+    near = cand[keep & (start <= t0 + lookahead)]
+    new = (feas[near] & ~captured[c.target[near]]).sum(axis=1)
+    return near, new
+
+
+def _completed(instance: Instance, chosen: list[int], lookahead: float,
+               max_per_target: int) -> Plan:
+    """``chosen`` completed by the ``probability`` rule, in time order,
+    with ``max_per_target`` collects a target allowed."""
+    done = greedy_completion(instance, chosen, lookahead)
+    return Plan(done.collects, max_collects_per_target=max_per_target)
 
 
 def at_least_greedy(
@@ -190,8 +238,10 @@ class GreedySolver(SolverBase):
                        choices=("earliest", "probability", "scenario")),
         "lookahead": Option(float, 60.0, "look-ahead for rule=probability, s",
                             check=lambda v: v >= 0, check_msg="must be >= 0"),
-        "objective": Option(str, "expected", "objective reported",
-                            choices=("nominal", "expected", "scenario")),
+        "objective": Option(str, "", "objective reported (default: "
+                            "scenario for rule=scenario, the rule's own "
+                            "measure; else expected)",
+                            choices=("", "nominal", "expected", "scenario")),
         **BACKUP_OPTIONS,
     }
 
@@ -203,12 +253,17 @@ class GreedySolver(SolverBase):
             raise SolverError(
                 "greedy takes backups (max_collects_per_target > 1) with "
                 "rule=scenario only")
-        plan = (scenario_greedy(instance, o["lookahead"], m)
-                if o["rule"] == "scenario"
+        scenario = o["rule"] == "scenario"
+        # the scenario rule reads K feasibility rows per step: past the
+        # limit it completes the day by the probability rule
+        plan = (scenario_greedy(instance, o["lookahead"], m,
+                                deadline=time.monotonic() + timer.remaining)
+                if scenario
                 else greedy_plan(instance, o["rule"], o["lookahead"]))
+        kind = o["objective"] or ("scenario" if scenario else "expected")
         return make_result(
             self.name, instance, plan,
-            objective_kind=o["objective"],
+            objective_kind=kind,
             termination=Termination.HEURISTIC,
             status=SolutionStatus.FEASIBLE,
             bound=None, runtime=timer.elapsed, params=params,
