@@ -69,7 +69,8 @@ def _backup_cases(name: str, opts) -> list[tuple[str, dict]]:
 
 
 def pytest_generate_tests(metafunc):
-    for fixture, make in (("case", _cases), ("default_case", _defaults)):
+    for fixture, make in (("case", _cases), ("default_case", _defaults),
+                          ("robust_case", _robust_defaults)):
         if fixture not in metafunc.fixturenames:
             continue
         chosen = metafunc.config.getoption("--solvers")
@@ -86,6 +87,19 @@ def pytest_generate_tests(metafunc):
 def _defaults() -> list[tuple[str, dict]]:
     """Every solver once, with its default options."""
     return [(name, {}) for name in solver_names()]
+
+
+def _robust_defaults() -> list[tuple[str, dict]]:
+    """Every solver that plans backups once with them (two collects per
+    target), with its scenario objective or rule, and CVaR where offered
+    (issue 26's table)."""
+    out = []
+    for name in solver_names():
+        cases = _backup_cases(name, get_solver(name).options)
+        out += [c for c in cases
+                if set(c[1]) <= {"max_collects_per_target", "objective",
+                                 "rule"}][:2]
+    return out
 
 
 _BEST: dict[tuple[str, str, int], float] = {}
@@ -229,3 +243,20 @@ def test_solver_returns_near_its_time_limit(default_case):
     t0 = time.perf_counter()
     solve(inst, solver=name, time_limit=2.0, threads=1, seed=0, **opts)
     assert time.perf_counter() - t0 < 2.0 + 10.0
+
+
+def test_robust_solver_returns_near_its_time_limit(robust_case):
+    """The robust objectives ran 2.4-10 s past 2-10 s limits (the capture
+    model's build, backup insertion, greedy's scenario rule); the same
+    loose bound as above."""
+    import time
+
+    name, opts = robust_case
+    inst = instance("dense60")
+    solve(instance("chain5"), solver=name, time_limit=10.0, threads=1,
+          **opts)  # imports and compiled code loaded before the clock
+    t0 = time.perf_counter()
+    res = solve(inst, solver=name, time_limit=2.0, threads=1, seed=0,
+                **opts)
+    assert time.perf_counter() - t0 < 2.0 + 10.0
+    assert is_feasible(res.plan, inst).ok

@@ -1,13 +1,18 @@
 """The milp family keeps its time limits and never answers below its start.
 
-Each test is named after a defect of issue 19: runs past the limit (HiGHS's
-presolve, cvxpy's build, the fixing stages), empty plans from cvxpy, a
-bound of 0 taken from a HiGHS run that ended in an unknown state, and
-milp-cvxpy refusing big days with its defaults.
+Each test is named after a defect of issue 19 or 26: runs past the limit
+(HiGHS's presolve, cvxpy's build, the fixing stages, the capture model of
+the robust objectives), runs given up at their deadline that went on
+using a core, empty plans from cvxpy, a bound of 0 taken from a HiGHS run
+that ended in an unknown state, and milp-cvxpy refusing big days with its
+defaults.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -24,9 +29,11 @@ from tasking_opt.solvers.milp.backends.cvxpy import cvxpy_status
 from tasking_opt.solvers.milp.backends.highs import (
     HighsOutcome,
     run_by,
+    running_runs,
+    stop_runs,
     valid_bound,
 )
-from tasking_opt.solvers.milp.methods import components
+from tasking_opt.solvers.milp.methods import components, robust
 from tasking_opt.solvers.milp.options import MilpOptions
 
 
@@ -41,6 +48,95 @@ def test_uninterruptible_call_does_not_hold_the_caller_past_its_deadline():
     assert not finished and value is None
     assert time.monotonic() - t0 < 2.0
     assert run_by(lambda: 7, time.monotonic() + 5.0) == (True, 7)
+
+
+def _wait_for_runs(seconds: float) -> int:
+    end = time.monotonic() + seconds
+    while running_runs() and time.monotonic() < end:
+        time.sleep(0.02)
+    return running_runs()
+
+
+def test_run_given_up_at_its_deadline_stops_instead_of_using_a_core():
+    # cvxpy's build went on for minutes after its caller had given up
+    reached_end = threading.Event()
+    stopped = threading.Event()
+
+    def busy() -> int:
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end:  # Python work, as a model build
+            sum(range(1000))
+        reached_end.set()
+        return 1
+
+    finished, value = run_by(busy, time.monotonic() + 0.1, stopped.set)
+    assert not finished and value is None
+    assert stopped.is_set()  # the run's own stop was called
+    assert _wait_for_runs(10.0) == 0
+    assert not reached_end.is_set()
+
+
+def test_stop_runs_ends_every_run_left_running():
+    # a process exiting with a solver thread inside the engine aborted
+    # ("terminate called without an active exception")
+    release = threading.Event()
+    finished, _ = run_by(lambda: release.wait(60.0), time.monotonic() - 1.0,
+                         release.set)
+    assert not finished
+    assert stop_runs(wait=10.0) == 0
+    assert running_runs() == 0
+
+
+def test_process_with_a_highs_run_left_running_exits_cleanly():
+    # a compare worker printed "terminate called without an active
+    # exception" at exit: runs still going are stopped and joined first
+    code = (
+        "import time, threading\n"
+        "from tasking_opt.engine.synthetic import random_instance\n"
+        "from tasking_opt.solvers.milp.formulations.build import build\n"
+        "from tasking_opt.solvers.milp.backends import highs as hb\n"
+        "inst, _ = random_instance(120, horizon=7200, seed=2, "
+        "reward='random')\n"
+        "h = hb.load_model(build(inst, 'pairwise', 'expected').model)\n"
+        "stop = threading.Event()\n"
+        "hb.guard_clock(h, time.monotonic() + 1e9, stop)\n"
+        "print(hb.run_by(h.run, time.monotonic() - 1.0, stop.set)[0])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
+    assert "terminate" not in done.stderr
+
+
+def _robust_day():
+    return random_instance(40, horizon=3 * 3600.0, seed=3)[0]
+
+
+@pytest.mark.parametrize("constant,why", [
+    ("CAPTURE_BUILD_S_PER_COLLECT", "not built"),
+    ("SETUP_S_PER_NONZERO", "built, not solved"),
+])
+def test_capture_model_that_cannot_run_in_the_time_left_is_not_started(
+        monkeypatch, constant, why):
+    # the capture model's build and HiGHS's set-up of it ran 7 s past a
+    # 5-s limit: a stage whose estimate exceeds the time left is skipped
+    inst = _robust_day()
+    full = solve(inst, solver="milp", threads=1, time_limit=30.0,
+                 objective="cvar", max_collects_per_target=2)
+    if constant == "CAPTURE_BUILD_S_PER_COLLECT":
+        monkeypatch.setattr(robust, constant, 1e3)
+    else:
+        monkeypatch.setattr(robust, constant,
+                            dict.fromkeys(robust.SETUP_S_PER_NONZERO, 1e3))
+    res = solve(inst, solver="milp", threads=1, time_limit=30.0,
+                objective="cvar", max_collects_per_target=2)
+    assert res.details["capture_model"].startswith(why)
+    assert "capture_model" not in full.details
+    assert is_feasible(res.plan, inst).ok and len(res.plan) > 0
+    assert res.objective <= full.objective + 1e-9
+    assert res.bound is not None and res.bound >= res.objective - 1e-9
+    assert res.termination in (Termination.TIME_LIMIT, Termination.OPTIMAL)
 
 
 def test_unknown_termination_gives_no_bound():
