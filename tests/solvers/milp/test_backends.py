@@ -81,7 +81,7 @@ def test_clock_guard_interrupts_highs_and_keeps_its_start(monkeypatch):
     assert ref.status is SolutionStatus.OPTIMAL
     guard = highs.guard_clock
     monkeypatch.setattr(highs, "guard_clock",
-                        lambda h, deadline: guard(h, 0.0))
+                        lambda h, deadline, stop=None: guard(h, 0.0, stop))
     res = solve(inst, solver="milp", method="direct", threads=1,
                 gap=0.0, time_limit=60)
     assert res.termination is Termination.TIME_LIMIT

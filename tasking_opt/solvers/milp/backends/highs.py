@@ -491,18 +491,8 @@ def solve_highs(
         return h, used
 
     if math.isfinite(time_limit):
-        # the load too runs on the worker: it cannot be interrupted, and
-        # the caller is not held by it past the deadline
-        stop = threading.Event()
-
-        def work() -> tuple[Any, str | None]:
-            h, used = prepared()
-            _set_clock(h, deadline, time_limit, stop)
-            h.run()
-            return h, used
-
-        finished, got = run_by(work, deadline, stop.set)
-        if not finished or got is None:
+        got = _run_until(prepared, deadline, time_limit)
+        if got is None:
             return _abandoned(model, time_limit)
         h, presolve_used = got
     else:
@@ -527,6 +517,25 @@ def solve_highs(
         )
     return _outcome(h, model, ms, info, values, obj, relax, gap,
                     presolve_used)
+
+
+def _run_until(prepared: Callable[[], tuple[Any, str | None]],
+               deadline: float, time_limit: float,
+               ) -> tuple[Any, str | None] | None:
+    """Load (``prepared``) and run on a worker until ``deadline``: the
+    Highs object and the presolve used, or None where the run was given
+    up (and told to stop). The load runs there too: it cannot be
+    interrupted, and the caller is not held by it past the deadline."""
+    stop = threading.Event()
+
+    def work() -> tuple[Any, str | None]:
+        h, used = prepared()
+        _set_clock(h, deadline, time_limit, stop)
+        h.run()
+        return h, used
+
+    finished, got = run_by(work, deadline, stop.set)
+    return got if finished else None
 
 
 def _abandoned(model: LinearModel, time_limit: float) -> HighsOutcome:
