@@ -44,6 +44,7 @@ from .backends.highs import (
 )
 from .backends.select import CPSAT_MAX_COLLECTS, CPSAT_MIN_DENSITY
 from .formulations.build import FORMULATIONS, build
+from .formulations.conflicts import OutOfTime, candidate_pairs
 from .methods.components import Split, target_components
 from .methods.direct import (
     SPLIT_POLISH_SHARE,
@@ -102,6 +103,14 @@ ROBUST_ALONE_SHARE = 0.8
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
 SPLIT_S_PER_COLLECT = 3e-5
+#: ... and the components take this many seconds per candidate pair that
+#: their conflict test reads (CPU time: 3.6 s for the 28.8 million of a
+#: 66,155-collect K = 100 day, 0.6 s for the 7.3 million of a 33,126-one).
+SPLIT_S_PER_CANDIDATE_PAIR = 1.3e-7
+#: Seconds per collect the warm start's greedy floor takes (two greedy
+#: plans, 2.8 s for 66,155 collects on a loaded machine): the components
+#: stop in time to leave it.
+FLOOR_S_PER_COLLECT = 2e-5
 PAPER_GRAPH_S_PER_COLLECT = 4e-5
 
 
@@ -148,13 +157,24 @@ def _warm_start(instance: Instance, opts: MilpOptions,
 def _split(instance: Instance, opts: MilpOptions,
            timer: Timer) -> Split | None:
     """The conflict components where ``direct`` solves them one by one
-    (None: one model), unless the time left cannot pay for them."""
+    (None: one model), unless the time left cannot pay for them or runs
+    out while they are found."""
     if not (opts.method == "direct" and opts.frontend in ("highs", "cpsat")
             and opts.components):
         return None
     if timer.remaining < SPLIT_S_PER_COLLECT * instance.num_collects:
         return None
-    return target_components(instance)
+    if timer.remaining < SPLIT_S_PER_CANDIDATE_PAIR * candidate_pairs(
+            instance):
+        return None
+    try:
+        # its conflict test reads the clock between chunks: a machine
+        # slower than the estimate loses a chunk, not the limit
+        return target_components(
+            instance, deadline=time.monotonic() + timer.remaining
+            - FLOOR_S_PER_COLLECT * instance.num_collects)
+    except OutOfTime:
+        return None
 
 
 def _not_below_start(

@@ -62,8 +62,13 @@ class Split(NamedTuple):
     pairs: NDArray[np.int64]
 
 
-def target_components(instance: Instance) -> Split:
+def target_components(instance: Instance,
+                      deadline: float | None = None) -> Split:
     """Connected components of the target conflict graph.
+
+    ``deadline`` (:func:`time.monotonic`) is passed to
+    :func:`~..formulations.conflicts.conflict_pairs`, which raises
+    :class:`~..formulations.conflicts.OutOfTime` past it.
 
     Returns
     -------
@@ -81,7 +86,7 @@ def target_components(instance: Instance) -> Split:
     (3, [0, 1, 2], [0, 0, 0])
     """
     c = instance.collects
-    pairs = conflict_pairs(instance)
+    pairs = conflict_pairs(instance, deadline=deadline)
     nt = instance.num_targets
     ta = c.target[pairs[:, 0]].astype(np.int64)
     tb = c.target[pairs[:, 1]].astype(np.int64)
