@@ -1,10 +1,12 @@
 """The one scorer: every plan from every solver is judged here.
 
 * :func:`is_feasible` -- known collects, each at most once, at most
-  ``plan.max_collects_per_target`` collects per target (1 unless the plan
-  holds backup collects; backups are in other windows of the target, one
-  collect per window), and every consecutive pair an allowed transition
-  (the transition relation is transitive, so consecutive pairs suffice);
+  ``plan.max_collects_per_target`` collects per target across the fleet
+  (1 unless the plan holds backup collects; backups are in other windows
+  of the target, possibly on other satellites, one collect per window),
+  each satellite's sequence of its own collects only, and every
+  consecutive pair of a sequence an allowed transition (the transition
+  relation is transitive, so consecutive pairs suffice);
 * :func:`nominal_reward` -- reward of the distinct planned targets;
 * :func:`expected_reward` -- the mean over the planning scenarios of the
   realised reward; with one collect per target that is the sum of
@@ -114,21 +116,56 @@ def is_feasible(plan: Plan, instance: Instance) -> Feasibility:
             return Feasibility(
                 False, f"window {w} of target {instance.targets.id[t]!r} "
                 "holds two collects (backups must be in other windows)")
-    if idx.size > 1:
-        ok = instance.may_follow(idx[:-1], idx[1:])
+    return _sequences_feasible(plan, instance)
+
+
+def _sequences_feasible(plan: Plan, instance: Instance) -> Feasibility:
+    """Every sequence holds collects of its own satellite only, and each
+    consecutive pair of it may follow (under that satellite's transitions:
+    the structure holds them per satellite)."""
+    names = instance.satellites.name  # type: ignore[union-attr]
+    if plan.satellites:
+        seqs = list(plan.sequences().items())
+        for name, seq in seqs:
+            if name not in names:
+                return Feasibility(
+                    False, f"plan lists a sequence for satellite {name!r}, "
+                    "which the instance does not have")
+            s = names.index(name)
+            wrong = instance.collect_satellite[seq] != s
+            if wrong.any():
+                c = int(seq[wrong][0])
+                other = names[int(instance.collect_satellite[c])]
+                return Feasibility(
+                    False, f"collect {c} is listed under satellite "
+                    f"{name!r} but is on satellite {other!r}")
+        parts = [seq for _, seq in seqs]
+    else:
+        # one unnamed sequence: one per satellite in plan order
+        parts = list(plan.by_satellite(instance).values())
+    a = np.concatenate([np.zeros(0, np.int64), *(p[:-1] for p in parts)])
+    b = np.concatenate([np.zeros(0, np.int64), *(p[1:] for p in parts)])
+    if a.size:
+        ok = instance.may_follow(a, b)
         if not ok.all():
             i = int(np.flatnonzero(~ok)[0])
-            a, b = int(idx[i]), int(idx[i + 1])
-            return Feasibility(False, _transition_reason(instance, a, b))
+            return Feasibility(
+                False, _transition_reason(instance, int(a[i]), int(b[i])))
     return Feasibility(True)
 
 
 def _transition_reason(instance: Instance, a: int, b: int) -> str:
     c = instance.collects
     gap = float(c.start[b] - c.end[a])
-    need = float(instance.slew.slew_time(c.los_end[a], c.los_start[b]))
+    # the satellite's own agility (a fleet's satellites may differ)
+    need = float(instance.collect_slew(a).slew_time(c.los_end[a],
+                                                    c.los_start[b]))
+    where = ""
+    if instance.num_satellites > 1:
+        sat = int(instance.collect_satellite[a])
+        where = f" on satellite {instance.satellites.name[sat]!r}"  # type: ignore[union-attr]
     return (
-        f"collect {b} may not follow collect {a} (starts {gap:.1f} s "
+        f"collect {b} may not follow collect {a}{where} (starts {gap:.1f} s "
         f"after it ends, slew and settle need {need:.1f} s)"
     )
 

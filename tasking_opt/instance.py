@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InvalidInstanceError
+from .satellites import Satellites
 from .transitions import SlewModel, Transitions
 
 __all__ = [
@@ -35,14 +36,17 @@ __all__ = [
     "EvaluationSet",
     "Instance",
     "Metadata",
+    "Satellites",
     "Targets",
     "Windows",
 ]
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 #: Versions the readers accept (v1 stored the transition windows and first
-#: followers as plain int32; v2 encodes them compactly, docs/instance-format.md).
-READABLE_VERSIONS = (1, 2)
+#: followers as plain int32; v2 encodes them compactly; v3 adds the
+#: satellites table, docs/instance-format.md). v1 and v2 files hold one
+#: satellite.
+READABLE_VERSIONS = (1, 2, 3)
 
 
 def _fail(name: str, problem: str) -> None:
@@ -198,7 +202,8 @@ class Targets:
 
 @dataclass(frozen=True, eq=False)
 class Windows:
-    """Visibility windows of the nominal trajectory, sorted by start.
+    """Visibility windows of the nominal trajectories, sorted by satellite,
+    then by start.
 
     Parameters
     ----------
@@ -206,11 +211,16 @@ class Windows:
         Target of each window.
     start, end
         Window opening and closing, s since epoch, ``start < end``.
+    satellite
+        Satellite that sees each window (index into the instance's
+        satellites table), nondecreasing; all 0 when not given (one
+        satellite).
     """
 
     target: NDArray[np.int32]
     start: NDArray[np.float64]
     end: NDArray[np.float64]
+    satellite: NDArray[np.int32] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -221,6 +231,14 @@ class Windows:
             arr = _array(f"windows.{name}", getattr(self, name), "f", 1)
             _check_len(f"windows.{name}", arr, n, "window")
             object.__setattr__(self, name, arr)
+        sat = np.zeros(n, dtype=np.int32) if self.satellite is None \
+            else self.satellite
+        sat = _array("windows.satellite", sat, "i", 1)
+        _check_len("windows.satellite", sat, n, "window")
+        if n and sat.min() < 0:
+            _fail("windows.satellite",
+                  f"index {int(sat.min())} is not a valid satellite")
+        object.__setattr__(self, "satellite", sat)
         if n and (self.start >= self.end).any():
             i = _first_bad(self.start >= self.end)
             _fail(
@@ -228,9 +246,18 @@ class Windows:
                 f"window {i} ends ({self.end[i]}) at or before it starts "
                 f"({self.start[i]})",
             )
-        if n > 1 and (np.diff(self.start) < 0).any():
-            i = _first_bad(np.diff(self.start) < 0) + 1
-            _fail("windows.start", f"not sorted: window {i} starts earlier")
+        if n > 1 and (np.diff(sat) < 0).any():
+            i = _first_bad(np.diff(sat) < 0) + 1
+            _fail("windows.satellite",
+                  f"windows must be grouped by satellite; window {i} goes "
+                  "back")
+        if n > 1:
+            # sorted by start within each satellite's block
+            back = (np.diff(self.start) < 0) & (np.diff(sat) == 0)
+            if back.any():
+                i = _first_bad(back) + 1
+                _fail("windows.start",
+                      f"not sorted: window {i} starts earlier")
 
     def __len__(self) -> int:
         return int(self.target.shape[0])
@@ -411,22 +438,32 @@ class Instance:
     Parameters
     ----------
     targets, windows, collects
-        The problem data.
+        The problem data. Windows are grouped by satellite (each satellite
+        owns a contiguous block of windows, and so of collects).
     slew
-        Slew model that produced ``transitions``.
+        Slew model: the satellite's own for one satellite; for a fleet the
+        envelope of the satellites' agility (:meth:`Satellites.envelope`:
+        slowest rate, longest settle), so that ``slew.horizon`` bounds every
+        satellite's horizon. Per-satellite models are
+        ``satellites.slew(s)``.
     transitions
-        Exact compact transition structure (see :mod:`tasking_opt.engine.agility`).
+        Exact compact transition structure (see :mod:`tasking_opt.engine.agility`),
+        built per satellite: a row's entries lie in its own satellite's
+        block, and ``far[a]`` is at most the end of that block.
     feasible
-        ``(num_collects, K)`` bool: collect feasible in planning scenario k.
+        ``(num_collects, K)`` bool: collect feasible in planning scenario k
+        (for a fleet, column k is one joint draw of every satellite's orbit).
     meta
         Metadata.
+    satellites
+        The satellites table; by default one satellite with model ``slew``.
 
     Examples
     --------
     >>> from tasking_opt.engine.synthetic import chain_instance
     >>> inst = chain_instance(4)
-    >>> inst.num_collects, inst.num_scenarios
-    (4, 10)
+    >>> inst.num_collects, inst.num_scenarios, inst.num_satellites
+    (4, 10, 1)
     """
 
     targets: Targets
@@ -436,6 +473,7 @@ class Instance:
     transitions: Transitions
     feasible: NDArray[np.bool_]
     meta: Metadata
+    satellites: Satellites | None = None
 
     def __post_init__(self) -> None:
         nt, nw, n = len(self.targets), len(self.windows), len(self.collects)
@@ -443,6 +481,7 @@ class Instance:
         _check_index("windows.target", w.target, nt, "target")
         _check_index("collects.window", c.window, nw, "window")
         _check_index("collects.target", c.target, nt, "target")
+        self._check_satellites()
         if n and (w.target[c.window] != c.target).any():
             i = _first_bad(w.target[c.window] != c.target)
             _fail(
@@ -472,6 +511,26 @@ class Instance:
             _fail("scenarios.feasible", "needs at least one scenario column")
         object.__setattr__(self, "feasible", feas)
         _check_transitions(self.transitions, n, nw, c.window)
+        if len(self.satellites) > 1:  # type: ignore[arg-type]
+            _check_fleet_transitions(
+                self.transitions, self.satellite_collect_ptr,
+                self.satellite_window_ptr)
+
+    def _check_satellites(self) -> None:
+        """Default the table to one satellite; the slew is the fleet's
+        envelope; window satellites index the table."""
+        sats = self.satellites
+        if sats is None:
+            sats = Satellites.single(self.slew)
+            object.__setattr__(self, "satellites", sats)
+        if not isinstance(sats, Satellites):
+            _fail("satellites", "must be a Satellites table")
+        if self.slew != sats.envelope():
+            _fail("agility",
+                  f"slew {self.slew} is not the satellites' envelope "
+                  f"{sats.envelope()} (slowest rate, longest settle)")
+        _check_index("windows.satellite", self.windows.satellite,
+                     len(sats), "satellite")
 
     # -- sizes ---------------------------------------------------------------
     @property
@@ -502,13 +561,84 @@ class Instance:
         out.setflags(write=False)
         return out
 
+    @property
+    def num_satellites(self) -> int:
+        return len(self.satellites)  # type: ignore[arg-type]
+
     @cached_property
-    def by_start(self) -> NDArray[np.intp]:
-        """Collect indices by increasing start, ties by index (made once:
-        the plan repairs ask for it on every subgradient step)."""
-        out = np.argsort(self.collects.start, kind="stable")
+    def collect_satellite(self) -> NDArray[np.int32]:
+        """Satellite of each collect (that of its window)."""
+        out = self.windows.satellite[self.collects.window]  # type: ignore[index]
         out.setflags(write=False)
         return out
+
+    @cached_property
+    def satellite_window_ptr(self) -> NDArray[np.int64]:
+        """``(S + 1,)``: satellite ``s`` owns windows
+        ``satellite_window_ptr[s]:satellite_window_ptr[s + 1]``."""
+        return _block_ptr(self.windows.satellite, self.num_satellites)
+
+    @cached_property
+    def satellite_collect_ptr(self) -> NDArray[np.int64]:
+        """``(S + 1,)``: satellite ``s`` owns collects
+        ``satellite_collect_ptr[s]:satellite_collect_ptr[s + 1]``."""
+        return _block_ptr(self.collect_satellite, self.num_satellites)
+
+    @cached_property
+    def by_start(self) -> NDArray[np.intp]:
+        """Collect indices in chain order: by satellite, then by increasing
+        start, ties by index (made once: the plan repairs ask for it on
+        every subgradient step). For one satellite this is the time order.
+        A fleet plan is one chain in this order: every collect of a later
+        satellite may follow every collect of an earlier one
+        (docs/fleets.md)."""
+        if self.num_satellites == 1:
+            out = np.argsort(self.collects.start, kind="stable")
+        else:
+            out = np.lexsort((self.collects.start, self.collect_satellite))
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def chain_period(self) -> float:
+        """Shift between consecutive satellites on the chain clock, s: a
+        power of two above twice the horizon plus the slew horizon, so that
+        the gap between two satellites' blocks exceeds every time horizon a
+        planner looks ahead by."""
+        span = 2.0 * (self.meta.horizon + self.slew.horizon) + 1.0
+        return float(2.0 ** math.ceil(math.log2(span)))
+
+    @cached_property
+    def chain_start(self) -> NDArray[np.float64]:
+        """Collect starts on the chain clock: satellite ``s``'s times shifted
+        by ``s x chain_period``. Ordering by it is the chain order, so time
+        based planners (sweeps, look-aheads, rolling windows) work on a
+        fleet unchanged; it *is* ``collects.start`` for one satellite. Never
+        a physical time: feasibility is the transition structure's."""
+        return self._on_chain_clock(self.collects.start)
+
+    @cached_property
+    def chain_end(self) -> NDArray[np.float64]:
+        """Collect ends on the chain clock (see :attr:`chain_start`)."""
+        return self._on_chain_clock(self.collects.end)
+
+    @cached_property
+    def chain_window_start(self) -> NDArray[np.float64]:
+        """Window starts on the chain clock (see :attr:`chain_start`)."""
+        return self._on_chain_clock(self.windows.start, self.windows.satellite)
+
+    def _on_chain_clock(self, times: NDArray, sat: NDArray | None = None
+                        ) -> NDArray[np.float64]:
+        if self.num_satellites == 1:
+            return times
+        sat = self.collect_satellite if sat is None else sat
+        out = times + sat * self.chain_period
+        out.setflags(write=False)
+        return out
+
+    def collect_slew(self, a: int) -> SlewModel:
+        """The slew model of collect ``a``'s satellite."""
+        return self.satellites.slew(int(self.collect_satellite[a]))  # type: ignore[union-attr]
 
     @cached_property
     def collect_reward(self) -> NDArray[np.float64]:
@@ -526,6 +656,12 @@ class Instance:
         c = self.collects
         for arr in (self.targets.reward, c.target, c.window, c.start, c.end):
             h.update(np.ascontiguousarray(arr).tobytes())
+        if self.num_satellites > 1:
+            # only for fleets: a one-satellite instance keeps the
+            # fingerprint it had before satellites existed, so its old
+            # plan files and evaluation sets still tie to it
+            h.update("\x1f".join(self.satellites.name).encode())  # type: ignore[union-attr]
+            h.update(np.ascontiguousarray(self.collect_satellite).tobytes())
         return h.hexdigest()
 
     def collect(self, idx: int) -> Collect:
@@ -567,9 +703,48 @@ class Instance:
             and _equal_arrays(self.transitions, other.transitions)
             and np.array_equal(self.feasible, other.feasible)
             and self.meta == other.meta
+            and self.satellites == other.satellites
         )
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _block_ptr(sat: NDArray, num: int) -> NDArray[np.int64]:
+    """Offsets of the contiguous blocks of a nondecreasing satellite index."""
+    out = np.concatenate(
+        [[0], np.cumsum(np.bincount(sat, minlength=num))]).astype(np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def _check_fleet_transitions(t: Transitions, cptr: NDArray, wptr: NDArray,
+                             chunk: int = 1 << 20) -> None:
+    """Transitions stay within a satellite: each row's ``far`` lies in its
+    own block (past its start, at most its end) and its entries name
+    windows of its own satellite. Then every collect of a later block may
+    follow, and none of an earlier one, which makes a fleet plan one chain
+    (docs/fleets.md)."""
+    n = t.far.shape[0]
+    row_sat = np.repeat(np.arange(cptr.shape[0] - 1), np.diff(cptr))
+    lo, hi = cptr[row_sat], cptr[row_sat + 1]
+    bad = (t.far <= lo) | (t.far > hi)
+    if n and bad.any():
+        a = _first_bad(bad)
+        _fail("transitions.far",
+              f"collect {a} of satellite {row_sat[a]} has far {t.far[a]} "
+              f"outside its satellite's collects ({lo[a]}, {hi[a]}]")
+    win_sat = np.repeat(np.arange(wptr.shape[0] - 1), np.diff(wptr))
+    e = t.window.shape[0]
+    for lo_e in range(0, e, chunk):
+        hi_e = min(lo_e + chunk, e)
+        rows = np.searchsorted(t.ptr, np.arange(lo_e, hi_e), side="right") - 1
+        other = win_sat[t.window[lo_e:hi_e]] != row_sat[rows]
+        if other.any():
+            i = _first_bad(other)
+            _fail("transitions.window",
+                  f"entry {lo_e + i} of collect {rows[i]} (satellite "
+                  f"{row_sat[rows[i]]}) names window {t.window[lo_e + i]} "
+                  "of another satellite")
 
 
 def _check_transitions(

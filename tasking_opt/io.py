@@ -1,4 +1,4 @@
-"""Reading and writing instances, evaluation sets and plans (format v2).
+"""Reading and writing instances, evaluation sets and plans (format v3).
 
 Instances and evaluation sets are ``.npz`` files: zip archives holding one
 ``header.json`` member and one ``.npy`` member per array (see
@@ -48,6 +48,7 @@ from .instance import (
     Windows,
 )
 from .plan import Plan
+from .satellites import Satellites
 from .transitions import SlewModel, Transitions, window_ptr
 
 __all__ = [
@@ -76,9 +77,11 @@ INSTANCE_ARRAYS: dict[str, tuple[str, int]] = {
     "targets.lon": ("f", 1),
     "targets.alt": ("f", 1),
     "targets.reward": ("f", 1),
+    "windows.satellite": ("i", 1),
     "windows.target": ("i", 1),
     "windows.start": ("f", 1),
     "windows.end": ("f", 1),
+    "collects.satellite": ("i", 1),
     "collects.target": ("i", 1),
     "collects.window": ("i", 1),
     "collects.start": ("f", 1),
@@ -91,13 +94,22 @@ INSTANCE_ARRAYS: dict[str, tuple[str, int]] = {
     "transitions.first_offset": ("i", 1),
     "scenarios.feasible": ("b", 2),
 }
+# version 2 held one satellite: no satellite arrays (agility in the header)
+_V2_INSTANCE_ARRAYS = {
+    k: v for k, v in INSTANCE_ARRAYS.items()
+    if k not in ("windows.satellite", "collects.satellite")
+}
 # version 1 stored the transition windows and first followers as they are
 _V1_INSTANCE_ARRAYS = {
-    **{k: v for k, v in INSTANCE_ARRAYS.items()
+    **{k: v for k, v in _V2_INSTANCE_ARRAYS.items()
        if k not in ("transitions.window_step", "transitions.first_offset")},
     "transitions.window": ("i", 1),
     "transitions.first": ("i", 1),
 }
+_ARRAYS_OF_VERSION = {1: _V1_INSTANCE_ARRAYS, 2: _V2_INSTANCE_ARRAYS,
+                      3: INSTANCE_ARRAYS}
+#: The fields of the satellites table in header.json (v3).
+SATELLITE_FIELDS = ("name", "slew_rate", "settle_time", "orbit_source")
 #: Members larger than this are deflated (level 1): the transition arrays of
 #: a 17,000-target day would be gigabytes stored. Smaller ones stay stored,
 #: so their bytes do not depend on the zlib build.
@@ -543,29 +555,75 @@ def _number(section: dict[str, Any], key: str, where: str) -> float:
     return float(val)
 
 
+def _satellites_from(header: dict[str, Any], version: int) -> Satellites:
+    """The satellites table of a v3 header; one satellite made from the
+    ``agility`` section of v1 and v2 headers."""
+    if version < 3:
+        agility = header.get("agility")
+        if not isinstance(agility, dict):
+            raise InvalidInstanceError("agility", "missing or not an object")
+        return Satellites.single(SlewModel(
+            rate=_number(agility, "slew_rate", "agility"),
+            settle=_number(agility, "settle_time", "agility"),
+        ))
+    table = header.get("satellites")
+    if not isinstance(table, dict):
+        raise InvalidInstanceError("satellites", "missing or not an object")
+    unknown = sorted(set(table) - set(SATELLITE_FIELDS))
+    if unknown:
+        raise InvalidInstanceError(f"satellites.{unknown[0]}",
+                                   "unknown field")
+    for key in SATELLITE_FIELDS:
+        if not isinstance(table.get(key), list):
+            raise InvalidInstanceError(f"satellites.{key}",
+                                       "missing or not a list")
+    for key in ("slew_rate", "settle_time"):
+        if not all(isinstance(v, int | float) and not isinstance(v, bool)
+                   for v in table[key]):
+            raise InvalidInstanceError(f"satellites.{key}",
+                                       "must be a list of numbers")
+    return Satellites(tuple(table["name"]), table["slew_rate"],
+                      table["settle_time"], tuple(table["orbit_source"]))
+
+
+def _check_collect_satellite(arrays: dict[str, np.ndarray]) -> None:
+    """``collects.satellite`` (stored for readers in other languages) is
+    the satellite of each collect's window."""
+    cs, cw = arrays["collects.satellite"], arrays["collects.window"]
+    ws = arrays["windows.satellite"]
+    if cs.shape != cw.shape:
+        raise InvalidInstanceError(
+            "collects.satellite",
+            f"must have one row per collect ({cw.shape[0]}), got "
+            f"{cs.shape[0]}")
+    # the window indices are checked against the windows before this
+    wrong = cs != ws[cw]
+    if wrong.any():
+        i = int(np.flatnonzero(wrong)[0])
+        raise InvalidInstanceError(
+            "collects.satellite",
+            f"collect {i} is on satellite {int(cs[i])} but its window "
+            f"{int(cw[i])} is on satellite {int(ws[cw[i]])}")
+
+
 def instance_from_dict(data: dict[str, Any]) -> Instance:
     """Build a checked :class:`Instance` from :func:`load_dict` output."""
     header, arrays = data["header"], data["arrays"]
     _check_format(header, INSTANCE_FORMAT)
-    v1 = header["format_version"] == 1
-    _check_arrays(arrays, _V1_INSTANCE_ARRAYS if v1 else INSTANCE_ARRAYS)
+    version = header["format_version"]
+    _check_arrays(arrays, _ARRAYS_OF_VERSION[version])
     meta = _meta_from(header)
     ids = header.get("targets", {}).get("id")
     if not isinstance(ids, list):
         raise InvalidInstanceError("targets.id", "missing list of ids")
-    agility = header.get("agility")
-    if not isinstance(agility, dict):
-        raise InvalidInstanceError("agility", "missing or not an object")
-    slew = SlewModel(
-        rate=_number(agility, "slew_rate", "agility"),
-        settle=_number(agility, "settle_time", "agility"),
-    )
+    sats = _satellites_from(header, version)
     a = arrays
     targets = Targets(
         ids, a["targets.lat"], a["targets.lon"], a["targets.alt"],
         a["targets.reward"],
     )
-    windows = Windows(a["windows.target"], a["windows.start"], a["windows.end"])
+    windows = Windows(a["windows.target"], a["windows.start"],
+                      a["windows.end"], a.get("windows.satellite"))
     collects = Collects(
         a["collects.target"], a["collects.window"], a["collects.start"],
         a["collects.end"], a["collects.los_start"], a["collects.los_end"],
@@ -576,8 +634,11 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
         raise InvalidInstanceError(
             "collects.window", "indices out of range of windows"
         )
+    if version >= 3:
+        _check_collect_satellite({**a, "windows.satellite":
+                                  windows.satellite})
     wptr = window_ptr(collects.window, len(windows))
-    if v1:
+    if version == 1:
         win, first = a["transitions.window"], a["transitions.first"]
     else:
         win, first = _decode_transitions(a, wptr)
@@ -589,30 +650,37 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
         window_ptr=wptr,
     )
     return Instance(
-        targets, windows, collects, slew, trans, a["scenarios.feasible"], meta
+        targets, windows, collects, sats.envelope(), trans,
+        a["scenarios.feasible"], meta, sats,
     )
 
 
 def instance_to_dict(inst: Instance) -> dict[str, Any]:
     """The header and arrays that :func:`write` stores for an instance."""
     t, w, c, tr = inst.targets, inst.windows, inst.collects, inst.transitions
+    sats = inst.satellites
+    assert sats is not None  # set by Instance.__post_init__
     header = {
         "format": INSTANCE_FORMAT,
         "format_version": FORMAT_VERSION,
         "writer": {"package": "tasking_opt", "version": __version__},
         "meta": _meta_to(inst.meta),
         "targets": {"id": list(t.id)},
-        "agility": {
-            "slew_rate": inst.slew.rate,
-            "settle_time": inst.slew.settle,
+        "satellites": {
+            "name": list(sats.name),
+            "slew_rate": sats.slew_rate.tolist(),
+            "settle_time": sats.settle_time.tolist(),
+            "orbit_source": list(sats.orbit_source),
         },
         "frames": {"los": "GCRF", "time": "s since meta.epoch (UTC)"},
     }
     arrays = {
         "targets.lat": t.lat, "targets.lon": t.lon, "targets.alt": t.alt,
         "targets.reward": t.reward,
+        "windows.satellite": w.satellite,
         "windows.target": w.target, "windows.start": w.start,
         "windows.end": w.end,
+        "collects.satellite": inst.collect_satellite,
         "collects.target": c.target, "collects.window": c.window,
         "collects.start": c.start, "collects.end": c.end,
         "collects.los_start": c.los_start, "collects.los_end": c.los_end,
@@ -646,16 +714,48 @@ def evaluation_to_dict(ev: EvaluationSet) -> dict[str, Any]:
     return {"header": header, "arrays": {"scenarios.feasible": ev.feasible}}
 
 
+#: A plan of one unnamed sequence is written in its version-2 form (the
+#: bytes it always had); a fleet plan, one sequence per satellite, is v3.
+_FLAT_PLAN_VERSION = 2
+
+
+def _indices(value: Any, field: str) -> np.ndarray:
+    if not isinstance(value, list) or not all(
+        isinstance(i, int) and not isinstance(i, bool) for i in value
+    ):
+        raise InvalidPlanError(field, "must be a list of integers")
+    return np.asarray(value, dtype=np.int64)
+
+
+def _plan_sequences(data: dict[str, Any]) -> dict[str, Any]:
+    """The collects of a plan file: ``collects`` (one sequence) or, from
+    version 3, ``sequences`` (satellite name -> collects)."""
+    has_flat, has_seq = "collects" in data, "sequences" in data
+    if has_flat and has_seq:
+        raise InvalidPlanError(
+            "sequences", "a plan holds collects or sequences, not both")
+    if not has_seq:
+        return {"collects": _indices(data.get("collects"), "collects")}
+    if data["format_version"] < 3:
+        raise InvalidPlanError(
+            "sequences", "needs format_version 3 (fleet plans)")
+    seqs = data["sequences"]
+    if not isinstance(seqs, dict) or not seqs:
+        raise InvalidPlanError(
+            "sequences", "must be an object: satellite name -> collects")
+    got = {name: _indices(v, f"sequences.{name}")
+           for name, v in seqs.items()}
+    flat = np.concatenate([np.zeros(0, np.int64), *got.values()])
+    return {"collects": flat, "satellites": tuple(got),
+            "sequence_lengths": tuple(v.size for v in got.values())}
+
+
 def plan_from_dict(data: Any) -> Plan:
     """Build a :class:`Plan` from parsed plan JSON."""
     if not isinstance(data, dict):
         raise InvalidPlanError("plan", "must be a JSON object")
     _check_format(data, PLAN_FORMAT, InvalidPlanError)
-    coll = data.get("collects")
-    if not isinstance(coll, list) or not all(
-        isinstance(i, int) and not isinstance(i, bool) for i in coll
-    ):
-        raise InvalidPlanError("collects", "must be a list of integers")
+    parts = _plan_sequences(data)
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise InvalidPlanError("settings", "must be an object")
@@ -668,18 +768,22 @@ def plan_from_dict(data: Any) -> Plan:
         raise InvalidPlanError(
             "max_collects_per_target", f"must be an integer >= 1, got {m!r}")
     return Plan(
-        np.asarray(coll, dtype=np.int64),
         solver=str(data.get("solver", "")),
         settings=settings,
         instance_fingerprint=fp,
         max_collects_per_target=m,
+        **parts,
     )
 
 
 def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The JSON object :func:`write` stores for a plan: version 2 with
+    ``collects`` for one sequence, version 3 with ``sequences`` keyed by
+    satellite name for a fleet plan."""
     out: dict[str, Any] = {
         "format": PLAN_FORMAT,
-        "format_version": FORMAT_VERSION,
+        "format_version": FORMAT_VERSION if plan.satellites
+        else _FLAT_PLAN_VERSION,
         "solver": plan.solver,
         "settings": dict(plan.settings),
         "instance_fingerprint": plan.instance_fingerprint,
@@ -688,7 +792,11 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     # keeps the bytes it always had
     if plan.max_collects_per_target != 1:
         out["max_collects_per_target"] = plan.max_collects_per_target
-    out["collects"] = [int(i) for i in plan.collects]
+    if plan.satellites:
+        out["sequences"] = {name: [int(i) for i in seq]
+                            for name, seq in plan.sequences().items()}
+    else:
+        out["collects"] = [int(i) for i in plan.collects]
     return out
 
 

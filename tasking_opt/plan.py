@@ -1,15 +1,23 @@
-"""A plan: the collects a solver chose, in the order they are taken."""
+"""A plan: the collects a solver chose, in the order they are taken.
+
+For a fleet a plan is one time-ordered sequence per satellite. Its
+``collects`` are those sequences one after another in satellite order: the
+chain order in which every planner works (docs/fleets.md).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InvalidPlanError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .instance import Instance
 
 __all__ = ["Plan"]
 
@@ -34,12 +42,21 @@ class Plan:
     max_collects_per_target
         How many collects of one target the plan may hold (1: the paper's
         problem; more: backup collects, of which a scenario counts the
-        target's reward once).
+        target's reward once, across the whole fleet).
+    satellites, sequence_lengths
+        For a fleet plan: the satellite of each sequence and its length;
+        ``collects`` is the sequences one after another. Empty for a plan
+        of one unnamed sequence (one satellite, or a fleet plan not yet
+        split: :meth:`with_sequences` splits it).
 
     Examples
     --------
     >>> Plan([3, 7], solver="greedy").collects.tolist()
     [3, 7]
+    >>> fleet = Plan.from_sequences({"a": [3, 7], "b": [1]})
+    >>> fleet.collects.tolist(), {k: v.tolist()
+    ...                           for k, v in fleet.sequences().items()}
+    ([3, 7, 1], {'a': [3, 7], 'b': [1]})
     """
 
     collects: NDArray[np.int64]
@@ -47,6 +64,8 @@ class Plan:
     settings: Mapping[str, Any] = field(default_factory=dict)
     instance_fingerprint: str | None = None
     max_collects_per_target: int = 1
+    satellites: tuple[str, ...] = ()
+    sequence_lengths: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         arr = np.asarray(self.collects)
@@ -70,6 +89,72 @@ class Plan:
                 f"must be an integer >= 1, got {m!r}",
             )
         object.__setattr__(self, "max_collects_per_target", int(m))
+        self._check_sequences()
+
+    def _check_sequences(self) -> None:
+        names = tuple(self.satellites)
+        lengths = tuple(self.sequence_lengths)
+        if not all(isinstance(x, str) and x for x in names) or \
+                len(set(names)) != len(names):
+            raise InvalidPlanError(
+                "plan.satellites", "must be unique, non-empty names")
+        if len(lengths) != len(names) or not all(
+                isinstance(k, int | np.integer) and not isinstance(k, bool)
+                and k >= 0 for k in lengths):
+            raise InvalidPlanError(
+                "plan.sequence_lengths",
+                "must hold one length >= 0 per satellite")
+        if names and sum(lengths) != len(self):
+            raise InvalidPlanError(
+                "plan.sequence_lengths",
+                f"sum to {sum(lengths)}, the plan has {len(self)} collects")
+        object.__setattr__(self, "satellites", names)
+        object.__setattr__(self, "sequence_lengths",
+                           tuple(int(k) for k in lengths))
+
+    @classmethod
+    def from_sequences(cls, sequences: Mapping[str, ArrayLike],
+                       **kw: Any) -> Plan:
+        """A fleet plan from one sequence per satellite name, in the
+        order given (the instance's satellite order for a chain)."""
+        seqs = {k: np.asarray(v, dtype=np.int64).reshape(-1)
+                for k, v in sequences.items()}
+        flat = np.concatenate([np.zeros(0, np.int64), *seqs.values()])
+        return cls(flat, satellites=tuple(seqs),
+                   sequence_lengths=tuple(v.size for v in seqs.values()),
+                   **kw)
+
+    def sequences(self) -> dict[str, NDArray[np.int64]]:
+        """The sequences as listed: per satellite name for a fleet plan,
+        else one sequence under the name ``""``."""
+        if not self.satellites:
+            return {"": self.collects}
+        ends = np.cumsum(self.sequence_lengths)
+        return {name: self.collects[e - k:e] for name, k, e in
+                zip(self.satellites, self.sequence_lengths, ends,
+                    strict=True)}
+
+    def by_satellite(self, instance: Instance) -> dict[str, NDArray[np.int64]]:
+        """The plan's collects of each satellite of ``instance``, in plan
+        order (unknown collect indices left out)."""
+        idx = self.collects[(self.collects >= 0)
+                            & (self.collects < instance.num_collects)]
+        sat = instance.collect_satellite[idx]
+        names = instance.satellites.name  # type: ignore[union-attr]
+        return {name: idx[sat == s] for s, name in enumerate(names)}
+
+    def with_sequences(self, instance: Instance) -> Plan:
+        """This plan split into one sequence per satellite of
+        ``instance`` (satellite order, plan order within each); unchanged
+        for a one-satellite instance, so its plan files keep their form."""
+        if instance.num_satellites == 1 or self.satellites:
+            return self
+        seqs = self.by_satellite(instance)
+        if sum(v.size for v in seqs.values()) != len(self):
+            return self  # unknown collects: the scorer says which
+        flat = np.concatenate(list(seqs.values()))
+        return replace(self, collects=flat, satellites=tuple(seqs),
+                       sequence_lengths=tuple(v.size for v in seqs.values()))
 
     def __len__(self) -> int:
         return int(self.collects.shape[0])
@@ -83,6 +168,8 @@ class Plan:
             and self.instance_fingerprint == other.instance_fingerprint
             and self.max_collects_per_target
             == other.max_collects_per_target
+            and self.satellites == other.satellites
+            and self.sequence_lengths == other.sequence_lengths
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -91,7 +178,8 @@ class Plan:
     def from_indices(
         cls, collects: ArrayLike, start: NDArray, **kw: Any
     ) -> Plan:
-        """A plan of ``collects`` put in time order by their ``start``."""
+        """A plan of ``collects`` put in time order by their ``start``
+        (for a fleet, pass :attr:`Instance.chain_start` for chain order)."""
         idx = np.asarray(collects, dtype=np.int64)
         idx = idx[np.argsort(start[idx], kind="stable")]
         return cls(idx, **kw)

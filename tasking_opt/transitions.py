@@ -28,8 +28,10 @@ model it was built for (:class:`SlewModel`); the engine builds it
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numba
 import numpy as np
@@ -37,7 +39,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import InvalidInstanceError
 
-__all__ = ["SlewModel", "Transitions", "follows", "ranges", "window_ptr"]
+__all__ = [
+    "SlewModel",
+    "Transitions",
+    "concatenate",
+    "follows",
+    "ranges",
+    "window_ptr",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -255,6 +264,60 @@ class Transitions:
             near += np.bincount(row, weights=ends - self.first[lo:hi],
                                 minlength=n)
         return near.astype(np.int64) + (n - self.far.astype(np.int64))
+
+
+def concatenate(parts: Sequence[Transitions]) -> Transitions:
+    """The structure of several satellites, one block after another.
+
+    Block ``s`` holds the collects and windows of ``parts[s]``, shifted by
+    the sizes of the blocks before it. Rows keep their entries inside their
+    own block and ``far`` at most the block's end, so every collect of a
+    later block may follow every collect of an earlier one and none the
+    other way: a fleet plan is one chain through the blocks in order
+    (docs/fleets.md).
+
+    Parameters
+    ----------
+    parts
+        One structure per satellite, each over its own collects and windows
+        numbered from 0.
+
+    Returns
+    -------
+    Transitions
+        The fleet's structure.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> t = chain_instance(2).transitions
+    >>> both = concatenate([t, t])
+    >>> both.far.tolist(), both.successors(1).tolist()
+    ([2, 2, 4, 4], [2, 3])
+    >>> bool(both.may_follow(2, 1))
+    False
+    """
+    if not parts:
+        raise ValueError("concatenate needs at least one structure")
+    n = np.cumsum([0] + [p.num_collects for p in parts])
+    nw = np.cumsum([0] + [p.window_ptr.shape[0] - 1 for p in parts])
+    e = np.cumsum([0] + [p.num_entries for p in parts])
+
+    def cat(get: Any, dtype: Any, shift: NDArray) -> NDArray:
+        out = np.concatenate(
+            [np.asarray(get(p), dtype=np.int64) + shift[i]
+             for i, p in enumerate(parts)]).astype(dtype)
+        out.setflags(write=False)
+        return out
+
+    ptr = np.append(cat(lambda p: p.ptr[:-1], np.int64, e), e[-1])
+    wptr = np.append(cat(lambda p: p.window_ptr[:-1], np.int64, n), n[-1])
+    for arr in (ptr, wptr):
+        arr.setflags(write=False)
+    return Transitions(
+        far=cat(lambda p: p.far, np.int32, n), ptr=ptr,
+        window=cat(lambda p: p.window, np.int32, nw),
+        first=cat(lambda p: p.first, np.int32, n), window_ptr=wptr)
 
 
 def window_ptr(collect_window: NDArray, num_windows: int) -> NDArray:

@@ -46,7 +46,7 @@ def test_replace_is_checked(chain3):
         (lambda: Windows([0.5], [0.0], [1.0]), "windows.target"),
         (lambda: Metadata("x", "2024-06-01T00:00:00Z", -5.0), "meta.horizon"),
         (lambda: Metadata("x", "yesterday", 5.0), "meta.epoch"),
-        (lambda: Metadata("x", "2024-06-01T00:00:00Z", 5.0, format_version=3),
+        (lambda: Metadata("x", "2024-06-01T00:00:00Z", 5.0, format_version=4),
          "meta.format_version"),
     ],
 )

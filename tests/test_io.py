@@ -118,7 +118,7 @@ def test_readable_without_this_package(tmp_path: Path):
 
         header = json.loads(zf.read("header.json"))
     assert header["format"] == "tasking-opt-instance"
-    assert header["format_version"] == 2
+    assert header["format_version"] == 3
     assert header["arrays"]["collects.los_start"]["shape"] == [
         inst.num_collects, 3
     ]

@@ -12,16 +12,24 @@ feasible.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..transitions import SlewModel, Transitions, ranges, window_ptr
+from ..transitions import (
+    SlewModel,
+    Transitions,
+    concatenate,
+    ranges,
+    window_ptr,
+)
 
 __all__ = [
     "SlewModel",
     "Transitions",
+    "build_fleet_transitions",
     "build_transitions",
     "certified_horizon",
     "physical_may_follow",
@@ -192,6 +200,71 @@ def build_transitions(
                                       lo, far)
         counts, rw, rf = _merge_rows(counts, rw, rf, scanned)
     return _assemble(far.astype(np.int32), counts, rw, rf, wptr), dropped
+
+
+def build_fleet_transitions(
+    window_satellite: ArrayLike,
+    collect_window: ArrayLike,
+    start: ArrayLike,
+    end: ArrayLike,
+    los_start: ArrayLike,
+    los_end: ArrayLike,
+    slews: Sequence[SlewModel],
+    horizon: ArrayLike | None = None,
+) -> tuple[Transitions, int]:
+    """The transition structure of a fleet: one :func:`build_transitions`
+    per satellite, with that satellite's slew model, concatenated
+    (:func:`tasking_opt.transitions.concatenate`).
+
+    Parameters
+    ----------
+    window_satellite
+        ``(W,)`` satellite of each window, nondecreasing (windows grouped by
+        satellite, by start within a satellite).
+    collect_window, start, end, los_start, los_end
+        The collects, as for :func:`build_transitions` (global indices).
+    slews
+        One slew model per satellite.
+    horizon
+        Scalar or ``(n,)`` certified horizon (default: each satellite's
+        ``slew.horizon``).
+
+    Returns
+    -------
+    transitions, dropped
+        As :func:`build_transitions`; ``dropped`` summed over satellites.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t0 = np.array([0.0, 10.0])
+    >>> los = np.tile([0.0, 0.0, -1.0], (2, 1))
+    >>> tr, _ = build_fleet_transitions([0, 1], [0, 1], t0, t0 + 3, los, los,
+    ...                                 [SlewModel(1, 1), SlewModel(1, 1)])
+    >>> tr.may_follow([0, 1], [1, 0]).tolist()  # a later satellite follows
+    [True, False]
+    """
+    wsat = np.asarray(window_satellite, dtype=np.int64)
+    cw = np.asarray(collect_window, dtype=np.int64)
+    nsat = len(slews)
+    wptr = np.concatenate([[0], np.cumsum(np.bincount(wsat, minlength=nsat))])
+    if wptr[-1] != wsat.shape[0]:
+        raise ValueError("window_satellite names more satellites than slews")
+    cptr = np.searchsorted(cw, wptr)
+    arrays = [np.asarray(x, dtype=np.float64)
+              for x in (start, end, los_start, los_end)]
+    hz = None if horizon is None else np.broadcast_to(
+        np.asarray(horizon, dtype=np.float64), cw.shape)
+    parts, dropped = [], 0
+    for s, slew in enumerate(slews):
+        lo, hi = int(cptr[s]), int(cptr[s + 1])
+        st, en, ls, le = (x[lo:hi] for x in arrays)
+        tr, d = build_transitions(
+            cw[lo:hi] - wptr[s], st, en, ls, le, slew,
+            int(wptr[s + 1] - wptr[s]), None if hz is None else hz[lo:hi])
+        parts.append(tr)
+        dropped += d
+    return concatenate(parts), dropped
 
 
 def _assemble(far: NDArray, counts: NDArray, rw: NDArray, rf: NDArray,

@@ -466,7 +466,7 @@ def make_result(
         settings=params.settings(),
         instance_fingerprint=instance.fingerprint,
         max_collects_per_target=max_collects_of(params),
-    )
+    ).with_sequences(instance)  # a fleet plan: one sequence per satellite
     s = score(plan, instance,
               alpha=float(params.options.get("cvar_alpha", CVAR_ALPHA)))
     if not s.feasible:
