@@ -726,13 +726,6 @@ def _check_fleet_transitions(t: Transitions, cptr: NDArray, wptr: NDArray,
     (docs/fleets.md)."""
     n = t.far.shape[0]
     row_sat = np.repeat(np.arange(cptr.shape[0] - 1), np.diff(cptr))
-    lo, hi = cptr[row_sat], cptr[row_sat + 1]
-    bad = (t.far <= lo) | (t.far > hi)
-    if n and bad.any():
-        a = _first_bad(bad)
-        _fail("transitions.far",
-              f"collect {a} of satellite {row_sat[a]} has far {t.far[a]} "
-              f"outside its satellite's collects ({lo[a]}, {hi[a]}]")
     win_sat = np.repeat(np.arange(wptr.shape[0] - 1), np.diff(wptr))
     e = t.window.shape[0]
     for lo_e in range(0, e, chunk):
@@ -745,6 +738,13 @@ def _check_fleet_transitions(t: Transitions, cptr: NDArray, wptr: NDArray,
                   f"entry {lo_e + i} of collect {rows[i]} (satellite "
                   f"{row_sat[rows[i]]}) names window {t.window[lo_e + i]} "
                   "of another satellite")
+    lo, hi = cptr[row_sat], cptr[row_sat + 1]
+    bad = (t.far <= lo) | (t.far > hi)
+    if n and bad.any():
+        a = _first_bad(bad)
+        _fail("transitions.far",
+              f"collect {a} of satellite {row_sat[a]} has far {t.far[a]} "
+              f"outside its satellite's collects ({lo[a]}, {hi[a]}]")
 
 
 def _check_transitions(

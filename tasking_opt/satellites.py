@@ -24,8 +24,8 @@ __all__ = ["DEFAULT_SATELLITE", "ORBIT_SOURCES", "Satellites"]
 #: (format versions 1 and 2, hand-made instances).
 DEFAULT_SATELLITE = "sat-0"
 #: Where an orbit came from: elements, a two-line set, a Cartesian state,
-#: or not known (synthetic instances, files older than version 3).
-ORBIT_SOURCES = ("keplerian", "tle", "state", "synthetic", "unknown")
+#: or not known (orbit-free synthetic instances, files older than version 3).
+ORBIT_SOURCES = ("keplerian", "tle", "state", "unknown")
 
 
 @dataclass(frozen=True, eq=False)

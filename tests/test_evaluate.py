@@ -21,6 +21,8 @@ from tasking_opt.evaluate import (
 from tasking_opt.exceptions import InvalidPlanError
 from tasking_opt.plan import Plan
 
+from .helpers import read
+
 SMALL = [random_instance(6, horizon=1800.0, seed=s,
                          window_duration=(60.0, 300.0)) for s in range(4)]
 
@@ -178,3 +180,78 @@ def test_score_reports_cvar_and_threshold(random8):
     assert s.threshold_probability == pytest.approx((r >= level).mean())
     with pytest.raises(ValueError, match="threshold"):
         score(plan, inst, ev, threshold=float("nan"))
+
+
+# -- fleets --------------------------------------------------------------------
+def _fleet():
+    return read("fleet2_random8.npz"), read("fleet2_random8.eval.npz")
+
+
+def _last_of(inst, s):
+    return int(inst.satellite_collect_ptr[s + 1]) - 1
+
+
+def test_fleet_plan_checks_each_sequence():
+    inst, _ = _fleet()
+    c0 = int(inst.satellite_collect_ptr[1])
+    # sat-1's first collect may come after sat-0's last in the chain, and
+    # listed per satellite the two are separate sequences
+    flat = Plan([_last_of(inst, 0), c0])
+    assert is_feasible(flat, inst)
+    seq = Plan.from_sequences({"sat-0": [_last_of(inst, 0)],
+                               "sat-1": [c0]})
+    assert is_feasible(seq, inst)
+    # the other way round is the same two sequences: feasible too
+    swapped = Plan.from_sequences({"sat-1": [c0],
+                                   "sat-0": [_last_of(inst, 0)]})
+    assert is_feasible(swapped, inst)
+
+
+def test_collect_under_the_wrong_satellite_names_it():
+    inst, _ = _fleet()
+    t0 = inst.collects.target[0]
+    # a collect of sat-1 of another target
+    c1 = int(np.flatnonzero((inst.collect_satellite == 1)
+                            & (inst.collects.target != t0))[0])
+    plan = Plan.from_sequences({"sat-0": [0, c1]})
+    verdict = is_feasible(plan, inst)
+    assert not verdict
+    assert verdict.reason == (f"collect {c1} is listed under satellite "
+                              "'sat-0' but is on satellite 'sat-1'")
+    unknown = Plan.from_sequences({"sat-9": [0]})
+    assert "'sat-9'" in is_feasible(unknown, inst).reason
+
+
+def test_transition_reason_uses_the_satellites_own_agility():
+    inst, _ = _fleet()
+    c = inst.collects
+    # a pair of sat-1 (1.5 deg/s, 1 s) collects of two targets, the second
+    # starting after the first ends but too soon to slew
+    sat1 = np.flatnonzero(inst.collect_satellite == 1)
+    aa, bb = np.meshgrid(sat1, sat1, indexing="ij")
+    near = (c.start[bb] > c.end[aa]) & ~inst.may_follow(aa, bb) \
+        & (c.target[aa] != c.target[bb])
+    a, b = int(aa[near][0]), int(bb[near][0])
+    verdict = is_feasible(Plan([a, b]), inst)
+    assert not verdict
+    assert "on satellite 'sat-1'" in verdict.reason
+    need = inst.satellites.slew(1).slew_time(c.los_end[a], c.los_start[b])
+    assert f"need {float(need):.1f} s" in verdict.reason
+
+
+def test_a_target_counts_once_across_the_fleet():
+    inst, ev = _fleet()
+    t = int(inst.collects.target[0])
+    # a collect of the same target on the other satellite: a backup
+    other = int(np.flatnonzero((inst.collects.target == t)
+                               & (inst.collect_satellite == 1))[0])
+    one = Plan([0])
+    both = Plan([0, other], max_collects_per_target=2)
+    assert not is_feasible(Plan([0, other]), inst)  # one per target
+    assert is_feasible(both, inst)
+    assert nominal_reward(both, inst) == nominal_reward(one, inst)
+    r = realised_rewards(both, inst, ev.feasible)
+    either = ev.feasible[0] | ev.feasible[other]  # one joint draw a column
+    np.testing.assert_array_equal(r, inst.targets.reward[t] * either)
+    assert score(both, inst, ev).realised_mean >= \
+        score(one, inst, ev).realised_mean

@@ -4,6 +4,7 @@ bad files."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import time
 import zipfile
@@ -37,12 +38,64 @@ def test_round_trip(tmp_path: Path, name: str):
 def test_version_1_files_still_read(name: str):
     """v1 stored windows and first followers as int32; v2 encodes them."""
     old = io.read(DATA / f"format_v1_{name}.npz")
-    new = io.read(DATA / f"{name}.npz")
+    new = io.read(DATA / f"format_v2_{name}.npz")
     assert old == new
-    with zipfile.ZipFile(DATA / f"{name}.npz") as zf:
+    with zipfile.ZipFile(DATA / f"format_v2_{name}.npz") as zf:
         names = set(zf.namelist())
     assert "transitions.window_step.npy" in names
     assert "transitions.window.npy" not in names
+
+
+@pytest.mark.parametrize("name", ["random8", "one_target_two_windows"])
+def test_version_2_files_read_as_one_satellite(name: str):
+    """A v2 file is one satellite with the header's agility; written
+    again it is v3 with a satellites table, and keeps its fingerprint."""
+    old = io.read(DATA / f"format_v2_{name}.npz")
+    new = io.read(DATA / f"{name}.npz")
+    assert old.satellites.name == ("sat-0",)
+    assert old.satellites.slew(0) == old.slew
+    assert old.fingerprint == new.fingerprint
+    assert old.windows == new.windows and old.collects == new.collects
+    with zipfile.ZipFile(DATA / f"{name}.npz") as zf:
+        names = set(zf.namelist())
+        header = json.loads(zf.read("header.json"))
+    assert {"windows.satellite.npy", "collects.satellite.npy"} <= names
+    assert header["format_version"] == 3
+    assert header["satellites"]["slew_rate"] == [old.slew.rate]
+
+
+def test_fleet_file_round_trips(tmp_path: Path):
+    """Names, per-satellite agility and the satellite arrays survive a
+    write and a read, byte for byte on a second write."""
+    inst = io.read_instance(DATA / "fleet2_random8.npz")
+    assert inst.satellites.name == ("sat-0", "sat-1")
+    assert inst.satellites.slew(1) != inst.satellites.slew(0)
+    out = io.write(inst, tmp_path / "f.npz")
+    again = io.read_instance(out)
+    assert again == inst
+    assert io.write(again, tmp_path / "g.npz").read_bytes() == \
+        out.read_bytes()
+    with np.load(out) as z:  # readers elsewhere get collects.satellite
+        np.testing.assert_array_equal(z["collects.satellite"],
+                                      inst.collect_satellite)
+
+
+def test_one_satellite_plan_file_keeps_its_bytes(tmp_path: Path):
+    """A one-sequence plan is written exactly as before fleets (v2)."""
+    old = (DATA / "chain3.plan.json").read_bytes()
+    plan = io.read_plan(DATA / "chain3.plan.json")
+    assert io.write(plan, tmp_path / "p.json").read_bytes() == old
+    assert json.loads(old)["format_version"] == 2
+
+
+def test_fleet_plan_file_round_trips(tmp_path: Path):
+    plan = io.read_plan(DATA / "fleet2_random8.plan.json")
+    assert plan.satellites == ("sat-0", "sat-1")
+    assert [v.tolist() for v in plan.sequences().values()] == [[0], [124]]
+    out = io.write(plan, tmp_path / "p.json")
+    assert io.read_plan(out) == plan
+    assert out.read_bytes() == (DATA / "fleet2_random8.plan.json"
+                                ).read_bytes()
 
 
 def test_members_over_the_threshold_are_deflated(tmp_path: Path, random8):
@@ -259,7 +312,28 @@ BAD = {
     "window_step_out_of_range.npz": ("transitions.window_step",
                                      "decodes to window"),
     "epoch_not_utc.npz": ("meta.epoch", "must be UTC"),
-    "negative_slew_rate.npz": ("agility.slew_rate", "must be > 0"),
+    "negative_slew_rate.npz": ("satellites.slew_rate", "must be > 0"),
+    "satellite_name_repeated.npz": ("satellites.name", "unique"),
+    "satellites_table_missing.npz": ("satellites", "missing"),
+    "satellite_settle_time_wrong_length.npz": ("satellites.settle_time",
+                                               "one number per satellite"),
+    "orbit_source_unknown.npz": ("satellites.orbit_source", "'moon'"),
+    "window_satellite_out_of_range.npz": ("windows.satellite",
+                                          "not a valid satellite"),
+    "windows_not_grouped_by_satellite.npz": ("windows.satellite",
+                                             "grouped by satellite"),
+    "collect_satellite_not_its_window.npz": ("collects.satellite",
+                                             "its window 0 is on satellite"),
+    "missing_collects_satellite.npz": ("collects.satellite", "missing"),
+    "far_beyond_satellite.npz": ("transitions.far",
+                                 "outside its satellite's collects"),
+    "transition_to_other_satellite.npz": ("transitions.window",
+                                          "of another satellite"),
+    "plan_sequences_in_version_2.plan.json": ("sequences",
+                                              "needs format_version 3"),
+    "plan_sequence_not_integers.plan.json": ("sequences.sat-0",
+                                             "list of integers"),
+    "plan_collects_and_sequences.plan.json": ("sequences", "not both"),
     "collect_outside_window.npz": ("collects.start", "not inside its window"),
     "plan_not_json.plan.json": ("file", "not valid JSON"),
     "plan_collects_not_integers.plan.json": ("collects", "list of integers"),

@@ -23,6 +23,7 @@ RANKS = {
     "tasking_opt._version": 0,
     "tasking_opt.exceptions": 0,
     "tasking_opt.transitions": 1,
+    "tasking_opt.satellites": 1,
     "tasking_opt.instance": 2,
     "tasking_opt.plan": 2,
     "tasking_opt.io": 3,

@@ -5,12 +5,15 @@ few minutes spread over the horizon, collects stepped through each window,
 line-of-sight vectors that turn slower than the slew rate (so the compact
 transition structure is exact), and scenarios in which every window is
 shifted by one along-track timing error per scenario that grows with time
-since epoch, as an orbit error does. :func:`chain_instance` is the smallest
+since epoch, as an orbit error does. :func:`random_fleet_instance` does the
+same for several satellites over one target list (one independent orbit
+error per satellite and scenario). :func:`chain_instance` is the smallest
 instance with an obvious optimum.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,8 +30,9 @@ from ..instance import (
 )
 from ..transitions import SlewModel, ranges
 from .agility import build_transitions
+from .fleet import combine, combine_evaluations
 
-__all__ = ["chain_instance", "random_instance"]
+__all__ = ["chain_instance", "random_fleet_instance", "random_instance"]
 
 _EPOCH = "2024-06-01T00:00:00Z"
 
@@ -94,6 +98,7 @@ def random_instance(
     num_scenarios: int = 10,
     num_evaluation: int = 100,
     reward: str = "unit",
+    satellites: int = 1,
 ) -> tuple[Instance, EvaluationSet]:
     """A random instance and its evaluation set, shaped like a real day.
 
@@ -122,23 +127,60 @@ def random_instance(
         Planning (K) and evaluation (M) scenarios.
     reward
         ``"unit"`` (all 1) or ``"random"`` (uniform 1..10 integers).
+    satellites
+        Number of satellites; more than one gives
+        :func:`random_fleet_instance` (same agility for every satellite).
 
     Returns
     -------
     instance, evaluation
         The instance and its held-out scenarios.
     """
+    if satellites != 1:
+        return random_fleet_instance(
+            num_targets, satellites, horizon=horizon, seed=seed,
+            windows_per_target=windows_per_target,
+            window_duration=window_duration,
+            collect_duration=collect_duration, collect_step=collect_step,
+            slew_rates=[slew_rate] * satellites,
+            settle_times=[settle] * satellites,
+            max_off_nadir=max_off_nadir, timing_sigma=timing_sigma,
+            num_scenarios=num_scenarios, num_evaluation=num_evaluation,
+            reward=reward)
     geo, plan_ss, eval_ss = np.random.SeedSequence(seed).spawn(3)
     rng = np.random.default_rng(geo)
     nt = int(num_targets)
     # the draws happen in this order: targets, windows, then geometry
     lat, lon, rew = _random_targets(rng, nt, reward)
+    return _one_satellite(
+        rng, (lat, lon, rew), plan_ss, eval_ss, horizon=horizon, seed=seed,
+        windows_per_target=windows_per_target,
+        window_duration=window_duration, collect_duration=collect_duration,
+        collect_step=collect_step, slew=SlewModel(slew_rate, settle),
+        max_off_nadir=max_off_nadir, timing_sigma=timing_sigma,
+        num_scenarios=num_scenarios, num_evaluation=num_evaluation)
+
+
+def _one_satellite(
+    rng: np.random.Generator, targets: tuple[NDArray, NDArray, NDArray],
+    plan_ss: np.random.SeedSequence, eval_ss: np.random.SeedSequence, *,
+    horizon: float, seed: int, windows_per_target: float,
+    window_duration: tuple[float, float], collect_duration: float,
+    collect_step: float, slew: SlewModel, max_off_nadir: float,
+    timing_sigma: tuple[float, float], num_scenarios: int,
+    num_evaluation: int,
+) -> tuple[Instance, EvaluationSet]:
+    """Windows, collects and scenarios of one satellite over ``targets``
+    (latitudes, longitudes, rewards), drawn from ``rng`` in this order:
+    windows, then geometry."""
+    lat, lon, rew = targets
+    nt = lat.shape[0]
+    slew_rate = slew.rate
     wt, ws, we = _random_windows(rng, nt, horizon, windows_per_target,
                                  window_duration)
     cw, cs, ce = _stepped_collects(ws, we, collect_duration, collect_step)
     ls, le = _line_of_sight(rng, ws, we, cw, cs, ce, max_off_nadir,
                             slew_rate)
-    slew = SlewModel(slew_rate, settle)
     trans, dropped = build_transitions(cw, cs, ce, ls, le, slew, wt.size)
     if dropped:  # pragma: no cover - sweep < slew rate keeps this exact
         raise RuntimeError(f"synthetic geometry dropped {dropped} transitions")
@@ -158,6 +200,87 @@ def random_instance(
                        shifts.feasible(eval_ss, num_evaluation),
                        _metadata(nt, seed, horizon, scenario))
     return inst, ev
+
+
+def random_fleet_instance(
+    num_targets: int = 40,
+    num_satellites: int = 2,
+    *,
+    horizon: float = 6 * 3600.0,
+    seed: int = 0,
+    windows_per_target: float = 1.5,
+    window_duration: tuple[float, float] = (60.0, 200.0),
+    collect_duration: float = 3.0,
+    collect_step: float = 10.0,
+    slew_rates: Sequence[float] | None = None,
+    settle_times: Sequence[float] | None = None,
+    max_off_nadir: float = 50.0,
+    timing_sigma: tuple[float, float] = (1.0, 20.0),
+    num_scenarios: int = 10,
+    num_evaluation: int = 100,
+    reward: str = "unit",
+) -> tuple[Instance, EvaluationSet]:
+    """A random fleet instance and its evaluation set: ``num_satellites``
+    satellites over one target list.
+
+    Each satellite sees every target in its own random windows
+    (``windows_per_target`` on average, at least one), so every target is
+    visible to every satellite. Each scenario is one joint draw: every
+    satellite gets its own timing error in it, independent of the others'.
+    The parameters are those of :func:`random_instance`, per satellite.
+
+    Parameters
+    ----------
+    num_targets, num_satellites
+        Sizes.
+    slew_rates, settle_times
+        Agility of each satellite (default: 1 deg/s and 2 s for all).
+    horizon, seed, windows_per_target, window_duration, collect_duration, collect_step, max_off_nadir, timing_sigma, num_scenarios, num_evaluation, reward
+        As for :func:`random_instance`.
+
+    Returns
+    -------
+    instance, evaluation
+        The fleet instance (satellites ``"sat-0"``, ``"sat-1"``, ...) and
+        its held-out scenarios; the same seed gives the same arrays.
+
+    Examples
+    --------
+    >>> inst, ev = random_fleet_instance(6, 2, horizon=3600.0, seed=1,
+    ...                                  slew_rates=[1.0, 2.0])
+    >>> inst.satellites.name, inst.satellites.slew(1).rate
+    (('sat-0', 'sat-1'), 2.0)
+    """
+    ns = int(num_satellites)
+    if ns < 1:
+        raise ValueError(f"num_satellites must be >= 1, got {ns}")
+    rates = [1.0] * ns if slew_rates is None else list(slew_rates)
+    settles = [2.0] * ns if settle_times is None else list(settle_times)
+    if len(rates) != ns or len(settles) != ns:
+        raise ValueError("slew_rates and settle_times need one entry per "
+                         "satellite")
+    geo, *per_sat = np.random.SeedSequence(seed).spawn(1 + ns)
+    rng = np.random.default_rng(geo)
+    targets = _random_targets(rng, int(num_targets), reward)
+    parts = []
+    for s in range(ns):
+        sat_geo, plan_ss, eval_ss = per_sat[s].spawn(3)
+        parts.append(_one_satellite(
+            np.random.default_rng(sat_geo), targets, plan_ss, eval_ss,
+            horizon=horizon, seed=seed,
+            windows_per_target=windows_per_target,
+            window_duration=window_duration,
+            collect_duration=collect_duration, collect_step=collect_step,
+            slew=SlewModel(float(rates[s]), float(settles[s])),
+            max_off_nadir=max_off_nadir, timing_sigma=timing_sigma,
+            num_scenarios=num_scenarios, num_evaluation=num_evaluation))
+    names = [f"sat-{s}" for s in range(ns)]
+    nt = int(num_targets)
+    meta = _metadata(nt, seed, horizon, dict(parts[0][0].meta.scenario))
+    inst = combine([p for p, _ in parts], names,
+                   name=f"synthetic-fleet{ns}-{nt}-s{seed}",
+                   scenario={**meta.scenario, "num_satellites": ns})
+    return inst, combine_evaluations([e for _, e in parts], inst)
 
 
 def _metadata(nt: int, seed: int, horizon: float, scenario: dict

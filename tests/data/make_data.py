@@ -1,9 +1,10 @@
 """Regenerate the tiny instances and bad files in tests/data.
 
 Run from the repository root: ``python tests/data/make_data.py``. The files
-are committed; this script documents exactly how each was made (the two
-``format_v1_*.npz`` files were written by the version-1 writer and are kept
-as they are, to test that old files still read). Good files
+are committed; this script documents exactly how each was made (the
+``format_v1_*.npz`` and ``format_v2_*.npz`` files were written by the
+version-1 and version-2 writers and are kept as they are, to test that old
+files still read). Good files
 are named after what they hold, bad files (in bad/) after their defect.
 """
 
@@ -17,10 +18,14 @@ import numpy as np
 
 from tasking_opt import io
 from tasking_opt.engine.agility import build_transitions
-from tasking_opt.engine.synthetic import chain_instance, random_instance
+from tasking_opt.engine.synthetic import (
+    chain_instance,
+    random_fleet_instance,
+    random_instance,
+)
 from tasking_opt.instance import Collects, Instance, Metadata, Targets, Windows
 from tasking_opt.plan import Plan
-from tasking_opt.transitions import SlewModel
+from tasking_opt.transitions import SlewModel, Transitions
 
 HERE = Path(__file__).parent
 BAD = HERE / "bad"
@@ -81,6 +86,88 @@ def write_bad(name: str, header: dict, arrays: dict) -> None:
     io._write_container(BAD / name, header, arrays)
 
 
+def fleet2_random8() -> tuple:
+    """Two satellites of different agility over 8 targets, every target
+    seen by both."""
+    return random_fleet_instance(8, 2, horizon=3 * 3600.0, seed=3,
+                                 slew_rates=[1.0, 1.5],
+                                 settle_times=[2.0, 1.0])
+
+
+def fleet_bad_files() -> None:
+    """Bad files of the v3 satellite fields, from the two-satellite
+    instance."""
+    inst, _ = fleet2_random8()
+    good = io.instance_to_dict(inst)
+
+    def mutate(name: str, *, header=None, arrays=None, drop=None) -> None:
+        h = json.loads(json.dumps(good["header"]))
+        a = {k: materialise(v) for k, v in good["arrays"].items()}
+        if header:
+            header(h)
+        if arrays:
+            arrays(a)
+        for k in drop or ():
+            a.pop(k)
+        write_bad(name, h, a)
+
+    sats = lambda **kw: (lambda h: h["satellites"].update(**kw))  # noqa: E731
+    mutate("satellite_name_repeated.npz", header=sats(name=["a", "a"]))
+    mutate("satellites_table_missing.npz",
+           header=lambda h: h.pop("satellites"))
+    mutate("negative_slew_rate.npz", header=sats(slew_rate=[1.0, -1.0]))
+    mutate("satellite_settle_time_wrong_length.npz",
+           header=sats(settle_time=[2.0]))
+    mutate("orbit_source_unknown.npz",
+           header=sats(orbit_source=["keplerian", "moon"]))
+    n0 = int(inst.satellite_window_ptr[1])
+
+    def window_sat(value: int, at: int):
+        def edit(a):
+            a["windows.satellite"][at] = value
+            # keep collects.satellite in step, so the window field is named
+            a["collects.satellite"][:] = a["windows.satellite"][
+                a["collects.window"]]
+        return edit
+
+    mutate("window_satellite_out_of_range.npz",
+           arrays=window_sat(5, inst.num_windows - 1))
+    mutate("windows_not_grouped_by_satellite.npz", arrays=window_sat(1, 0))
+    mutate("collect_satellite_not_its_window.npz",
+           arrays=lambda a: a["collects.satellite"].__setitem__(0, 1))
+    mutate("missing_collects_satellite.npz", drop=["collects.satellite"])
+    tr = inst.transitions
+    c0 = int(inst.satellite_collect_ptr[1])
+    far = np.array(tr.far)
+    far[0] = inst.num_collects  # past satellite 0's block
+    mutate("far_beyond_satellite.npz",
+           arrays=lambda a: a.update({"transitions.far": far}))
+    # collect c0 - 1 (the last of satellite 0) gets an entry for the first
+    # window of satellite 1, its far moved past it
+    row = c0 - 1
+    at = int(tr.ptr[row + 1])
+    window = np.insert(np.array(tr.window), at, n0)
+    first = np.insert(np.array(tr.first), at, c0)
+    ptr = np.array(tr.ptr)
+    ptr[row + 1:] += 1
+    far2 = np.array(tr.far)
+    far2[row] = inst.num_collects
+    cross = Transitions(far2.astype(np.int32), ptr, window, first,
+                        tr.window_ptr)
+    enc = {k: materialise(v) for k, v in io._encode_transitions(cross).items()}
+    mutate("transition_to_other_satellite.npz",
+           arrays=lambda a: a.update({"transitions.far": far2,
+                                      "transitions.ptr": ptr, **enc}))
+    plan = {"format": "tasking-opt-plan", "format_version": 3,
+            "sequences": {"sat-0": [0], "sat-1": [c0]}}
+    (BAD / "plan_sequences_in_version_2.plan.json").write_text(json.dumps(
+        {**plan, "format_version": 2}))
+    (BAD / "plan_sequence_not_integers.plan.json").write_text(json.dumps(
+        {**plan, "sequences": {"sat-0": [0.5]}}))
+    (BAD / "plan_collects_and_sequences.plan.json").write_text(json.dumps(
+        {**plan, "collects": [0]}))
+
+
 def main() -> None:
     BAD.mkdir(exist_ok=True)
     io.write(chain_instance(3), HERE / "chain3.npz")
@@ -90,6 +177,16 @@ def main() -> None:
     io.write(inst, HERE / "random8.npz")
     io.write(ev, HERE / "random8.eval.npz")
     io.write(Plan([0, 2], solver="hand"), HERE / "chain3.plan.json")
+    fleet, fleet_ev = fleet2_random8()
+    io.write(fleet, HERE / "fleet2_random8.npz")
+    io.write(fleet_ev, HERE / "fleet2_random8.eval.npz")
+    # the first collect of each satellite: a feasible fleet plan
+    c0 = int(fleet.satellite_collect_ptr[1])
+    io.write(Plan.from_sequences({"sat-0": [0], "sat-1": [c0]},
+                                 solver="hand",
+                                 instance_fingerprint=fleet.fingerprint),
+             HERE / "fleet2_random8.plan.json")
+    fleet_bad_files()
 
     good = io.instance_to_dict(one_target_two_windows())
 
@@ -136,8 +233,6 @@ def main() -> None:
            arrays=lambda a: a["transitions.window_step"].__setitem__(0, 9))
     mutate("epoch_not_utc.npz",
            header=lambda h: h["meta"].update(epoch="2024-06-01T00:00:00"))
-    mutate("negative_slew_rate.npz",
-           header=lambda h: h["agility"].update(slew_rate=-1.0))
     mutate("collect_outside_window.npz",
            arrays=lambda a: a["collects.start"].__setitem__(2, 45.0))
     (BAD / "plan_not_json.plan.json").write_text("[1, 2,\n")
