@@ -47,8 +47,7 @@ def instance_rows(inst: Instance) -> list[tuple[str, object]]:
         ("collects", inst.num_collects),
         ("collect duration", f"{float(np.median(c.duration)):.1f} s"
          if len(c) else "-"),
-        ("slew rate / settle",
-         f"{inst.slew.rate:g} deg/s / {inst.slew.settle:g} s"),
+        ("slew rate / settle", _agility(inst)),
         ("transition entries", inst.transitions.num_entries),
         ("planning scenarios (K)", inst.num_scenarios),
     ]
@@ -101,3 +100,15 @@ def run(args: argparse.Namespace) -> int:
         rows = file_rows(obj)
         print(table([(k, "-" if v is None else v) for k, v in rows]))
     return 1 if bad else 0
+
+
+def _agility(inst: Instance) -> str:
+    """Slew rate and settle time: of the satellite, or of each satellite
+    of a fleet by name."""
+    sats = inst.satellites
+    assert sats is not None
+    parts = [f"{m.rate:g} deg/s / {m.settle:g} s" for m in sats.slews()]
+    if len(parts) == 1:
+        return parts[0]
+    return "; ".join(f"{n}: {p}" for n, p in zip(sats.name, parts,
+                                                   strict=True))

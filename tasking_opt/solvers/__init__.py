@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import importlib
+from dataclasses import replace
 from typing import Any
 
 from ..exceptions import SolverError
@@ -152,6 +153,11 @@ def solve(instance: Instance, solver: str = "milp", **options: Any) -> Result:
         Unknown solver, bad option, unavailable backend.
     """
     params = make_params(solver, **options)
+    if params.initial_plan is not None:
+        # a fleet's plan as the planners take it: one chain, the
+        # satellites' sequences in satellite order (unchanged for one)
+        params = replace(params, initial_plan=params.initial_plan
+                         .with_sequences(instance))
     impl = get_solver(solver)()
     if not impl.available():
         raise SolverError(f"solver {solver!r} is not available here")

@@ -73,8 +73,8 @@ def no_return_paths(instance: Instance) -> PathSolver:
     (3.0, [0, 1, 2])
     """
     c = instance.collects
-    cs = ChainStructure.from_transitions(instance.transitions, c.start,
-                                         c.target)
+    cs = ChainStructure.from_transitions(instance.transitions,
+                                         instance.chain_start, c.target)
 
     def path_solver(x: NDArray[np.float64]) -> tuple[float, list[int]]:
         val, path = longest_chain_no_return(cs, x)
@@ -109,7 +109,7 @@ def relaxed_paths(instance: Instance, relaxation: str) -> PathSolver:
     """
     _check(relaxation)
     if relaxation == "plain":
-        arrays = DagArrays(instance.transitions, instance.collects.start)
+        arrays = DagArrays(instance.transitions, instance.chain_start)
 
         def plain(x: NDArray[np.float64]) -> tuple[float, list[int]]:
             return longest_path(arrays, x)

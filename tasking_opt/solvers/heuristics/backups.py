@@ -79,7 +79,8 @@ def insert_backups(
     k = instance.num_scenarios
     reward = instance.targets.reward
     chosen = np.asarray(plan.collects, dtype=np.int64)
-    chosen = chosen[np.argsort(c.start[chosen], kind="stable")]
+    start = instance.chain_start  # chain order (time for one satellite)
+    chosen = chosen[np.argsort(start[chosen], kind="stable")]
     m_plan = Plan(chosen, max_collects_per_target=max_per_target)
     targets, cap = captures(m_plan, instance)
     captured = np.zeros((instance.num_targets, k), dtype=bool)
@@ -102,7 +103,7 @@ def insert_backups(
         if cand.size == 0:
             break
         # where it would go in time order, and whether it fits there
-        pos = np.searchsorted(c.start[chosen], c.start[cand], side="left")
+        pos = np.searchsorted(start[chosen], start[cand], side="left")
         ok = np.ones(cand.size, dtype=bool)
         before = pos > 0
         ok[before] &= instance.may_follow(chosen[pos[before] - 1],

@@ -55,7 +55,8 @@ def greedy_plan(
     taken = np.zeros(instance.num_targets, dtype=bool)
     chosen: list[int] = []
     if rule == "earliest":
-        for i in np.argsort(c.end, kind="stable"):
+        # in chain order: a fleet's satellites one day after another
+        for i in np.argsort(instance.chain_end, kind="stable"):
             if taken[c.target[i]]:
                 continue
             if chosen and not instance.may_follow(chosen[-1], i):
@@ -85,6 +86,8 @@ def greedy_completion(
     chosen = [int(i) for i in prefix]
     taken[c.target[np.asarray(chosen, dtype=np.int64)]] = True
     value = instance.collect_reward * instance.p
+    # look-ahead on the chain clock: within one satellite's day
+    start, end = instance.chain_start, instance.chain_end
     cand = np.arange(instance.num_collects)
     while True:
         if chosen:
@@ -92,9 +95,9 @@ def greedy_completion(
         cand = cand[~taken[c.target[cand]]]
         if cand.size == 0:
             break
-        t0 = c.start[cand].min()
-        near = cand[c.start[cand] <= t0 + lookahead]
-        best = near[np.lexsort((c.end[near], -value[near]))[0]]
+        t0 = start[cand].min()
+        near = cand[start[cand] <= t0 + lookahead]
+        best = near[np.lexsort((end[near], -value[near]))[0]]
         chosen.append(int(best))
         taken[c.target[best]] = True
     return Plan(np.asarray(chosen, dtype=np.int64))
@@ -119,6 +122,7 @@ def scenario_greedy(
     count = np.zeros(instance.num_targets, dtype=np.int64)
     win_taken = np.zeros(instance.num_windows, dtype=bool)
     reward = instance.targets.reward
+    start, end = instance.chain_start, instance.chain_end  # chain clock
     chosen: list[int] = []
     cand = np.arange(instance.num_collects)
     while True:
@@ -135,10 +139,10 @@ def scenario_greedy(
                         for a in (cand, t, new))
         if cand.size == 0:
             break
-        t0 = c.start[cand].min()
-        near = c.start[cand] <= t0 + lookahead
+        t0 = start[cand].min()
+        near = start[cand] <= t0 + lookahead
         gain = reward[t[near]] * new[near] / k
-        best = int(cand[near][np.lexsort((c.end[cand[near]], -gain))[0]])
+        best = int(cand[near][np.lexsort((end[cand[near]], -gain))[0]])
         chosen.append(best)
         tb = int(c.target[best])
         captured[tb] |= feas[best]

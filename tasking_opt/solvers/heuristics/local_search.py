@@ -45,7 +45,9 @@ class _Chain:
     def __init__(self, instance: Instance, weights: NDArray[np.float64]):
         c = instance.collects
         self.inst = instance
-        self.start = c.start
+        # the chain clock: time order within a satellite, satellites one
+        # after another (the time itself for one satellite)
+        self.start = instance.chain_start
         self.target = c.target.astype(np.int64)
         self.w = np.asarray(weights, dtype=np.float64)
         T = instance.num_targets
@@ -408,28 +410,31 @@ def fill_gaps(
     taken = np.zeros(instance.num_targets, dtype=bool)
     taken[c.target[plan]] = True
     order = instance.by_start
-    s_sorted = c.start[order]
+    # the chain clock (time for one satellite): a fleet's gaps include the
+    # hand-over from one satellite's day to the next
+    start, end = instance.chain_start, instance.chain_end
+    s_sorted = start[order]
     out: list[int] = []
     seq = [int(x) for x in plan] + [-1]  # -1: end of horizon
     prev = -1
     for nxt in seq:
         while True:
-            lo_t = -np.inf if prev < 0 else c.end[prev]
-            hi_t = np.inf if nxt < 0 else c.start[nxt]
+            lo_t = -np.inf if prev < 0 else end[prev]
+            hi_t = np.inf if nxt < 0 else start[nxt]
             lo = int(np.searchsorted(s_sorted, lo_t, side="left"))
             hi = int(np.searchsorted(s_sorted, hi_t, side="left"))
             if hi <= lo:
                 break
             cand = order[lo:hi]
             cand = cand[(~taken[c.target[cand]]) & (weights[cand] > 0)
-                        & (c.end[cand] <= hi_t)]
+                        & (end[cand] <= hi_t)]
             if prev >= 0 and cand.size:
                 cand = cand[instance.may_follow(prev, cand)]
             if nxt >= 0 and cand.size:
                 cand = cand[instance.may_follow(cand, nxt)]
             if cand.size == 0:
                 break
-            best = int(cand[np.lexsort((c.start[cand], -weights[cand]))[0]])
+            best = int(cand[np.lexsort((start[cand], -weights[cand]))[0]])
             out.append(best)
             taken[c.target[best]] = True
             prev = best

@@ -102,15 +102,18 @@ class ActionModel:
         c = instance.collects
         self.instance = instance
         self.horizon = float(horizon)
-        self.start = c.start
-        self.end = c.end
+        # the MDP's clock is the chain clock: time for one satellite; a
+        # fleet's satellites' days one after another, so the decisions
+        # run in chain order and the windows' starts stay sorted
+        self.start = instance.chain_start
+        self.end = instance.chain_end
         self.target = c.target.astype(np.int64)
         self.n = instance.num_collects
-        self.wstart = instance.windows.start
+        self.wstart = instance.chain_window_start
         self.wptr = instance.transitions.window_ptr
         self.by_start = instance.by_start
-        self.start_sorted = c.start[self.by_start]
-        self._cache = IndexCache(c.start, cache_elements)
+        self.start_sorted = self.start[self.by_start]
+        self._cache = IndexCache(self.start, cache_elements)
 
     def _upto(self, lo: int, t_max: float) -> int:
         """End of the index range from ``lo`` whose windows open by t_max."""

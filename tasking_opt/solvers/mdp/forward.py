@@ -111,14 +111,15 @@ class ForwardSearch:
         self.nodes = 0  # tree states evaluated, for the details
         self.capped_levels = 0  # levels cut to level_elements
         self.fallback_steps = 0  # steps taken at depth 1 to keep the pace
-        self._value_cache = IndexCache(inst.collects.start, cache_elements)
+        self._value_cache = IndexCache(model.start, cache_elements)
         # collects keyed by (target, start), for "does target e have a
         # collect starting in [t, t + span]" as one searchsorted
         c = inst.collects
         self.max_duration = float(c.duration.max()) if len(c) else 0.0
-        self.tspan = float(c.end.max() if len(c) else 0.0) + depth * (
+        # on the model's (chain) clock
+        self.tspan = float(model.end.max() if len(c) else 0.0) + depth * (
             model.horizon + self.max_duration) + 1.0
-        self.tkeys = np.sort(self.target * self.tspan + c.start)
+        self.tkeys = np.sort(self.target * self.tspan + model.start)
 
     # -- one level ----------------------------------------------------------
     def _by_value(self, b: int) -> NDArray[np.int64]:

@@ -380,10 +380,11 @@ class NgChains:
         """Over all collects of ``instance`` (``cs``: its target-aware
         chain structure, if already built)."""
         c = instance.collects
+        start = instance.chain_start  # chain order for a fleet
         if cs is None:
             cs = ChainStructure.from_transitions(instance.transitions,
-                                                 c.start, c.target)
-        return cls(cs, c.start, c.target, labels, memory)
+                                                 start, c.target)
+        return cls(cs, start, c.target, labels, memory)
 
     @staticmethod
     def memory_estimate(num_collects: int, labels: int = LABELS,

@@ -119,7 +119,7 @@ def paper_path_in_time(
             f"(limit {max_memory / 1e9:.1f} GB); use method='lagrangian'"
         )
     lab = _Labels(instance, weights)
-    order = np.argsort(instance.collects.start, kind="stable")
+    order = np.argsort(instance.chain_start, kind="stable")  # chain order
     done = 0
     while done < n:
         if timer is not None and timer.expired():
@@ -148,14 +148,19 @@ class _Labels:
         self.lack_k = np.zeros(nt, dtype=np.int64)
         self.tgt = c.target.astype(np.int64)
         self.w = np.asarray(weights, dtype=np.float64)
-        self.start = np.asarray(c.start, dtype=np.float64)
+        # on the chain clock, so that a fleet's earlier satellites' labels
+        # are all released before a later satellite's day (every collect of
+        # it may follow them); the envelope's horizon bounds every
+        # satellite's
+        start, end = instance.chain_start, instance.chain_end
+        self.start = np.asarray(start, dtype=np.float64)
         self.horizon = float(instance.slew.horizon)
         self.structure = (tr.far, tr.ptr, tr.window, tr.first, tr.window_of)
-        self.by_end = np.argsort(c.end, kind="stable")
-        self.end_sorted = np.asarray(c.end[self.by_end], dtype=np.float64)
+        self.by_end = np.argsort(end, kind="stable")
+        self.end_sorted = np.asarray(end[self.by_end], dtype=np.float64)
         # how many labels are released before each collect starts
         self.release_at = np.searchsorted(
-            self.end_sorted + self.horizon, c.start, side="right")
+            self.end_sorted + self.horizon, start, side="right")
         self.val = np.zeros(n)
         self.pred = np.full(n, -1, dtype=np.int64)
         self.rel = np.zeros(1, dtype=np.int64)  # labels released so far

@@ -67,7 +67,8 @@ class PathValues:
         ls: LocalStructure | None = None,
     ) -> None:
         c = instance.collects
-        start = np.asarray(c.start, dtype=np.float64)
+        # the chain clock orders a fleet's chains (time for one satellite)
+        start = np.asarray(instance.chain_start, dtype=np.float64)
         if idx is None and ls is None:
             # the whole day: one compiled filter over the instance's own
             # entries (the local structure's int64 index arrays would need

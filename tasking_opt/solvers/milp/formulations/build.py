@@ -63,7 +63,7 @@ class Built:
         x = values[: self.ls.size] > 0.5
         g = self.ls.idx[np.flatnonzero(x)]
         return Plan.from_indices(
-            g, self.instance.collects.start,
+            g, self.instance.chain_start,  # chain order for a fleet
             max_collects_per_target=self.ls.max_per_target)
 
 

@@ -50,7 +50,10 @@ def conflict_pairs(
     c = instance.collects
     if idx is None:
         idx = np.arange(instance.num_collects, dtype=np.int64)
-    start, end = c.start[idx], c.end[idx]
+    # the chain clock: a fleet's collects of two satellites are then far
+    # apart and in chain order, so they never make a pair (they never
+    # conflict); the envelope's horizon bounds every satellite's
+    start, end = instance.chain_start[idx], instance.chain_end[idx]
     order = np.lexsort((idx, start))  # time order, ties by index
     s_sorted = start[order]
     hi = np.searchsorted(

@@ -233,7 +233,7 @@ def _solve_part(
     # do better from nothing than from the ejection search's plan, which
     # stays the floor
     start = (b.warm_start(Plan.from_indices(part.plan,
-                                            instance.collects.start))
+                                            instance.chain_start))
              if part.plan.size and (part.seconds()
                                     or not settings.cold_first)
              else None)
@@ -444,7 +444,7 @@ def _outcome(
     """The union of the parts' plans, their summed bound, and details."""
     tgt = instance.collects.target.astype(np.int64)
     chosen = [np.asarray(lone, dtype=np.int64)] + [p.plan for p in parts]
-    plan = Plan.from_indices(np.concatenate(chosen), instance.collects.start)
+    plan = Plan.from_indices(np.concatenate(chosen), instance.chain_start)
     all_optimal = all(p.optimal for p in parts)
     bound = float(w[lone].sum()) + sum(p.bound for p in parts)
     within_gap = all(p.optimal or p.within_gap for p in parts)

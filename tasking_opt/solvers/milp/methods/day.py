@@ -41,6 +41,15 @@ MAX_SUB_COLLECTS = 3 * SUB_COLLECTS
 NO_TIME_S = 0.05
 
 
+def _time_span(instance: Instance) -> float:
+    """Seconds between the first and the last collect start, summed over
+    the satellites (the chain clock's gaps between satellites hold no
+    collects, so they do not thin the density)."""
+    st, ptr = instance.collects.start, instance.satellite_collect_ptr
+    return sum(float(st[lo:hi].max() - st[lo:hi].min())
+               for lo, hi in zip(ptr[:-1], ptr[1:], strict=True) if hi > lo)
+
+
 class Day:
     """One day seen by the decompositions: weights, start order, limits.
 
@@ -97,9 +106,12 @@ class Day:
         self.w = collect_weights(instance, kind)
         self.wmax = target_best(instance.collects.target, self.w,
                                 instance.num_targets)
-        self.start = instance.collects.start
+        # the chain clock (time for one satellite): rolling and LNS time
+        # windows are then windows of one satellite's day, in chain order
+        self.start = instance.chain_start
         self.order = instance.by_start
         self.s_sorted = self.start[self.order]
+        self.span = _time_span(instance)
         self.subsolves = 0
 
     def candidates(
@@ -158,7 +170,7 @@ class Day:
                      collects: int = SUB_COLLECTS) -> float:
         """``block``, shortened (to no less than 60 s) so that an average
         block holds at most ``collects`` collects."""
-        span = float(self.s_sorted[-1] - self.s_sorted[0]) + 1.0
+        span = self.span + 1.0
         count = (self.inst.num_collects if self.allowed is None
                  else int(self.allowed.sum()))
         density = max(count, 1) / span

@@ -95,6 +95,8 @@ def _sweep(
 ) -> tuple[NDArray[np.int64], bool]:
     """One pass of windows from ``t0`` to the day's end; the plan and
     whether any window improved it."""
+    # windows of the chain clock (day.start): for a fleet, windows of one
+    # satellite's day, the satellites one after another
     t_hi = float(day.s_sorted[-1]) + 1.0
     improved = False
     while t0 < t_hi and timer.elapsed < until:

@@ -75,6 +75,8 @@ def rolling_horizon(
     taken = np.zeros(inst.num_targets, dtype=bool)
     plan: list[NDArray] = []
     last = -1
+    # blocks of the chain clock (day.start): for a fleet, blocks of one
+    # satellite's day, the satellites one after another
     t = float(day.s_sorted[0])
     t_end = float(day.s_sorted[-1])
     length = day.block_length(block)

@@ -149,7 +149,7 @@ def target_lns_pass(
         The best plan and how many neighbourhoods improved it.
     """
     inst = day.inst
-    span = float(day.s_sorted[-1] - day.s_sorted[0]) + 1.0
+    span = day.span + 1.0
     ps = _Pass(timer, until,
                0.5 * region_collects * span / max(inst.num_collects, 1),
                2.0 * inst.slew.horizon, sub_time, chain)
@@ -244,7 +244,7 @@ def _blockers_elsewhere(
     h = inst.slew.horizon
     s = day.start[plan]
     near = plan[(s >= float(day.start[b].min()) - h)
-                & (s <= float(c.end[b].max()) + h)]
+                & (s <= float(inst.chain_end[b].max()) + h)]
     regs: list[tuple[float, float]] = []
     for p in near[:MAX_BLOCKERS]:
         u = c.target[p]
