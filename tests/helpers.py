@@ -18,7 +18,11 @@ import pytest
 
 from tasking_opt import io
 from tasking_opt.engine.agility import physical_may_follow
-from tasking_opt.engine.synthetic import chain_instance, random_instance
+from tasking_opt.engine.synthetic import (
+    chain_instance,
+    random_fleet_instance,
+    random_instance,
+)
 from tasking_opt.instance import Instance
 
 DATA = Path(__file__).parent / "data"
@@ -35,6 +39,10 @@ SMALL = "small"
 FLOOR = "floor"
 #: a set member that runs only with ``-m slow`` (see :func:`params`)
 SLOW = "slow"
+#: tiny fleets (two satellites of different agility, every target seen by
+#: both): every solver's plan is checked per satellite and against a brute
+#: force over per-satellite sequences
+FLEET = "fleet"
 
 
 @lru_cache
@@ -66,6 +74,16 @@ def _tiny_random(seed: int) -> Instance:
     return random_instance(
         4, horizon=900.0, seed=seed, window_duration=(30.0, 90.0),
         timing_sigma=(3.0, 10.0))[0]
+
+
+def tiny_fleet(seed: int) -> Instance:
+    """3 targets, two satellites (1 deg/s + 2 s settle and 1.5 deg/s + 1 s)
+    over 10 minutes, one window per target and satellite on average,
+    strongly uncertain timing."""
+    return random_fleet_instance(
+        3, 2, horizon=600.0, seed=seed, window_duration=(30.0, 60.0),
+        collect_step=15.0, timing_sigma=(10.0, 30.0), windows_per_target=1.0,
+        slew_rates=[1.0, 1.5], settle_times=[2.0, 1.0])[0]
 
 
 @dataclass(frozen=True)
@@ -119,6 +137,13 @@ _SAMPLES = [
            "an empty plan",
            lambda: random_instance(200, horizon=7200.0, seed=2,
                                    reward="random")[0], (FLOOR, SLOW)),
+    Sample("fleet2_tiny", "2 satellites of different agility, 3 targets "
+           "each sees, 10 min (seed 2, 20 collects): the fleet beats "
+           "either satellite, and a backup raises the CVaR optimum",
+           partial(tiny_fleet, 2), (FLEET,)),
+    Sample("fleet2_random8", "tests/data: 2 satellites of different "
+           "agility over 8 random targets in 3 h (seed 3)",
+           partial(read, "fleet2_random8.npz"), (SMALL,)),
 ]
 #: name -> entry, for every registered test instance
 SAMPLES: dict[str, Sample] = {s.name: s for s in _SAMPLES}

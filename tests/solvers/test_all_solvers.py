@@ -6,7 +6,9 @@ plan must pass the shared scorer; a solver that claims optimality must match
 brute-force enumeration; a bound must never be below the true optimum; and
 the same seed must give the same plan. On the dense days where solvers
 once returned less (``FLOOR``), every plan is at least the solver's warm
-start, and a run cut by its limit at least the greedy plan.
+start, and a run cut by its limit at least the greedy plan. On tiny fleets
+(``FLEET``) each plan is one sequence per satellite, and optimal claims
+are checked against a brute force over per-satellite sequences.
 """
 
 from __future__ import annotations
@@ -21,7 +23,17 @@ from tasking_opt.solvers.base import SolutionStatus, Termination, objective_of
 from tasking_opt.solvers.heuristics.greedy import greedy_plan
 from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
 
-from ..helpers import BRUTE_FORCE, FLOOR, SMALL, instance, names, params
+from tasking_opt.engine.agility import physical_may_follow
+
+from ..helpers import (
+    BRUTE_FORCE,
+    FLEET,
+    FLOOR,
+    SMALL,
+    instance,
+    names,
+    params,
+)
 
 
 def _cases() -> list[tuple[str, dict]]:
@@ -229,3 +241,122 @@ def test_solver_returns_near_its_time_limit(default_case):
     t0 = time.perf_counter()
     solve(inst, solver=name, time_limit=2.0, threads=1, seed=0, **opts)
     assert time.perf_counter() - t0 < 2.0 + 10.0
+
+
+# -- fleets ----------------------------------------------------------------------
+_FLEET_BEST: dict[tuple[str, str, int], float] = {}
+
+
+def _satellite_sequences(inst, s: int, m: int) -> list[tuple[int, ...]]:
+    """Every sequence of satellite ``s``'s collects that its own slew model
+    allows (the physical rule pair by pair, not the stored structure), at
+    most ``m`` collects per target and one per window."""
+    c = inst.collects
+    lo, hi = (int(x) for x in inst.satellite_collect_ptr[s:s + 2])
+    idx = np.arange(lo, hi)
+    aa, bb = np.meshgrid(idx, idx, indexing="ij")
+    ok = physical_may_follow(inst.satellites.slew(s), c.end[aa],
+                             c.los_end[aa], c.start[bb], c.los_start[bb])
+    out: list[tuple[int, ...]] = []
+
+    def dfs(seq, count, windows):
+        out.append(tuple(seq))
+        for j, b in enumerate(idx):
+            if seq and not ok[seq[-1] - lo, j]:
+                continue
+            t, w = int(c.target[b]), int(c.window[b])
+            if count.get(t, 0) < m and w not in windows:
+                dfs([*seq, int(b)], {**count, t: count.get(t, 0) + 1},
+                    windows | {w})
+
+    dfs([], {}, frozenset())
+    return out
+
+
+def fleet_brute_force(inst, kind: str, m: int = 1) -> float:
+    """Best objective over every pair of per-satellite sequences (two
+    satellites) with at most ``m`` collects per target across the fleet,
+    scored as a plan of two named sequences. Sequences of one satellite
+    with the same target counts and scenario captures score alike, so one
+    of each such class is combined."""
+    key = (inst.fingerprint, kind, m)
+    if key in _FLEET_BEST:
+        return _FLEET_BEST[key]
+    assert inst.num_satellites == 2
+    c, feas = inst.collects, inst.feasible
+    classes = []
+    for s in range(2):
+        seen: dict[bytes, tuple[int, ...]] = {}
+        for seq in _satellite_sequences(inst, s, m):
+            count = np.bincount(c.target[list(seq)],
+                                minlength=inst.num_targets)
+            cap = np.zeros((inst.num_targets, inst.num_scenarios), bool)
+            for b in seq:
+                cap[c.target[b]] |= feas[b]
+            seen.setdefault(count.tobytes() + cap.tobytes(), seq)
+        classes.append([(np.frombuffer(k[:8 * inst.num_targets],
+                                       dtype=np.int64), v)
+                        for k, v in seen.items()])
+    best = 0.0
+    names = inst.satellites.name
+    for n0, a in classes[0]:
+        for n1, b in classes[1]:
+            if (n0 + n1 > m).any():
+                continue
+            plan = Plan.from_sequences({names[0]: a, names[1]: b},
+                                       max_collects_per_target=m)
+            best = max(best, objective_of(score(plan, inst), kind))
+    _FLEET_BEST[key] = best
+    return best
+
+
+@pytest.mark.parametrize("inst_name", [*names(FLEET), "fleet2_random8"])
+def test_fleet_plan_is_one_sequence_per_satellite(case, inst_name):
+    """Every solver plans a fleet: one sequence per satellite, each of its
+    own collects and flyable by its own agility, rescored exactly."""
+    inst = instance(inst_name)
+    res = _solve(inst, case)
+    assert is_feasible(res.plan, inst).ok
+    seqs = res.plan.sequences()
+    assert tuple(seqs) == inst.satellites.name
+    c = inst.collects
+    for s, seq in enumerate(seqs.values()):
+        assert (inst.collect_satellite[seq] == s).all()
+        slew = inst.satellites.slew(s)
+        for i, j in zip(seq[:-1], seq[1:], strict=True):
+            assert physical_may_follow(slew, c.end[i], c.los_end[i],
+                                       c.start[j], c.los_start[j])
+    s = score(res.plan, inst)
+    assert res.objective == pytest.approx(objective_of(s, res.objective_kind))
+
+
+@pytest.mark.parametrize("inst_name", names(FLEET))
+def test_fleet_optimal_claims_and_bounds(case, inst_name):
+    inst = instance(inst_name)
+    m = case[1].get("max_collects_per_target", 1)
+    res = _solve(inst, case)
+    best = fleet_brute_force(inst, res.objective_kind, m)
+    assert res.objective <= best + 1e-9
+    if res.status is SolutionStatus.OPTIMAL:
+        assert res.objective == pytest.approx(best, abs=1e-6)
+    if res.bound is not None:
+        assert res.bound >= best - 1e-6
+
+
+def test_fleet_brute_force_sees_both_satellites():
+    """The oracle is not one satellite's: its expected-reward optimum is
+    at least either satellite's alone and beats it on the tiny fleet, and
+    a backup (on the other satellite or pass) raises the CVaR optimum."""
+    fleet_gain, backup_gain = [], []
+    for name in names(FLEET):
+        inst = instance(name)
+        both = fleet_brute_force(inst, "expected")
+        alone = max(objective_of(score(Plan(list(seq)), inst), "expected")
+                    for s in range(2)
+                    for seq in _satellite_sequences(inst, s, 1))
+        assert both >= alone - 1e-9
+        fleet_gain.append(both - alone)
+        backup_gain.append(fleet_brute_force(inst, "cvar", 2)
+                           - fleet_brute_force(inst, "cvar", 1))
+    assert max(fleet_gain) > 1e-9
+    assert max(backup_gain) > 1e-9
