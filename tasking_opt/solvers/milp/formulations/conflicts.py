@@ -30,8 +30,10 @@ def _candidates(instance: Instance, idx: NDArray[np.int64]
                 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Time order of ``idx`` and, per position in it, how many later
     collects start within ``end + H`` (the pairs to test)."""
-    c = instance.collects
-    start, end = c.start[idx], c.end[idx]
+    # the chain clock: a fleet's collects of two satellites are then far
+    # apart and in chain order, so they never make a pair (they never
+    # conflict); the envelope's horizon bounds every satellite's
+    start, end = instance.chain_start[idx], instance.chain_end[idx]
     order = np.lexsort((idx, start))  # time order, ties by index
     s_sorted = start[order]
     hi = np.searchsorted(
