@@ -16,14 +16,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.agility import physical_may_follow
 from tasking_opt.evaluate import is_feasible, score
 from tasking_opt.plan import Plan
 from tasking_opt.solvers import get_solver, solve, solver_names
 from tasking_opt.solvers.base import SolutionStatus, Termination, objective_of
 from tasking_opt.solvers.heuristics.greedy import greedy_plan
 from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
-
-from tasking_opt.engine.agility import physical_may_follow
 
 from ..helpers import (
     BRUTE_FORCE,
