@@ -175,23 +175,13 @@ def summary_rows(inst: Instance, ev: EvaluationSet,
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..engine.fleet_generate import (
-        MISSING_FLEET_MODEL,
-        fleet_instance,
-        fleet_model_available,
-        generate_parts,
-    )
+    from ..engine.fleet_generate import fleet_instance, generate_parts
     from ..engine.generate import generate
 
     scenario = scenario_from_args(args)
     if args.per_satellite and not scenario.is_fleet:
         raise InvalidScenarioError(f"{args.scenario}: --per-satellite: the "
                                    "scenario lists no satellites")
-    if scenario.is_fleet and not args.per_satellite and \
-            not fleet_model_available():
-        # said before the work, not after an hour of propagation
-        raise InvalidScenarioError(f"{args.scenario}: satellites: "
-                                   f"{MISSING_FLEET_MODEL}")
     names = scenario.satellite_names
     stems = [args.output.with_name(f"{output_paths(args.output)[0].stem}-"
                                    f"{n}") for n in names] \

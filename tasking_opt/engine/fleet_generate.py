@@ -17,8 +17,8 @@ satellite with the single-satellite pipeline
 only, a satellite is one STM propagation and its windows, and whole
 satellites go to the workers (:func:`satellite_part`). Either way the
 parts are the same, whatever the number or kind of workers.
-:func:`fleet_instance` joins the parts with the fleet data model's
-``combine`` functions.
+:func:`fleet_instance` joins the parts with :func:`.fleet.combine` and
+:func:`.fleet.combine_evaluations`.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from ..instance import EvaluationSet, Instance, Targets
+from .fleet import combine, combine_evaluations
 from .generate import (
     _stage,
     assemble_trajectories,
@@ -50,24 +51,8 @@ from .orbit.propagate import (
 )
 from .scenario import Scenario
 
-__all__ = ["fleet_instance", "fleet_model_available", "generate_fleet",
-           "generate_parts", "satellite_part"]
-
-#: What a fleet instance needs and this version may lack.
-MISSING_FLEET_MODEL = (
-    "a fleet instance needs the fleet data model "
-    "(tasking_opt.engine.fleet.combine, file format 3), which this version "
-    "lacks; write one instance per satellite instead (tasking-opt generate "
-    "--per-satellite)")
-
-
-def fleet_model_available() -> bool:
-    """Whether the fleet data model's ``combine`` functions are installed
-    (so that :func:`fleet_instance` can join parts)."""
-    import importlib.util
-
-    return importlib.util.find_spec(f"{__package__}.fleet") is not None
-
+__all__ = ["fleet_instance", "generate_fleet", "generate_parts",
+           "satellite_part"]
 
 def generate_parts(
     scenario: Scenario,
@@ -255,17 +240,7 @@ def fleet_instance(
     instance, evaluation
         Satellite ``s`` owns the windows and collects of ``parts[s]``;
         its metadata keeps each part's settings by satellite name.
-
-    Raises
-    ------
-    RuntimeError
-        If the fleet data model (``tasking_opt.engine.fleet``, file format
-        3) is not installed in this version.
     """
-    try:
-        from .fleet import combine, combine_evaluations
-    except ImportError as exc:
-        raise RuntimeError(MISSING_FLEET_MODEL) from exc
     members = scenario.satellite_scenarios()
     fleet = combine(
         [p[0] for p in parts], list(scenario.satellite_names),

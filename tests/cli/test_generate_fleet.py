@@ -3,10 +3,6 @@ one instance per satellite."""
 
 from __future__ import annotations
 
-import importlib.util
-
-import pytest
-
 from tasking_opt.cli import main
 from tasking_opt.io import read_evaluation, read_instance
 
@@ -83,14 +79,17 @@ def test_per_satellite_needs_a_fleet(tmp_path, capsys):
         capsys.readouterr().err
 
 
-@pytest.mark.skipif(importlib.util.find_spec("tasking_opt.engine.fleet")
-                    is not None, reason="the fleet data model is installed")
-def test_fleet_file_without_the_data_model_writes_nothing(tmp_path, capsys):
+def test_fleet_file_writes_one_fleet_instance(tmp_path, capsys):
     scen = tmp_path / "fleet.toml"
     scen.write_text(HEAD + '[walker]\npattern = "2/2/0"\ninclination = 90.0'
                     '\naltitude = 550e3\n')
     code = main(["generate", str(scen), "--linear", "-q", "-o",
                  str(tmp_path / "day")])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 1 and len(err) == 1 and "--per-satellite" in err[0]
-    assert not list(tmp_path.glob("day*"))
+    assert code == 0
+    inst = read_instance(tmp_path / "day.npz")
+    ev = read_evaluation(tmp_path / "day.eval.npz")
+    assert inst.satellites.name == ("sat-1-1", "sat-2-1")
+    assert inst.name == "f-30t-s0"
+    assert (inst.num_scenarios, ev.num_scenarios) == (2, 2)
+    ev.check_matches(inst)
+    assert "day.eval.npz" in capsys.readouterr().out

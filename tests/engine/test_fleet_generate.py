@@ -5,7 +5,6 @@ one-satellite files giving the very bytes they gave before fleets."""
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 from pathlib import Path
 
@@ -197,17 +196,6 @@ def test_propagate_of_no_states_is_empty():
     assert one.num_trajectories == 1
 
 
-@pytest.mark.skipif(importlib.util.find_spec("tasking_opt.engine.fleet")
-                    is not None, reason="the fleet data model is installed")
-def test_fleet_instance_without_the_data_model_says_what_to_do(
-        walker_parts):
-    s, parts = walker_parts
-    with pytest.raises(RuntimeError, match="--per-satellite"):
-        fleet_instance(parts, s)
-
-
-@pytest.mark.skipif(importlib.util.find_spec("tasking_opt.engine.fleet")
-                    is None, reason="needs the fleet data model (format 3)")
 def test_fleet_instance_joins_the_parts(walker_parts):
     s, parts = walker_parts
     fleet, ev = fleet_instance(parts, s)
