@@ -3,8 +3,11 @@
 * :func:`realised_distributions` -- realised reward per solver and case;
 * :func:`plan_timeline` -- a plan against its windows, collects coloured by
   p(collect);
+* :func:`fleet_timeline` -- a plan over the whole day, one lane per
+  satellite: its windows and its planned collects;
 * :func:`target_map` -- targets on a world map, coloured by whether the plan
-  images them;
+  images them, with the satellites' ground tracks when the instance holds
+  their ephemeris;
 * :func:`start_time_spread` -- sd of window start times vs time since epoch
   (the paper's Figures 1 and 2), ours beside the paper's read-off values;
 * :func:`risk_frontier` -- realised mean against CVaR per planner, the
@@ -26,11 +29,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
 
+from .ephemeris import geodetic
 from .instance import Instance
 from .io import atomic_write
 from .plan import Plan
 
 __all__ = [
+    "fleet_timeline",
     "plan_timeline",
     "realised_distributions",
     "risk_frontier",
@@ -186,6 +191,69 @@ def plan_timeline(
     return _save(fig, path)
 
 
+def fleet_timeline(instance: Instance, plan: Plan, path: str | Path,
+                   title: str = "") -> Path:
+    """A plan over the horizon, one lane per satellite.
+
+    Each lane shows the satellite's nominal windows (light bars, any
+    target) and its planned collects (ticks coloured by p(collect)), with
+    the number of collects and the reward the plan takes on that
+    satellite.
+    """
+    c, w = instance.collects, instance.windows
+    names = instance.satellites.name
+    sat_c = np.asarray(instance.collect_satellite)
+    idx = np.asarray(plan.collects, dtype=np.int64)
+    fig, ax = plt.subplots(figsize=(12, 0.55 * len(names) + 1.6))
+    hours = 3600.0
+    for s in range(len(names)):
+        mine = np.flatnonzero(w.satellite == s)
+        ax.broken_barh(list(zip(w.start[mine] / hours,
+                                (w.end[mine] - w.start[mine]) / hours,
+                                strict=True)),
+                       (s - 0.35, 0.7), color="0.88", lw=0)
+    sc = None
+    if idx.size:
+        sc = ax.scatter(c.start[idx] / hours, sat_c[idx], c=instance.p[idx],
+                        cmap="viridis", vmin=0, vmax=1, marker="|", s=120,
+                        lw=1.2, zorder=3)
+    labels = []
+    for s, nm in enumerate(names):
+        mine = idx[sat_c[idx] == s]
+        labels.append(f"{nm} ({mine.size}, "
+                      f"{instance.collect_reward[mine].sum():.0f})")
+    ax.set_yticks(range(len(names)), labels, fontsize=8)
+    ax.set_ylim(len(names) - 0.5, -0.5)
+    ax.set_xlim(0, instance.meta.horizon / hours)
+    ax.set_xlabel("hours since epoch")
+    ax.set_title(title or f"{instance.name}: plan of "
+                 f"{plan.solver or 'the plan'} per satellite "
+                 "(collects, reward)")
+    if sc is not None:
+        fig.colorbar(sc, ax=ax, label="p(collect)", pad=0.01)
+    return _save(fig, path)
+
+
+def _ground_tracks(ax: plt.Axes, instance: Instance) -> None:
+    """Each satellite's nominal ground track, split where it crosses the
+    antimeridian so no line runs across the map."""
+    eph = instance.ephemeris
+    if eph is None:
+        return
+    for s, nm in enumerate(instance.satellites.name):
+        if not eph.covers(s):
+            continue
+        rows = eph.samples(s)
+        t = np.arange(eph.t[rows][0], eph.t[rows][-1], 30.0)
+        lat, lon, _ = geodetic(eph.position_at(s, t))
+        cut = np.flatnonzero(np.abs(np.diff(lon)) > 180) + 1
+        colour = f"C{s % 10}"
+        for k, (la, lo) in enumerate(zip(np.split(lat, cut),
+                                         np.split(lon, cut), strict=True)):
+            ax.plot(lo, la, color=colour, lw=0.5, alpha=0.6,
+                    label=f"track {nm}" if k == 0 else None)
+
+
 def _land_image(res: float = 0.5) -> tuple[NDArray, list[float]]:
     from global_land_mask import globe
 
@@ -198,7 +266,9 @@ def _land_image(res: float = 0.5) -> tuple[NDArray, list[float]]:
 def target_map(
     instance: Instance, plan: Plan, path: str | Path, title: str = ""
 ) -> Path:
-    """Targets on a world map: imaged by the plan, missed, or never visible."""
+    """Targets on a world map: imaged by the plan, missed, or never
+    visible; with each satellite's nominal ground track when the instance
+    holds its ephemeris."""
     t = instance.targets
     imaged = np.zeros(len(t), dtype=bool)
     imaged[instance.collects.target[plan.collects]] = True
@@ -213,9 +283,10 @@ def target_map(
         (visible & ~imaged, "not imaged", "tab:red", "o"),
         (imaged, "imaged", "tab:blue", "o"),
     ]
+    _ground_tracks(ax, instance)
     for mask, label, color, marker in groups:
         ax.scatter(t.lon[mask], t.lat[mask], s=9, c=color, marker=marker,
-                   label=f"{label} ({int(mask.sum())})", lw=0.6)
+                   label=f"{label} ({int(mask.sum())})", lw=0.6, zorder=3)
     ax.set_xlim(-180, 180)
     ax.set_ylim(-90, 90)
     ax.set_xlabel("longitude (deg)")

@@ -1,0 +1,158 @@
+"""A plan as a CZML scene (czml3) to watch in a Cesium viewer.
+
+The scene holds one packet per satellite (its nominal Earth-fixed
+trajectory, sampled, with a path and a label), one per target (a point
+coloured by whether the plan images it) and one per planned collect (a line
+of sight from the satellite to the target, shown only while the collect
+runs). Packet ids are fixed (``satellite/NAME``, ``target/ID``,
+``collect/INDEX``) so the same plan gives the same bytes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InvalidInstanceError
+from ..instance import Instance
+from ..io import atomic_write
+from ..plan import Plan
+from .schedule import utc
+
+__all__ = ["plan_czml", "write_czml"]
+
+#: RGBA of a satellite's path, by satellite (cycled)
+_COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
+            (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207))
+
+
+def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
+    from czml3 import Packet
+    from czml3.properties import (
+        Color, Label, Material, Path, Point, Position, SolidColorMaterial,
+    )
+
+    eph = instance.ephemeris
+    rows = eph.samples(s)
+    t = eph.t[rows]
+    samples = np.column_stack([t, eph.position[rows]]).ravel().tolist()
+    rgb = _COLOURS[s % len(_COLOURS)]
+    name = instance.satellites.name[s]
+    epoch = instance.meta.epoch
+    return Packet(
+        id=f"satellite/{name}", name=name,
+        availability=czml.TimeInterval(start=utc(epoch, t[0]),
+                                       end=utc(epoch, t[-1])),
+        position=Position(epoch=utc(epoch, 0.0), referenceFrame="FIXED",
+                          cartesian=samples, interpolationAlgorithm="LAGRANGE",
+                          interpolationDegree=5),
+        point=Point(pixelSize=8, color=Color(rgba=[*rgb, 255])),
+        label=Label(text=name, show=True),
+        path=Path(show=True, width=1, leadTime=0, trailTime=5400,
+                  resolution=60, material=Material(
+                      solidColor=SolidColorMaterial(
+                          color=Color(rgba=[*rgb, 160])))),
+    )
+
+
+def _target_packets(instance: Instance, imaged: np.ndarray) -> list[Any]:
+    from czml3 import Packet
+    from czml3.properties import Color, Point, Position
+
+    tg = instance.targets
+    return [
+        Packet(id=f"target/{tg.id[i]}", name=tg.id[i],
+               position=Position(cartographicDegrees=[
+                   float(tg.lon[i]), float(tg.lat[i]), float(tg.alt[i])]),
+               point=Point(pixelSize=5, color=Color(
+                   rgba=[0, 160, 255, 255] if imaged[i]
+                   else [200, 60, 60, 200])))
+        for i in range(len(tg))
+    ]
+
+
+def _collect_packets(instance: Instance, plan: Plan, czml: Any) -> list[Any]:
+    from czml3 import Packet
+    from czml3.properties import (
+        Color, Material, Polyline, PolylineMaterial, PositionList,
+        SolidColorMaterial,
+    )
+
+    c = instance.collects
+    sat = np.asarray(instance.collect_satellite)
+    epoch = instance.meta.epoch
+    out = []
+    for k in np.asarray(plan.collects, dtype=np.int64).tolist():
+        s = instance.satellites.name[int(sat[k])]
+        tid = instance.targets.id[int(c.target[k])]
+        out.append(Packet(
+            id=f"collect/{k}", name=f"{s} images {tid}",
+            availability=czml.TimeInterval(start=utc(epoch, c.start[k]),
+                                           end=utc(epoch, c.end[k])),
+            polyline=Polyline(
+                positions=PositionList(references=[
+                    f"satellite/{s}#position", f"target/{tid}#position"]),
+                width=2, material=PolylineMaterial(
+                    solidColor=SolidColorMaterial(
+                        color=Color(rgba=[255, 255, 0, 255])))),
+        ))
+    return out
+
+
+def plan_czml(instance: Instance, plan: Plan) -> str:
+    """The CZML document (JSON text) of a plan on its instance.
+
+    Parameters
+    ----------
+    instance
+        The instance; it must hold the nominal ephemeris of every
+        satellite of the plan (engine-made instances do).
+    plan
+        A plan of the instance.
+
+    Returns
+    -------
+    str
+        The CZML document, deterministic for the same inputs.
+
+    Raises
+    ------
+    InvalidInstanceError
+        The instance holds no ephemeris (a synthetic instance).
+    """
+    import czml3
+    from czml3 import Document, Packet
+    from czml3.properties import Clock
+
+    eph = instance.ephemeris
+    if eph is None:
+        raise InvalidInstanceError(
+            "ephemeris", "the instance holds no nominal ephemeris (only "
+            "engine-made instances do), so a CZML scene has no satellites")
+    epoch, horizon = instance.meta.epoch, instance.meta.horizon
+    imaged = np.zeros(instance.num_targets, dtype=bool)
+    imaged[instance.collects.target[np.asarray(plan.collects, np.int64)]] = \
+        True
+    preamble = Packet(
+        id="document", name=f"{instance.name}: {plan.solver or 'plan'}",
+        version="1.0",
+        clock=Clock(interval=czml3.TimeInterval(start=utc(epoch, 0.0),
+                                                end=utc(epoch, horizon)),
+                    currentTime=utc(epoch, 0.0), multiplier=60))
+    packets = [preamble]
+    packets += [_satellite_packet(instance, s, czml3)
+                for s in range(len(instance.satellites)) if eph.covers(s)]
+    packets += _target_packets(instance, imaged)
+    packets += _collect_packets(instance, plan, czml3)
+    return Document(packets=packets).dumps(indent=1)
+
+
+def write_czml(instance: Instance, plan: Plan, path: str | Path) -> Path:
+    """Write :func:`plan_czml` to ``path`` (atomically)."""
+    path = Path(path)
+    text = plan_czml(instance, plan)
+    with atomic_write(path, "w") as f:
+        f.write(text)
+    return path

@@ -1,0 +1,122 @@
+"""An operator's schedule: one row per planned collect, by satellite and
+time, with UTC times, off-nadir angles and lines of sight."""
+
+from __future__ import annotations
+
+import csv
+from datetime import timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..ephemeris import ecef_of, off_nadir
+from ..instance import Instance, parse_epoch
+from ..io import atomic_write
+from ..plan import Plan
+
+__all__ = ["SCHEDULE_COLUMNS", "schedule_rows", "utc", "write_schedule"]
+
+#: the schedule's columns, in order
+SCHEDULE_COLUMNS = (
+    "satellite", "target", "collect", "start_utc", "end_utc", "duration_s",
+    "off_nadir_start_deg", "off_nadir_end_deg",
+    "los_start_x", "los_start_y", "los_start_z",
+    "los_end_x", "los_end_y", "los_end_z", "p_collect", "reward",
+)
+
+
+def utc(epoch: str, seconds: float) -> str:
+    """ISO-8601 UTC time ``seconds`` after ``epoch``, to the millisecond.
+
+    Examples
+    --------
+    >>> utc("2024-06-01T00:00:00Z", 3661.5)
+    '2024-06-01T01:01:01.500Z'
+    """
+    t = parse_epoch(epoch) + timedelta(seconds=float(seconds))
+    return t.strftime("%Y-%m-%dT%H:%M:%S.") + f"{t.microsecond // 1000:03d}Z"
+
+
+def _off_nadir(instance: Instance, idx: np.ndarray, when: np.ndarray,
+               sat: np.ndarray) -> np.ndarray:
+    """Off-nadir angle of each collect at ``when`` from the nominal
+    ephemeris; NaN where the instance has none for that satellite."""
+    out = np.full(idx.shape[0], np.nan)
+    eph = instance.ephemeris
+    if eph is None:
+        return out
+    tg = instance.targets
+    tr = ecef_of(tg.lat, tg.lon, tg.alt)[instance.collects.target[idx]]
+    for s in np.unique(sat):
+        if not eph.covers(int(s)):
+            continue
+        m = sat == s
+        out[m] = off_nadir(eph.position_at(int(s), when[m]), tr[m])
+    return out
+
+
+def schedule_rows(instance: Instance, plan: Plan) -> list[dict[str, Any]]:
+    """The plan as a schedule: one row per collect, keys
+    :data:`SCHEDULE_COLUMNS`, sorted by satellite (instance order) and
+    start.
+
+    The off-nadir angles come from the instance's nominal ephemeris (empty
+    when the instance has none, as synthetic instances); lines of sight
+    are GCRF unit vectors from satellite to target.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> from tasking_opt.plan import Plan
+    >>> rows = schedule_rows(chain_instance(2), Plan([0, 1]))
+    >>> [(r["target"], r["start_utc"]) for r in rows]  # doctest: +ELLIPSIS
+    [('T0', '...'), ('T1', '...')]
+    """
+    c = instance.collects
+    idx = np.asarray(plan.collects, dtype=np.int64)
+    sat = np.asarray(instance.collect_satellite)[idx]
+    order = np.lexsort((c.start[idx], sat))
+    idx, sat = idx[order], sat[order]
+    on_start = _off_nadir(instance, idx, c.start[idx], sat)
+    on_end = _off_nadir(instance, idx, c.end[idx], sat)
+    names = instance.satellites.name
+    epoch = instance.meta.epoch
+    rows = []
+    for i, (k, s) in enumerate(zip(idx.tolist(), sat.tolist(), strict=True)):
+        ls, le = c.los_start[k], c.los_end[k]
+        rows.append({
+            "satellite": names[s],
+            "target": instance.targets.id[int(c.target[k])],
+            "collect": k,
+            "start_utc": utc(epoch, c.start[k]),
+            "end_utc": utc(epoch, c.end[k]),
+            "duration_s": round(float(c.end[k] - c.start[k]), 3),
+            "off_nadir_start_deg": _num(on_start[i]),
+            "off_nadir_end_deg": _num(on_end[i]),
+            "los_start_x": float(ls[0]), "los_start_y": float(ls[1]),
+            "los_start_z": float(ls[2]),
+            "los_end_x": float(le[0]), "los_end_y": float(le[1]),
+            "los_end_z": float(le[2]),
+            "p_collect": float(instance.p[k]),
+            "reward": float(instance.collect_reward[k]),
+        })
+    return rows
+
+
+def _num(x: float) -> float | str:
+    return "" if not np.isfinite(x) else round(float(x), 4)
+
+
+def write_schedule(instance: Instance, plan: Plan,
+                   path: str | Path) -> Path:
+    """Write the schedule of ``plan`` as CSV (atomically: a temporary file
+    renamed into place)."""
+    path = Path(path)
+    rows = schedule_rows(instance, plan)
+    with atomic_write(path, "w") as f:
+        w = csv.DictWriter(f, fieldnames=SCHEDULE_COLUMNS,
+                           lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return path
