@@ -11,6 +11,8 @@ once with numpy per round.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,6 +48,7 @@ def objective_values(
 def insert_backups(
     instance: Instance, plan: Plan, max_per_target: int, kind: str,
     alpha: float = 0.1, risk_weight: float = 1.0, max_rounds: int = 10_000,
+    deadline: float | None = None,
 ) -> Plan:
     """``plan`` with backups inserted greedily while they raise ``kind``.
 
@@ -61,6 +64,9 @@ def insert_backups(
         CVaR level and the weight of CVaR in ``mean-risk``.
     max_rounds
         Most backups added.
+    deadline
+        A :func:`time.monotonic` value: no round starts after it (each
+        round leaves a feasible plan, so the plan held is returned).
 
     Returns
     -------
@@ -79,7 +85,8 @@ def insert_backups(
     k = instance.num_scenarios
     reward = instance.targets.reward
     chosen = np.asarray(plan.collects, dtype=np.int64)
-    chosen = chosen[np.argsort(c.start[chosen], kind="stable")]
+    start = instance.chain_start  # chain order (time for one satellite)
+    chosen = chosen[np.argsort(start[chosen], kind="stable")]
     m_plan = Plan(chosen, max_collects_per_target=max_per_target)
     targets, cap = captures(m_plan, instance)
     captured = np.zeros((instance.num_targets, k), dtype=bool)
@@ -91,6 +98,8 @@ def insert_backups(
     value = float(objective_values(total[None], kind, alpha,
                                    risk_weight)[0])
     for _ in range(max_rounds):
+        if deadline is not None and time.monotonic() >= deadline:
+            break
         t = c.target
         cand = np.flatnonzero((count[t] > 0) & (count[t] < max_per_target)
                               & ~used[c.window])
@@ -102,7 +111,7 @@ def insert_backups(
         if cand.size == 0:
             break
         # where it would go in time order, and whether it fits there
-        pos = np.searchsorted(c.start[chosen], c.start[cand], side="left")
+        pos = np.searchsorted(start[chosen], start[cand], side="left")
         ok = np.ones(cand.size, dtype=bool)
         before = pos > 0
         ok[before] &= instance.may_follow(chosen[pos[before] - 1],
