@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .ephemeris import Ephemeris
 from .exceptions import InvalidInstanceError
 from .satellites import Satellites
 from .transitions import SlewModel, Transitions
@@ -474,6 +475,7 @@ class Instance:
     feasible: NDArray[np.bool_]
     meta: Metadata
     satellites: Satellites | None = None
+    ephemeris: Ephemeris | None = None
 
     def __post_init__(self) -> None:
         nt, nw, n = len(self.targets), len(self.windows), len(self.collects)
@@ -515,6 +517,17 @@ class Instance:
             _check_fleet_transitions(
                 self.transitions, self.satellite_collect_ptr,
                 self.satellite_window_ptr)
+        self._check_ephemeris()
+
+    def _check_ephemeris(self) -> None:
+        """The ephemeris (optional) names satellites of the table."""
+        eph = self.ephemeris
+        if eph is None:
+            return
+        if not isinstance(eph, Ephemeris):
+            _fail("ephemeris", "must be an Ephemeris")
+        _check_index("ephemeris.satellite", eph.satellite,
+                     len(self.satellites), "satellite")  # type: ignore[arg-type]
 
     def _check_satellites(self) -> None:
         """Default the table to one satellite; the slew is the fleet's
@@ -704,6 +717,7 @@ class Instance:
             and np.array_equal(self.feasible, other.feasible)
             and self.meta == other.meta
             and self.satellites == other.satellites
+            and self.ephemeris == other.ephemeris
         )
 
     __hash__ = None  # type: ignore[assignment]

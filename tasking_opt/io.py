@@ -37,6 +37,7 @@ from .exceptions import (
     InvalidPlanError,
     TaskingError,
 )
+from .ephemeris import Ephemeris
 from .instance import (
     FORMAT_VERSION,
     READABLE_VERSIONS,
@@ -108,6 +109,14 @@ _V1_INSTANCE_ARRAYS = {
 }
 _ARRAYS_OF_VERSION = {1: _V1_INSTANCE_ARRAYS, 2: _V2_INSTANCE_ARRAYS,
                       3: INSTANCE_ARRAYS}
+#: Optional v3 members, all or none: the nominal ephemeris of the
+#: satellites (for exports and maps; planners never read it).
+EPHEMERIS_ARRAYS: dict[str, tuple[str, int]] = {
+    "ephemeris.satellite": ("i", 1),
+    "ephemeris.t": ("f", 1),
+    "ephemeris.position": ("f", 2),
+    "ephemeris.velocity": ("f", 2),
+}
 #: The fields of the satellites table in header.json (v3).
 SATELLITE_FIELDS = ("name", "slew_rate", "settle_time", "orbit_source")
 #: Members larger than this are deflated (level 1): the transition arrays of
@@ -611,7 +620,10 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
     header, arrays = data["header"], data["arrays"]
     _check_format(header, INSTANCE_FORMAT)
     version = header["format_version"]
-    _check_arrays(arrays, _ARRAYS_OF_VERSION[version])
+    spec = _ARRAYS_OF_VERSION[version]
+    if version >= 3 and set(EPHEMERIS_ARRAYS) & set(arrays):
+        spec = {**spec, **EPHEMERIS_ARRAYS}
+    _check_arrays(arrays, spec)
     meta = _meta_from(header)
     ids = header.get("targets", {}).get("id")
     if not isinstance(ids, list):
@@ -649,9 +661,12 @@ def instance_from_dict(data: dict[str, Any]) -> Instance:
         first=first,
         window_ptr=wptr,
     )
+    eph = (Ephemeris(a["ephemeris.satellite"], a["ephemeris.t"],
+                     a["ephemeris.position"], a["ephemeris.velocity"])
+           if "ephemeris.t" in a else None)
     return Instance(
         targets, windows, collects, sats.envelope(), trans,
-        a["scenarios.feasible"], meta, sats,
+        a["scenarios.feasible"], meta, sats, eph,
     )
 
 
@@ -688,6 +703,11 @@ def instance_to_dict(inst: Instance) -> dict[str, Any]:
         **_encode_transitions(tr),
         "scenarios.feasible": inst.feasible,
     }
+    if inst.ephemeris is not None:
+        e = inst.ephemeris
+        arrays.update({"ephemeris.satellite": e.satellite, "ephemeris.t": e.t,
+                       "ephemeris.position": e.position,
+                       "ephemeris.velocity": e.velocity})
     return {"header": header, "arrays": arrays}
 
 

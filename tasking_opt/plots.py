@@ -246,7 +246,9 @@ def _ground_tracks(ax: plt.Axes, instance: Instance) -> None:
         rows = eph.samples(s)
         t = np.arange(eph.t[rows][0], eph.t[rows][-1], 30.0)
         lat, lon, _ = geodetic(eph.position_at(s, t))
-        cut = np.flatnonzero(np.abs(np.diff(lon)) > 180) + 1
+        # a jump in longitude is a crossing of the antimeridian (or of a
+        # pole): a new segment, so no line runs across the map
+        cut = np.flatnonzero(np.abs(np.diff(lon)) > 90) + 1
         colour = f"C{s % 10}"
         for k, (la, lo) in enumerate(zip(np.split(lat, cut),
                                          np.split(lon, cut), strict=True)):
@@ -281,8 +283,15 @@ def target_map(
     groups = [
         (~visible, "no window", "lightgray", "x"),
         (visible & ~imaged, "not imaged", "tab:red", "o"),
-        (imaged, "imaged", "tab:blue", "o"),
     ]
+    if instance.num_satellites == 1:
+        groups.append((imaged, "imaged", "tab:blue", "o"))
+    else:  # each target in the colour of the (first) satellite imaging it
+        by = np.full(len(t), -1)
+        idx = np.asarray(plan.collects, dtype=np.int64)[::-1]
+        by[instance.collects.target[idx]] = instance.collect_satellite[idx]
+        groups += [(by == s, f"imaged by {nm}", f"C{s % 10}", "o")
+                   for s, nm in enumerate(instance.satellites.name)]
     _ground_tracks(ax, instance)
     for mask, label, color, marker in groups:
         ax.scatter(t.lon[mask], t.lat[mask], s=9, c=color, marker=marker,

@@ -171,3 +171,31 @@ def instance(name: str) -> Instance:
 TINY: dict[str, Callable[[], Instance]] = {
     n: SAMPLES[n].make for n in names(EXACT)
 }
+
+
+def circular_ephemeris(num_satellites: int, horizon: float,
+                       step: float = 60.0, altitude: float = 550e3):
+    """An :class:`~tasking_opt.ephemeris.Ephemeris` of circular polar
+    orbits (Earth-fixed, Earth's rotation ignored), one plane per
+    satellite 180 / S degrees apart: positions and velocities that a
+    test can compute exactly at any time (see :func:`circular_position`)."""
+    from tasking_opt.ephemeris import Ephemeris
+
+    t = np.arange(0.0, horizon + step, step)
+    sat = np.repeat(np.arange(num_satellites, dtype=np.int32), t.size)
+    tt = np.tile(t, num_satellites)
+    r = circular_position(sat, tt, num_satellites, altitude)
+    v = (circular_position(sat, tt + 1e-3, num_satellites, altitude)
+         - circular_position(sat, tt - 1e-3, num_satellites, altitude)) / 2e-3
+    return Ephemeris(sat, tt, r, v)
+
+
+def circular_position(sat, t, num_satellites: int,
+                      altitude: float = 550e3) -> np.ndarray:
+    """Position of :func:`circular_ephemeris`' satellite ``sat`` at ``t``."""
+    radius = 6378137.0 + altitude
+    n = np.sqrt(3.986004418e14 / radius**3)
+    raan = np.pi * np.asarray(sat) / num_satellites
+    u = n * np.asarray(t)
+    return radius * np.stack([np.cos(raan) * np.cos(u),
+                              np.sin(raan) * np.cos(u), np.sin(u)], axis=-1)

@@ -36,3 +36,22 @@ def test_risk_frontier(tmp_path: Path):
     p = plots.risk_frontier(data, tmp_path / "f.png", traced=["b", "c"])
     data_bytes = Path(p).read_bytes()
     assert data_bytes.startswith(PNG) and len(data_bytes) > 5000
+
+
+def test_fleet_figures(tmp_path: Path):
+    from tasking_opt.engine.synthetic import random_fleet_instance
+
+    from .helpers import circular_ephemeris
+
+    inst, _ = random_fleet_instance(20, 3, horizon=4 * 3600.0, seed=0)
+    inst = inst.replace(ephemeris=circular_ephemeris(3, 4 * 3600.0))
+    plan = solve(inst, solver="milp", time_limit=10).plan
+    lanes = plots.fleet_timeline(inst, plan, tmp_path / "lanes.png")
+    tracks = plots.target_map(inst, plan, tmp_path / "tracks.png")
+    bare = plots.target_map(inst.replace(ephemeris=None), plan,
+                            tmp_path / "bare.png")
+    for p in (lanes, tracks):
+        data = Path(p).read_bytes()
+        assert data.startswith(PNG) and len(data) > 5000
+    # the ground tracks are drawn: the map with them differs from without
+    assert tracks.read_bytes() != bare.read_bytes()

@@ -31,7 +31,8 @@ _COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
 def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
     from czml3 import Packet
     from czml3.properties import (
-        Color, Label, Material, Path, Point, Position, SolidColorMaterial,
+        Color, Label, Path, Point, PolylineMaterial, Position,
+        SolidColorMaterial,
     )
 
     eph = instance.ephemeris
@@ -51,7 +52,7 @@ def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
         point=Point(pixelSize=8, color=Color(rgba=[*rgb, 255])),
         label=Label(text=name, show=True),
         path=Path(show=True, width=1, leadTime=0, trailTime=5400,
-                  resolution=60, material=Material(
+                  resolution=60, material=PolylineMaterial(
                       solidColor=SolidColorMaterial(
                           color=Color(rgba=[*rgb, 160])))),
     )
@@ -76,8 +77,7 @@ def _target_packets(instance: Instance, imaged: np.ndarray) -> list[Any]:
 def _collect_packets(instance: Instance, plan: Plan, czml: Any) -> list[Any]:
     from czml3 import Packet
     from czml3.properties import (
-        Color, Material, Polyline, PolylineMaterial, PositionList,
-        SolidColorMaterial,
+        Color, Polyline, PolylineMaterial, PositionList, SolidColorMaterial,
     )
 
     c = instance.collects
