@@ -33,6 +33,7 @@ _COMMANDS = (
     "solvers",
     "solve",
     "evaluate",
+    "export",
     "compare",
     "reproduce",
     "scenarios",

@@ -31,7 +31,12 @@ _COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
 def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
     from czml3 import Packet
     from czml3.properties import (
-        Color, Label, Path, Point, PolylineMaterial, Position,
+        Color,
+        Label,
+        Path,
+        Point,
+        PolylineMaterial,
+        Position,
         SolidColorMaterial,
     )
 
@@ -77,7 +82,11 @@ def _target_packets(instance: Instance, imaged: np.ndarray) -> list[Any]:
 def _collect_packets(instance: Instance, plan: Plan, czml: Any) -> list[Any]:
     from czml3 import Packet
     from czml3.properties import (
-        Color, Polyline, PolylineMaterial, PositionList, SolidColorMaterial,
+        Color,
+        Polyline,
+        PolylineMaterial,
+        PositionList,
+        SolidColorMaterial,
     )
 
     c = instance.collects
