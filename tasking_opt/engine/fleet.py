@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..ephemeris import Ephemeris
 from ..exceptions import InvalidInstanceError
 from ..instance import Collects, EvaluationSet, Instance, Metadata, Windows
 from ..satellites import Satellites
@@ -142,7 +143,22 @@ def combine(
     return Instance(
         first.targets, windows, collects, sats.envelope(),
         concatenate([p.transitions for p in parts]),
-        np.concatenate([p.feasible for p in parts]), meta, sats)
+        np.concatenate([p.feasible for p in parts]), meta, sats,
+        _ephemeris(parts))
+
+
+def _ephemeris(parts: Sequence[Instance]) -> Ephemeris | None:
+    """The parts' nominal ephemerides, satellite ``s`` from part ``s``;
+    None unless every part holds one (a fleet's exports need them all)."""
+    ephs = [p.ephemeris for p in parts]
+    if any(e is None for e in ephs):
+        return None
+    return Ephemeris(
+        np.concatenate([np.full(len(e), s, dtype=np.int32)
+                        for s, e in enumerate(ephs)]),
+        np.concatenate([e.t for e in ephs]),
+        np.concatenate([e.position for e in ephs]),
+        np.concatenate([e.velocity for e in ephs]))
 
 
 def combine_evaluations(parts: Sequence[EvaluationSet],

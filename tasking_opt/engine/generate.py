@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._version import __version__
+from ..ephemeris import Ephemeris
 from ..exceptions import InvalidScenarioError
 from ..instance import Collects, EvaluationSet, Instance, Metadata, Targets
 from ..transitions import SlewModel, Transitions
@@ -340,9 +341,40 @@ def instance_from_trajectories(
                      linear if evaluation_linear is None
                      else evaluation_linear, dropped)
     inst = Instance(targets, windows, collects, slew, trans, feas[:, :k],
-                    meta)
+                    meta, ephemeris=nominal_ephemeris(traj))
     ev = EvaluationSet(inst.fingerprint, feas[:, k:], meta)
     return inst, ev
+
+
+#: spacing of the stored nominal ephemeris, s: cubic Hermite between
+#: samples a minute apart is good to metres in low Earth orbit
+EPHEMERIS_STEP = 60.0
+
+
+def nominal_ephemeris(traj: Trajectories,
+                      step: float = EPHEMERIS_STEP) -> Ephemeris:
+    """The nominal trajectory (the first of ``traj``) on a grid about
+    ``step`` apart, last sample included: what exports and maps read.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tasking_opt.engine.orbit.trajectory import Trajectories
+    >>> t = np.arange(0.0, 301.0, 10.0)
+    >>> r = np.zeros((1, t.size, 3)); r[..., 0] = 7e6
+    >>> tr = Trajectories(t, r, np.zeros_like(r),
+    ...                   np.tile(np.eye(3), (t.size, 1, 1)),
+    ...                   "2024-06-01T00:00:00Z")
+    >>> nominal_ephemeris(tr).t.tolist()
+    [0.0, 60.0, 120.0, 180.0, 240.0, 300.0]
+    """
+    t = traj.t
+    every = max(1, round(step / float(t[1] - t[0])))
+    idx = np.arange(0, t.size, every)
+    if idx[-1] != t.size - 1:
+        idx = np.append(idx, t.size - 1)
+    return Ephemeris(np.zeros(idx.size, dtype=np.int32), t[idx],
+                     traj.r[0, idx], traj.v[0, idx])
 
 
 def _transitions(traj: Trajectories, targets: Targets, collects: Collects,

@@ -249,3 +249,12 @@ def test_single_satellite_entry_points_refuse_a_fleet():
                            match="satellites: a fleet scenario makes one "
                            "instance per satellite"):
             call()
+
+
+def test_fleet_instance_holds_every_satellites_ephemeris(walker_parts):
+    s, parts = walker_parts
+    fleet, _ = fleet_instance(parts, s)
+    for k, (part, _) in enumerate(parts):
+        rows = fleet.ephemeris.samples(k)
+        np.testing.assert_array_equal(fleet.ephemeris.position[rows],
+                                      part.ephemeris.position)

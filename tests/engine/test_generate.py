@@ -143,3 +143,20 @@ def test_linear_window_starts_24h_report(sigma, degree):
           f"{np.abs(err).max():.4f} s; nonlinear start sd median "
           f"{np.nanmedian(spread):.2f} s")
     assert np.quantile(np.abs(err), 0.95) < 0.01 * sigma
+
+
+def test_the_instance_holds_the_nominal_ephemeris(made):
+    """Exports read the nominal orbit from the instance: the stored
+    samples are the nominal trajectory's, and between them the
+    interpolation follows it to metres."""
+    s, inst, _ = made
+    traj = trajectories(s, progress=False, workers=1)
+    eph = inst.ephemeris
+    assert eph is not None and eph.t[0] == 0.0 and eph.t[-1] == traj.t[-1]
+    assert np.diff(eph.t).max() <= 60.0 + 1e-9
+    on_grid = np.isin(traj.t, eph.t)
+    np.testing.assert_array_equal(eph.position, traj.r[0, on_grid])
+    between = ~on_grid
+    err = np.linalg.norm(eph.position_at(0, traj.t[between])
+                         - traj.r[0, between], axis=1)
+    assert err.max() < 10.0
