@@ -384,6 +384,20 @@ class Timer:
     def expired(self) -> bool:
         return self.elapsed >= self.limit
 
+    def held_back(self, seconds: float) -> Timer:
+        """This clock (same start) with a limit ``seconds`` earlier: the
+        clock of a stage that leaves that much for the work after it.
+
+        Examples
+        --------
+        >>> t = Timer(10.0)
+        >>> t.held_back(4.0).limit, t.held_back(4.0).t0 == t.t0
+        (6.0, True)
+        """
+        out = Timer(self.limit - seconds)
+        out.t0 = self.t0
+        return out
+
 
 def collect_weights(instance: Instance, kind: str) -> NDArray[np.float64]:
     """Per-collect objective weight: reward (``nominal``), else reward x p.

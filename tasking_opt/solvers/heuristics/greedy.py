@@ -128,6 +128,16 @@ def scenario_greedy(
     >>> scenario_greedy(chain_instance(3)).collects.tolist()
     [0, 1, 2]
     """
+    return _scenario_greedy(instance, lookahead, max_per_target, deadline)[0]
+
+
+def _scenario_greedy(
+    instance: Instance, lookahead: float, max_per_target: int,
+    deadline: float | None,
+) -> tuple[Plan, bool]:
+    """:func:`scenario_greedy`'s plan, and whether its deadline cut the
+    scenario rule short (the rest of the day by the ``probability``
+    rule)."""
     c = instance.collects
     k = instance.num_scenarios
     captured = np.zeros((instance.num_targets, k), dtype=bool)
@@ -138,7 +148,8 @@ def scenario_greedy(
     cand = np.arange(instance.num_collects)
     while True:
         if deadline is not None and time.monotonic() >= deadline:
-            return _completed(instance, chosen, lookahead, max_per_target)
+            return _completed(instance, chosen, lookahead,
+                              max_per_target), True
         if chosen:
             cand = instance.successors(chosen[-1])
         t = c.target[cand]
@@ -154,7 +165,7 @@ def scenario_greedy(
         count[tb] += 1
         win_taken[c.window[best]] = True
     return Plan(np.asarray(chosen, dtype=np.int64),
-                max_collects_per_target=max_per_target)
+                max_collects_per_target=max_per_target), False
 
 
 def _near_gains(
@@ -256,15 +267,17 @@ class GreedySolver(SolverBase):
         scenario = o["rule"] == "scenario"
         # the scenario rule reads K feasibility rows per step: past the
         # limit it completes the day by the probability rule
-        plan = (scenario_greedy(instance, o["lookahead"], m,
-                                deadline=time.monotonic() + timer.remaining)
-                if scenario
-                else greedy_plan(instance, o["rule"], o["lookahead"]))
+        plan, cut = (_scenario_greedy(
+            instance, o["lookahead"], m,
+            deadline=time.monotonic() + timer.remaining) if scenario
+            else (greedy_plan(instance, o["rule"], o["lookahead"]), False))
         kind = o["objective"] or ("scenario" if scenario else "expected")
         return make_result(
             self.name, instance, plan,
             objective_kind=kind,
-            termination=Termination.HEURISTIC,
+            # a cut run says so, as the other solvers' do
+            termination=(Termination.TIME_LIMIT if cut
+                         else Termination.HEURISTIC),
             status=SolutionStatus.FEASIBLE,
             bound=None, runtime=timer.elapsed, params=params,
             details={"rule": o["rule"]},

@@ -9,7 +9,11 @@ commit one action at a time, stepping as if it succeeded.
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
+from numpy.typing import NDArray
 
 from ...exceptions import SolverError
 from ...instance import Instance
@@ -28,14 +32,14 @@ from ..base import (
     max_collects_of,
     register,
 )
-from ..heuristics.greedy import at_least_greedy, greedy_completion
+from ..heuristics.greedy import greedy_completion
 from .actions import ActionModel
 from .forward import ForwardSearch
 from .mcts import Mcts
 from .memory import MemorySearch, ScenarioBits, scenario_value
 
-__all__ = ["PAPER_HORIZON", "ActionModel", "ForwardSearch", "Mcts",
-           "MctsSolver", "MdpSolver", "MemorySearch"]
+__all__ = ["PAPER_HORIZON", "ActionModel", "ForwardSearch", "GreedyFloor",
+           "Mcts", "MctsSolver", "MdpSolver", "MemorySearch"]
 
 #: The look-ahead of the paper's action generation, s: its
 #: ``mdp_forward_search`` builds the actions with ``horizon=7200.0``
@@ -58,33 +62,103 @@ def _common_options() -> dict[str, Option]:
     }
 
 
+#: Factor on the estimated time of a greedy completion that a search
+#: leaves on its clock: the estimate scales one timed pass on a shared
+#: machine.
+RESERVE_MARGIN = 1.25
+
+
+class GreedyFloor:
+    """The ``probability`` greedy plan of a day, made before a search that
+    a finite time limit may cut, and the time that pass took.
+
+    A cut run completes its plan by the greedy rule and returns the greedy
+    plan instead where that is better. Made after the search, the two
+    greedy passes (about 1 s each on a 66,155-collect day under load) ran
+    past a 2 s limit; made first, the pass is done and timed, and the
+    search can stop in time for the completion (:meth:`completion_s`).
+
+    Parameters
+    ----------
+    instance
+        The day.
+    model
+        The search's action model (its clock: collect starts and ends).
+    """
+
+    def __init__(self, instance: Instance, model: ActionModel) -> None:
+        t0 = time.perf_counter()
+        self.collects: NDArray[np.int64] = greedy_completion(
+            instance, []).collects
+        self.seconds = time.perf_counter() - t0
+        self.instance = instance
+        self._end = model.end
+        self._starts = np.sort(model.start[self.collects])
+
+    def _starts_greedy(self, prefix: list[int]) -> bool:
+        """Whether ``prefix`` is the start of the greedy plan, whose
+        completion is the greedy plan (greedy's next step depends only on
+        the last collect and the targets taken)."""
+        return self.collects[:len(prefix)].tolist() == prefix
+
+    def completion_s(self, prefix: list[int]) -> float:
+        """Estimated seconds to complete ``prefix`` by the greedy rule:
+        none where it is the start of the greedy plan, else the timed pass
+        scaled by the share of its collects that start after ``prefix``
+        ends, times :data:`RESERVE_MARGIN`."""
+        n = self._starts.size
+        if n == 0 or self._starts_greedy(prefix):
+            return 0.0
+        t = float(self._end[prefix[-1]])
+        left = n - int(np.searchsorted(self._starts, t, side="left"))
+        return RESERVE_MARGIN * self.seconds * left / n
+
+    def complete(self, prefix: list[int]) -> list[int]:
+        """``prefix`` completed by the greedy rule (the greedy plan, not
+        made again, where ``prefix`` is its start)."""
+        if self._starts_greedy(prefix):
+            return self.collects.tolist()
+        return greedy_completion(self.instance, prefix).collects.tolist()
+
+
+def _floor_first(instance: Instance, model: ActionModel,
+                 timer: Timer) -> GreedyFloor | None:
+    """The greedy floor, made now where the limit is finite (a run without
+    a limit is never cut and never needs it)."""
+    return GreedyFloor(instance, model) if math.isfinite(timer.limit) \
+        else None
+
+
 def _day_result(
     name: str, instance: Instance, plan: list[int], finished: bool,
     timer: Timer, params: SolveParams, details: dict[str, object],
+    floor: GreedyFloor | None = None,
 ) -> Result:
     """The Result of an MDP policy run over the day: a heuristic plan,
     marked as stopped by the time limit where the run was cut short.
 
-    A cut run returns the greedy plan instead where that is better: a
-    search cut on a dense day may have taken most of its steps at depth 1
-    or (MCTS) committed only part of the day. With backups
-    (``max_collects_per_target > 1``) the plan is judged by the scenario
-    objective, which counts a target once per scenario."""
+    A cut run returns the greedy plan (``floor``'s, else made here)
+    instead where that is better: a search cut on a dense day may have
+    taken most of its steps at depth 1 or (MCTS) committed only part of
+    the day. With backups (``max_collects_per_target > 1``) the plan is
+    judged by the scenario objective, which counts a target once per
+    scenario."""
     collects = np.asarray(plan, dtype=np.int64)
     backups = max_collects_of(params) > 1
     if not finished:
+        greedy = (floor.collects if floor is not None
+                  else greedy_completion(instance, []).collects)
         if backups:
-            greedy = greedy_completion(instance, []).collects
             bits = ScenarioBits(instance.feasible)
             args = (bits, instance.collect_reward,
                     instance.collects.target.astype(np.int64),
                     instance.num_targets)
             used = scenario_value(*args, greedy) > scenario_value(
                 *args, collects)
-            collects = greedy if used else collects
         else:
-            collects, used = at_least_greedy(
-                instance, collects, collect_weights(instance, "expected"))
+            w = collect_weights(instance, "expected")
+            used = float(w[greedy].sum()) > float(w[collects].sum())
+        collects = greedy if used else collects
         details = {**details, "greedy_floor": used}
     return make_result(
         name, instance, Plan(collects),
@@ -148,13 +222,18 @@ class MdpSolver(SolverBase):
                                o["semi_markov"], o["breadth"],
                                value=o["value"],
                                probability=o["probability"])
-        plan, full = fs.plan(timer)
+        floor = _floor_first(instance, model, timer)
+        # the search paces itself over the time the floor left (its own
+        # clock from now: the pace compares the clock with the day done)
+        clock = (timer if floor is None
+                 else Timer(max(timer.remaining, 1e-9)))
+        plan, full = fs.plan(clock)
         # the plan always covers the day; under a binding time limit some
         # steps were taken at depth 1 to keep pace
         return _day_result(
             self.name, instance, plan, full, timer, params,
             {"tree_states": fs.nodes, "fallback_steps": fs.fallback_steps,
-             "capped_levels": fs.capped_levels})
+             "capped_levels": fs.capped_levels}, floor)
 
 
 @register
@@ -195,11 +274,15 @@ class MctsSolver(SolverBase):
                   exploration=o["exploration"], rollout=o["rollout"],
                   discount=o["discount"], semi_markov=o["semi_markov"],
                   seed=params.seed, memory=memory)
-        plan, finished = mc.plan(timer)
+        floor = _floor_first(instance, model, timer)
+        # the search stops in time for the greedy completion of its plan
+        plan, finished = mc.plan(
+            timer, None if floor is None else floor.completion_s)
         if not finished:
             # the rest of the day by the greedy rule: cheap, where one
             # more decision of the search could take seconds
-            plan = greedy_completion(instance, plan).collects.tolist()
+            plan = (floor.complete(plan) if floor is not None else
+                    greedy_completion(instance, plan).collects.tolist())
         return _day_result(
             self.name, instance, plan, finished, timer, params,
-            {"simulations": mc.simulations, "finished": finished})
+            {"simulations": mc.simulations, "finished": finished}, floor)

@@ -24,6 +24,7 @@ and a target may be taken up to ``m`` times, once a window.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -222,8 +223,22 @@ class Mcts:
         q = np.where(node.n > 0, node.q, -np.inf)
         return int(node.actions[int(np.argmax(q))])
 
-    def plan(self, timer: Timer | None = None) -> tuple[list[int], bool]:
+    def plan(
+        self, timer: Timer | None = None,
+        reserve: Callable[[list[int]], float] | None = None,
+    ) -> tuple[list[int], bool]:
         """Commit actions until none is left (or the time limit).
+
+        Parameters
+        ----------
+        timer
+            The run's clock.
+        reserve
+            Seconds a plan leaves on ``timer`` for the work after the
+            search (its completion to the end of the day). A decision
+            runs on the clock held back by the committed plan's reserve,
+            and its action is not committed where the plan with it would
+            not leave its own.
 
         Returns
         -------
@@ -238,16 +253,22 @@ class Mcts:
         if self.memory is not None:
             self.memory.reset()
         while True:
-            if timer is not None and timer.expired():
+            clock = (timer if timer is None or reserve is None
+                     else timer.held_back(reserve(out)))
+            if clock is not None and clock.expired():
                 return out, False
             root = (self.model.root_actions(last, taken)
                     if self.memory is None
                     else self.memory.root_actions(last))
-            a = self.best_action(last, root, taken, timer)
+            a = self.best_action(last, root, taken, clock)
             if a == -2:
                 return out, False
             if a < 0:
                 return out, True
+            if (timer is not None and reserve is not None
+                    and timer.remaining < reserve([*out, a])):
+                # taking it would leave too little to complete the day
+                return out, False
             out.append(a)
             taken[self.target[a]] = True
             if self.memory is not None:

@@ -57,3 +57,19 @@ def test_backup_insertion_past_its_deadline_keeps_the_plan():
     assert sorted(late.collects.tolist()) == sorted(plan.collects.tolist())
     assert is_feasible(Plan(late.collects, max_collects_per_target=2),
                        inst).ok
+
+
+def test_scenario_rule_cut_by_its_clock_reports_the_time_limit():
+    # a run cut by its clock reported termination "heuristic", as if the
+    # scenario rule had planned the whole day
+    inst = _day()
+    cut = solve(inst, solver="greedy", rule="scenario",
+                max_collects_per_target=2, time_limit=1e-9)
+    assert cut.termination.value == "time_limit"
+    assert cut.plan.collects.tolist() == greedy_completion(
+        inst, []).collects.tolist()
+    roomy = solve(inst, solver="greedy", rule="scenario",
+                  max_collects_per_target=2, time_limit=600.0)
+    assert roomy.termination.value == "heuristic"
+    assert roomy.plan.collects.tolist() == scenario_greedy(
+        inst, 60.0, 2).collects.tolist()

@@ -8,6 +8,8 @@ import pytest
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.instance import Instance
 from tasking_opt.solvers import solve
+from tasking_opt.solvers.base import Timer
+from tasking_opt.solvers.mdp import ActionModel, Mcts
 
 
 def test_mcts_same_seed_same_plan(small: Instance) -> None:
@@ -57,3 +59,50 @@ def test_mcts_decision_stops_simulating_when_the_clock_expires(
     assert mc.simulations == 0
     assert mc.best_action(-1, root, taken, Timer(60.0)) >= 0
     assert mc.simulations == 64
+
+
+def _mcts(small: Instance, iterations: int = 8) -> Mcts:
+    return Mcts(ActionModel(small, 120.0), iterations=iterations, depth=6,
+                exploration=1.0, rollout="greedy", discount=0.95,
+                semi_markov=False, seed=0)
+
+
+def test_mcts_keeps_back_the_time_its_completion_needs(
+        small: Instance) -> None:
+    """A cut run completed its day by greedy after the clock ran out (two
+    greedy passes of ~1 s each past a 2-s limit): the search now leaves
+    the time the completion of its plan needs."""
+    free = _mcts(small).plan(Timer(60.0), reserve=lambda plan: 0.0)
+    assert free == _mcts(small).plan()
+    assert free[1] and len(free[0]) > 1
+    mc = _mcts(small)
+    assert mc.plan(Timer(60.0), reserve=lambda plan: 1e9) == ([], False)
+    assert mc.simulations == 0
+    # an action is decided but not committed where the plan with it would
+    # not leave its completion's time
+    mc = _mcts(small)
+    late = mc.plan(Timer(60.0),
+                   reserve=lambda plan: 1e9 if len(plan) > 2 else 0.0)
+    assert late == (free[0][:2], False)
+    assert mc.simulations > 0
+
+
+def test_greedy_floor_completes_a_plan_once(small: Instance) -> None:
+    from tasking_opt.solvers.heuristics.greedy import greedy_completion
+    from tasking_opt.solvers.mdp import RESERVE_MARGIN, GreedyFloor
+
+    model = ActionModel(small, 120.0)
+    floor = GreedyFloor(small, model)
+    greedy = greedy_completion(small, []).collects.tolist()
+    assert floor.collects.tolist() == greedy
+    # the greedy plan's start completes to the greedy plan, at no cost
+    assert floor.complete(greedy[:5]) == greedy
+    assert floor.completion_s(greedy[:5]) == 0.0
+    other = [c for c in greedy_completion(small, [greedy[1]]).collects
+             .tolist()][:3]
+    assert other[:1] != greedy[:1]
+    assert floor.complete(other) == greedy_completion(
+        small, other).collects.tolist()
+    # elsewhere the timed pass, scaled by the share of the day left
+    early, late = floor.completion_s(other[:1]), floor.completion_s(other)
+    assert 0.0 < late <= early <= RESERVE_MARGIN * floor.seconds
