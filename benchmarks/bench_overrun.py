@@ -12,7 +12,9 @@ With ``--robust`` it also runs the robust objectives (issue 26): milp,
 cpsat, milp-fixing and milp-cvxpy with ``objective=cvar`` and
 ``objective=scenario``, greedy ``rule=scenario``, mdp and mcts, each with
 ``max_collects_per_target=2``; ``--cases`` adds any ``solver:key=value``
-spec. An existing output file's records are kept under ``earlier``.
+spec. An existing output file's records are kept under ``earlier``;
+with ``--merge`` only its rows of the same day, case and limit are
+replaced (the run that measured each replaced row is under ``merges``).
 
 Usage::
 
@@ -21,6 +23,9 @@ Usage::
         --instance /tmp/e1200g.npz -o benchmarks/results/bench_overrun.json
     python benchmarks/bench_overrun.py --targets --limits 2 5 10 --robust \\
         --instance /tmp/day1200.npz /tmp/day600.npz -o ...
+    python benchmarks/bench_overrun.py --targets --limits 2 5 10 \\
+        --solvers mdp mcts --cases mdp:max_collects_per_target=2 \\
+        mcts:max_collects_per_target=2 --instance ... --merge -o ...
 
 Timings are wall-clock on whatever machine runs it: say what else ran.
 """
@@ -136,6 +141,27 @@ def earlier(path: Path) -> list[dict[str, Any]]:
             *old.get("earlier", [])]
 
 
+def row_key(row: dict[str, Any]) -> tuple[Any, ...]:
+    """What a row measures: the day, the case and the limit."""
+    return (row["case"], label(row["solver"], row.get("options", {})),
+            row["limit_s"])
+
+
+def merged(path: Path, rows: list[dict[str, Any]],
+           run: dict[str, Any]) -> dict[str, Any]:
+    """The record in ``path`` with ``rows`` in place of the rows that
+    measure the same (day, case, limit) and beside the others; each new
+    row names its run in ``merges`` (command, date, machine load, notes),
+    and the summary is recomputed over all the rows."""
+    old = json.loads(path.read_text())
+    merges = [*old.get("merges", []), run]
+    new = {row_key(r): {**r, "merge": len(merges) - 1} for r in rows}
+    kept = [r for r in old["rows"] if row_key(r) not in new]
+    all_rows = kept + list(new.values())
+    return {**old, "summary": summary(all_rows), "rows": all_rows,
+            "merges": merges}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--targets", type=int, nargs="*", default=[60, 400, 1200])
@@ -152,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="what else ran on the machine (recorded)")
     ap.add_argument("-o", "--output", type=Path, default=None,
                     help="write the JSON record here")
+    ap.add_argument("--merge", action="store_true",
+                    help="replace only the rows of the same day, case and "
+                    "limit in the output's record, keep the others")
     args = ap.parse_args(argv)
     solvers = args.solvers if args.solvers is not None else [
         s for s in solver_names() if get_solver(s)().available()]
@@ -179,7 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     for s, v in table.items():
         print(f"{s:<56} {v['worst_s']:>+8.2f} {v['median_s']:>+9.2f} "
               f"{v['worst_of_allowance']:>16.2f}")
-    if args.output is not None:
+    if args.output is not None and args.merge and args.output.exists():
+        this = {k: v for k, v in header("").items() if k != "benchmark"}
+        write(args.output, merged(args.output, rows, {
+            **this, "notes": [args.note] if args.note else []}))
+    elif args.output is not None:
         record = {
             **header("bench_overrun.py: wall time of solve() minus the "
                      "time limit, every solver, defaults, one thread, "
