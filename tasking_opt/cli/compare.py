@@ -63,12 +63,36 @@ def specs_from_args(args: argparse.Namespace) -> list[RunSpec]:
         common["time_limit"] = args.time_limit
     if args.threads is not None:
         common["threads"] = args.threads
+    labels = _labels(solvers)
     out = []
     for inst in args.instance:
         ev = args.evaluation or evaluation_path_for(inst)
-        for name, opts, label in solvers:
+        for (name, opts, _), label in zip(solvers, labels, strict=True):
             out.append(RunSpec(str(inst), None if ev is None else str(ev),
                                name, {**common, **opts}, label))
+    return out
+
+
+def _labels(solvers: list[tuple[str, dict[str, str], str]]) -> list[str]:
+    """Each spec's label: its own, else its solver's name, else (where a
+    solver comes twice) its spec text, so that rows and plan files of two
+    settings of one solver stay apart; two specs of one label are refused.
+    """
+    count: dict[str, int] = {}
+    for name, _, label in solvers:
+        count[label or name] = count.get(label or name, 0) + 1
+    out = []
+    for name, opts, label in solvers:
+        if not label and count[name] > 1 and opts:
+            label = ":".join([name, *(f"{k}={v}" for k, v in opts.items())])
+        out.append(label)
+    seen: set[str] = set()
+    for (name, _, _), label in zip(solvers, out, strict=True):
+        shown = label or name
+        if shown in seen:
+            raise SolverError(f"--solvers names {shown!r} twice: give the "
+                              "runs apart labels (SPEC@LABEL)")
+        seen.add(shown)
     return out
 
 
