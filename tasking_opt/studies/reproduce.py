@@ -41,7 +41,8 @@ from ..io import atomic_write, read_evaluation, read_instance, read_plan, write
 from .experiments import RunSpec, markdown_table, run_grid
 from .paper import NOMINAL_600, TABLE34
 
-__all__ = ["Study", "paper_scenario_path", "run_study"]
+__all__ = ["SolverSetting", "Study", "paper_scenario_path", "run_study",
+           "solve_cases"]
 
 log = logging.getLogger("tasking_opt")
 
@@ -416,6 +417,43 @@ def _figures(out: Path, study: Study, rows: list[dict[str, str]],
     return figs
 
 
+def solve_cases(
+    made: Sequence[tuple[str, str, Path]],
+    planning: dict[tuple[Path, int], Path],
+    solvers: Sequence[SolverSetting], time_limit: float, seed: int,
+    out: Path, workers: int | None, say: Callable[[str], None],
+) -> tuple[list[dict[str, str]], float]:
+    """Run every solver setting on every ``(case, label, instance)`` of
+    ``made`` into ``out/results.csv`` (resumable), plans in ``out/plans``.
+
+    A setting with ``planning_scenarios = K`` runs on ``planning[(path,
+    K)]``; every run is single-threaded so that two side by side share
+    the cores evenly.
+
+    Returns
+    -------
+    rows, seconds
+        Every row of the results table and the wall time of the runs.
+    """
+    specs = []
+    for case, _, path in made:
+        for s in solvers:
+            p = planning.get((path, s.planning_scenarios or 0), path)
+            specs.append(RunSpec(
+                str(p), str(_eval_path(p)), s.solver,
+                {**s.options, "time_limit": time_limit, "seed": seed,
+                 "threads": 1}, s.label, case))
+
+    def progress_line(i: int, total: int, r: dict[str, Any]) -> None:
+        say(f"[{i}/{total}] {r['instance']} {r['label']}: {r['status']}, "
+            f"{r['runtime']:.1f} s, realised mean {r['realised_mean']:.1f}")
+
+    t0 = time.perf_counter()
+    rows = run_grid(specs, out / "results.csv", plan_dir=out / "plans",
+                    workers=workers or 2, progress=progress_line)
+    return rows, time.perf_counter() - t0
+
+
 def run_study(
     out: str | Path,
     study: Study | None = None,
@@ -440,23 +478,9 @@ def run_study(
                                          progress, say)
     planning, more = _planning_instances(study, made, seed, progress, say)
     timings.update(more)
-    specs = []
-    for case, _, path in made:
-        for s in study.solvers:
-            p = planning.get((path, s.planning_scenarios or 0), path)
-            specs.append(RunSpec(
-                str(p), str(_eval_path(p)), s.solver,
-                {**s.options, "time_limit": study.time_limit, "seed": seed,
-                 "threads": 1}, s.label, case))
-
-    def progress_line(i: int, total: int, r: dict[str, Any]) -> None:
-        say(f"[{i}/{total}] {r['instance']} {r['label']}: {r['status']}, "
-            f"{r['runtime']:.1f} s, realised mean {r['realised_mean']:.1f}")
-
-    t0 = time.perf_counter()
-    rows = run_grid(specs, out / "results.csv", plan_dir=out / "plans",
-                    workers=workers or 2, progress=progress_line)
-    timings["solve and evaluate"] = time.perf_counter() - t0
+    rows, timings["solve and evaluate"] = solve_cases(
+        made, planning, study.solvers, study.time_limit, seed, out,
+        workers, say)
     with atomic_write(out / "results.md", "w") as fh:
         fh.write(markdown_table(rows) + "\n")
     tables = {}
