@@ -233,6 +233,129 @@ for f in files:
         display(Image(f))'''),
 ]
 
+FLEET = [
+    new_markdown_cell(
+        "# A fleet: four satellites, one plan\n\n"
+        "A fleet scenario lists its satellites; here the Walker generator "
+        "makes four sun-synchronous satellites at 500 km, the planes 90 deg "
+        "apart (`models/fleet-walker.toml`). One scenario is one joint draw "
+        "of every satellite's orbit; a plan is one time-ordered sequence "
+        "per satellite, and a target's reward counts once across the fleet "
+        "(docs/fleets.md)."),
+    new_code_cell(SETUP),
+    new_markdown_cell(
+        "## 1. The fleet scenario\n\n"
+        "`[walker]` takes a pattern `t/p/f`, an altitude and an inclination "
+        "(`\"sun-synchronous\"` solves the J2 node rate for the mean Sun's); "
+        "the top-level tables are every satellite's defaults. Other orbit "
+        "inputs go in `[[satellites]]` entries:\n\n"
+        "* a two-line element set, `orbit.tle = [line1, line2]`, propagated "
+        "by SGP4, or by the numerical force model from the TLE's state at "
+        "epoch with `orbit.propagator = \"numerical\"` "
+        "(`models/fleet-tle.toml`, docs/engine.md on fidelity);\n"
+        "* a Cartesian GCRF state at an epoch with a full 6x6 covariance "
+        "`uncertainty.covariance` in RTN or GCRF, as an orbit-determination "
+        "product gives it (`models/fleet-covariance.toml`); a matrix that is "
+        "not symmetric positive semi-definite is refused with one line "
+        "naming the satellite.\n\n"
+        "Overrides shrink the day for a quick look."),
+    new_code_cell('''\
+from tasking_opt.engine.scenario import load_scenario
+
+small_force = {"gravity_degree": 8, "gravity_order": 8, "integrator": "rk4",
+               "step": 10.0, "stm_gravity_degree": 4}
+scenario = load_scenario(
+    Path("../models/fleet-walker.toml"),
+    horizon=2 * 3600.0 if SMALL else 12 * 3600.0,
+    evaluation_scenarios=20 if SMALL else 100,
+    targets={"source": "wrs2", "count": 60 if SMALL else 600},
+    **({"force_model": small_force} if SMALL else {}),
+)
+for name, member in zip(scenario.satellite_names, scenario.satellite_scenarios()):
+    a, e, i, raan = member.orbit.elements[:4]
+    print(f"{name}: a {a / 1e3:.1f} km, inclination {i:.2f} deg, RAAN {raan:.0f} deg, "
+          f"position sigma per RTN axis {member.uncertainty.position_sigma[0]:.0f} m")'''),
+    new_markdown_cell(
+        "## 2. The fleet instance\n\n"
+        "Each satellite is propagated, its windows found and its collects "
+        "cut on its own; the parts are joined into one instance whose "
+        "column `k` is joint draw `k`. The linearised ensemble keeps it "
+        "quick (`tasking-opt generate ... --linear`)."),
+    new_code_cell('''\
+import numpy as np
+
+from tasking_opt import write
+from tasking_opt.cli._table import table
+from tasking_opt.cli.info import instance_rows
+from tasking_opt.engine.fleet_generate import generate_fleet
+
+inst, ev = generate_fleet(scenario, linear=True, workers=2, progress=False)
+write(inst, OUT / "fleet.npz")
+write(ev, OUT / "fleet.eval.npz")
+print(table(instance_rows(inst)))'''),
+    new_markdown_cell("Per satellite: its windows, collects and mean p(collect)."),
+    new_code_cell('''\
+wp, cp = inst.satellite_window_ptr, inst.satellite_collect_ptr
+rows = []
+for s, name in enumerate(inst.satellites.name):
+    mine = slice(cp[s], cp[s + 1])
+    seen = np.unique(inst.windows.target[wp[s]:wp[s + 1]]).size
+    rows.append((name, inst.satellites.orbit_source[s], seen, wp[s + 1] - wp[s],
+                 cp[s + 1] - cp[s], f"{inst.p[mine].mean():.3f}"))
+print(table(rows, ["satellite", "orbit", "targets seen", "windows", "collects", "p mean"]))'''),
+    new_markdown_cell(
+        "## 3. Plans for the fleet, scored on held-out joint draws\n\n"
+        "The MILP plans all satellites at once with one reward per target; "
+        "greedy takes the best next collect of any satellite."),
+    new_code_cell('''\
+from tasking_opt import score, solve
+
+results = {}
+rows = []
+for label, (name, opts) in {
+    "milp strong, expected": ("milp", {"formulation": "strong", "objective": "expected"}),
+    "greedy (probability)": ("greedy", {"rule": "probability"}),
+}.items():
+    res = solve(inst, solver=name, time_limit=20 if SMALL else 120, seed=0, **opts)
+    s = score(res.plan, inst, ev)
+    results[label] = res
+    per_sat = [len(q) for q in res.plan.sequences().values()]
+    rows.append((label, res.status.value, round(res.runtime, 1), per_sat,
+                 round(s.realised_mean, 1), round(s.realised_sd, 1), round(s.realised_cvar, 1)))
+print(table(rows, ["planner", "status", "time s", "collects per satellite",
+                   "realised mean", "sd", "CVaR 10 %"]))'''),
+    new_markdown_cell(
+        "## 4. The plan: one lane per satellite, and the map\n\n"
+        "Grey bars are each satellite's nominal windows, ticks its planned "
+        "collects coloured by p(collect). On the map each imaged target "
+        "has the colour of the satellite that images it, with every "
+        "satellite's nominal ground track."),
+    new_code_cell('''\
+from IPython.display import Image, display
+
+from tasking_opt import plots
+
+plan = results["milp strong, expected"].plan
+display(Image(plots.fleet_timeline(inst, plan, OUT / "fleet_timeline.png")))
+display(Image(plots.target_map(inst, plan, OUT / "fleet_map.png")))'''),
+    new_markdown_cell(
+        "## 5. For operators: the schedule and a Cesium scene\n\n"
+        "One row per collect by satellite and start: UTC times, off-nadir "
+        "angles and GCRF lines of sight from the nominal ephemeris. The "
+        "CZML file opens in any Cesium viewer (drag it onto Cesium "
+        "Sandcastle); `tasking-opt export` writes both from files."),
+    new_code_cell('''\
+from tasking_opt.export import schedule_rows, write_czml, write_schedule
+
+sched = schedule_rows(inst, plan)
+cols = ["satellite", "target", "start_utc", "duration_s", "off_nadir_start_deg", "p_collect"]
+print(table([[r[c] for c in cols] for r in sched[:8]], cols))
+print(f"... {len(sched)} collects")
+print(write_schedule(inst, plan, OUT / "schedule.csv"))
+czml = write_czml(inst, plan, OUT / "plan.czml")
+print(czml, f"{czml.stat().st_size / 1e3:.0f} kB")'''),
+]
+
 
 def write(name: str, cells: list) -> None:
     nb = new_notebook(cells=cells)
@@ -245,3 +368,4 @@ if __name__ == "__main__":
     write("01_quickstart", QUICKSTART)
     write("02_orbit_uncertainty", UNCERTAINTY)
     write("03_solver_comparison", COMPARISON)
+    write("04_fleet", FLEET)

@@ -9,7 +9,7 @@ import pytest
 ROOT = Path(__file__).parents[1]
 
 
-@pytest.mark.parametrize("name", ["paper.toml", "default.toml"])
+@pytest.mark.parametrize("name", ["paper.toml", "default.toml", "fleet.toml"])
 def test_shipped_copy_matches_models(name):
     shipped = ROOT / "tasking_opt" / "data" / name
     assert shipped.read_bytes() == (ROOT / "models" / name).read_bytes()

@@ -39,7 +39,8 @@ def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch):
 #: notebook -> its cell list in notebooks/build_notebooks.py
 BUILT = {"01_quickstart": "QUICKSTART",
          "02_orbit_uncertainty": "UNCERTAINTY",
-         "03_solver_comparison": "COMPARISON"}
+         "03_solver_comparison": "COMPARISON",
+         "04_fleet": "FLEET"}
 
 
 def test_notebooks_are_the_built_ones():
