@@ -113,3 +113,28 @@ def test_unknown_study_is_refused(capsys):
     assert main(["reproduce", "fleets", "-o", "x"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "invalid choice: 'fleets'" in err[0]
+
+
+def test_cli_runs_the_quick_fleet_study_with_its_time_limit(tmp_path,
+                                                            monkeypatch,
+                                                            capsys):
+    import tasking_opt.studies.fleet as fleet
+
+    seen = {}
+
+    def fake(out, study, **kwargs):
+        seen.update(study=study, **kwargs)
+        table = Path(out) / "table.md"
+        table.parent.mkdir(parents=True, exist_ok=True)
+        table.write_text("| fleet table |\n")
+        return {"tables": {"fleet": str(table)}, "figures": [],
+                "timings_s": {"total": 1.0}}
+
+    monkeypatch.setattr(fleet, "run_fleet_study", fake)
+    assert main(["reproduce", "fleet", "--quick", "--time-limit", "7",
+                 "--seed", "3", "-q", "-o", str(tmp_path / "o")]) == 0
+    quick = FleetStudy.quick()
+    assert seen["study"].targets == quick.targets < FleetStudy().targets
+    assert seen["study"].time_limit == 7.0 != quick.time_limit
+    assert (seen["seed"], seen["progress"]) == (3, False)
+    assert "| fleet table |" in capsys.readouterr().out
