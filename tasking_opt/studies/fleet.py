@@ -237,10 +237,11 @@ def _fleet_figures(out: Path, study: FleetStudy,
             if r is not None:
                 panel[s.label] = realised_rewards(read_plan(r["plan"]), inst,
                                                   ev.feasible)
+    sats = read_instance(made[0][2]).num_satellites
     figs = [plots.realised_distributions(
         data, out / "figures" / "realised_reward.png",
-        title=f"Fleet of {len(read_instance(made[0][2]).satellites.name)}: "
-        "realised reward on held-out joint trajectories")]
+        title=f"Fleet of {sats}: realised reward on held-out joint "
+        "trajectories")]
     case, _, path = made[0]
     best = [r for (c, _), r in by.items() if c == case]
     if best:

@@ -85,7 +85,7 @@ def test_robust_rows_plan_on_100_draws_and_share_the_evaluation(study_dir):
 
 @pytest.mark.slow
 def test_table_and_figures(study_dir):
-    out, info = study_dir
+    _, info = study_dir
     table = Path(info["tables"]["fleet"]).read_text()
     for s in FLEET_SOLVERS:
         assert table.count(f"| {s.label} |") == len(CASES)
