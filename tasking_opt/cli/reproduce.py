@@ -40,7 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--time-limit", type=float,
                    help="per solver run, s (paper: default 300, quick 30; "
-                   "fleet: default 60, quick 20)")
+                   "fleet: default 30, quick 20)")
     p.add_argument("--workers", type=int, help="local processes "
                    "(default: all cores)")
     add_progress_flags(p)

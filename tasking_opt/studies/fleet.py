@@ -93,7 +93,7 @@ class FleetStudy:
     targets: int = 600
     cases: tuple[str, ...] = ("sigma-1000m", "sigma-2500m", "sigma-5000m")
     overrides: dict[str, Any] = field(default_factory=dict)
-    time_limit: float = 60.0
+    time_limit: float = 30.0
     solvers: tuple[SolverSetting, ...] = FLEET_SOLVERS
     scenario: Path | None = None
 
