@@ -2,8 +2,8 @@
 row per planner and case, feasible plans on both satellites, sane realised
 rewards, the robust rows on their K = 100 instance; and the command's
 one-line refusals of bad input. The study's tests share one run (about
-1-2 minutes on two loaded cores: generation of 100 + 8 joint draws and the
-figures dominate), so they are marked slow."""
+25 s on two idle cores, 1-2 minutes on loaded ones: generation of 100 + 8
+joint draws and the figures dominate), so they are marked slow."""
 
 from __future__ import annotations
 
