@@ -44,7 +44,7 @@ from .reproduce import (
 )
 
 __all__ = ["FLEET_SOLVERS", "FleetStudy", "fleet_scenario_path",
-           "run_fleet_study"]
+           "fleet_table", "run_fleet_study"]
 
 #: Planning scenarios of the rows that plan as the paper (the first K of
 #: the instance's K = ROBUST_K draws).
