@@ -44,17 +44,21 @@ from typing import Any
 
 from record import header, write
 
-#: solver -> (options, time limit s); the first four are the issue's
-#: priority order when the time is short.
-CONFIGS: dict[str, tuple[dict[str, Any], float]] = {
-    "milp": ({}, 300.0),
-    "graph": ({}, 300.0),
-    "greedy": ({}, 120.0),
-    "mdp": ({}, 120.0),
-    "milp-fixing": ({}, 120.0),
-    "cpsat": ({}, 120.0),
-    "mcts": ({}, 120.0),
-    "milp-cvxpy": ({}, 120.0),
+#: label -> (solver, options, time limit s): every registered solver with
+#: its defaults (the first four are the issue's priority order when the
+#: time is short), then extra rows.
+CONFIGS: dict[str, tuple[str, dict[str, Any], float]] = {
+    "milp": ("milp", {}, 300.0),
+    "graph": ("graph", {}, 300.0),
+    "greedy": ("greedy", {}, 120.0),
+    "mdp": ("mdp", {}, 120.0),
+    "milp-fixing": ("milp-fixing", {}, 120.0),
+    "cpsat": ("cpsat", {}, 120.0),
+    "mcts": ("mcts", {}, 120.0),
+    "milp-cvxpy": ("milp-cvxpy", {}, 120.0),
+    # the plan a cut-short mdp falls back to (at_least_greedy) and graph's
+    # greedy warm start, as a row of its own
+    "greedy rule=probability": ("greedy", {"rule": "probability"}, 120.0),
 }
 
 #: solvers with a ``threads`` option that changes anything (the others
@@ -128,7 +132,9 @@ def main() -> None:
     ap.add_argument("--instance", required=True)
     ap.add_argument("--evaluation", default=None,
                     help="default: INSTANCE with .eval.npz")
-    ap.add_argument("--solvers", nargs="*", default=list(CONFIGS))
+    ap.add_argument("--solvers", nargs="*", default=list(CONFIGS)[:8],
+                    help="labels of CONFIGS (default: every registered "
+                    "solver with its defaults)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--time-limit", type=float, default=None,
                     help="one limit for every solver (a quick check)")
@@ -166,8 +172,8 @@ def main() -> None:
     rec["note"] = a.note
     print(rec["instance"], flush=True)
     ctx = mp.get_context("spawn")
-    for solver in a.solvers:
-        opts, limit = CONFIGS[solver]
+    for label in a.solvers:
+        solver, opts, limit = CONFIGS[label]
         if a.time_limit is not None:
             limit = a.time_limit
         load0 = [round(x, 2) for x in os.getloadavg()]
@@ -195,20 +201,22 @@ def main() -> None:
                    "error": (f"no result within the {guard:.0f} s guard, "
                              "killed" if time.perf_counter() - t0 >= guard
                              else f"process died, exit code {p.exitcode}")}
+        row["label"] = label
         row["process_wall_s"] = round(time.perf_counter() - t0, 1)
         row["load_average"] = {"before": load0, "after": [
             round(x, 2) for x in os.getloadavg()]}
-        rec["rows"] = [r for r in rec["rows"] if r["solver"] != solver]
+        rec["rows"] = [r for r in rec["rows"]
+                       if r.get("label", r["solver"]) != label]
         rec["rows"].append(row)
         write(a.output, rec)
         if "error" in row:
-            print(f"{solver:12s} ERROR {row['error']}", flush=True)
+            print(f"{label:12s} ERROR {row['error']}", flush=True)
             if "traceback" in row:
                 print(row["traceback"], flush=True)
             continue
         gap = "-" if row["gap_pct"] is None else f"{row['gap_pct']:.3f} %"
         bound = "-" if row["bound"] is None else f"{row['bound']:.2f}"
-        print(f"{solver:12s} {row['termination']:10s} {row['wall_s']:6.1f} s"
+        print(f"{label:12s} {row['termination']:10s} {row['wall_s']:6.1f} s"
               f"  objective {row['objective']:9.2f}  bound {bound:>9s}"
               f"  gap {gap:>9s}  feasible {row['feasible']}  realised "
               f"{row['realised_mean']:.1f} / sd {row['realised_sd']:.1f}  "
