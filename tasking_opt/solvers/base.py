@@ -59,6 +59,7 @@ class Termination(enum.Enum):
     TIME_LIMIT = "time_limit"
     ITERATION_LIMIT = "iteration_limit"
     GAP = "gap"  # stopped at the requested relative gap
+    CONVERGED = "converged"  # an iterative bound stopped improving
     HEURISTIC = "heuristic"  # a method with no optimality notion finished
     INFEASIBLE = "infeasible"
     ERROR = "error"

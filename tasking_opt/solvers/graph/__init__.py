@@ -225,10 +225,14 @@ def _lagrangian(
         path_solver=path_solver, initial=init, multipliers=lam0,
         relaxation=relaxation,
     )
+    # the subgradient stops at its iteration budget or because its bound
+    # stopped improving (stalled, zero subgradient, vanishing step): say
+    # which, so a user knows whether more iterations could help
     termination = {
         "gap": Termination.GAP,
         "time_limit": Termination.TIME_LIMIT,
-    }.get(trace.stopped, Termination.ITERATION_LIMIT)
+        "iterations": Termination.ITERATION_LIMIT,
+    }.get(trace.stopped, Termination.CONVERGED)
     details.update(iterations=trace.iterations, lower=trace.lower,
                    upper=trace.upper, stopped=trace.stopped)
     if not math.isfinite(ub):

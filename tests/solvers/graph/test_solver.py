@@ -123,3 +123,20 @@ def test_graph_returns_within_a_short_limit_on_a_day_of_27k_collects(day1200):
     res = solve(inst, "graph", method="paper", time_limit=0.05)
     assert time.perf_counter() - t0 < 0.05 + 3.0
     assert res.objective >= _greedy_value(inst, "expected") - 1e-9
+
+
+def test_graph_says_why_its_subgradient_stopped():
+    """A run whose bound stalls reports 'converged', one that spends its
+    iteration budget 'iteration_limit' (it said the latter for both)."""
+    from tasking_opt.engine.synthetic import random_instance
+    from tasking_opt.solvers import solve
+    from tasking_opt.solvers.base import Termination
+
+    inst, _ = random_instance(300, horizon=6 * 3600.0, seed=0,
+                              reward="random")
+    stalled = solve(inst, solver="graph", patience=1, iterations=500)
+    budget = solve(inst, solver="graph", patience=500, iterations=2)
+    assert stalled.details["stopped"] != "iterations"
+    assert stalled.termination is Termination.CONVERGED
+    assert budget.details["stopped"] == "iterations"
+    assert budget.termination is Termination.ITERATION_LIMIT
