@@ -10,6 +10,15 @@
   feasible and its target is not yet captured. With backups
   (``max_collects_per_target`` > 1) a target may be taken again in another
   window while that gain is positive.
+
+On a fleet (``fleet_order="time"``, the default) every rule decides in
+time order across the satellites (:mod:`.fleet_order`): one cursor per
+satellite, the candidates of every satellite that may follow its cursor,
+the rule applied at the earliest real start among them (over the
+candidates of all satellites within the look-ahead of it), the chosen
+collect advancing its own satellite's cursor; the plan is returned in
+chain order. ``fleet_order="chain"`` walks the chain, satellite 0's day
+first. One satellite takes the same path either way.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from numpy.typing import NDArray
 from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
+from .fleet_order import FLEET_ORDERS, FleetCursors, chain_ordered
 from ..base import (
     BACKUP_OPTIONS,
     Option,
@@ -36,14 +46,24 @@ from ..base import (
     register,
 )
 
-__all__ = ["GreedySolver", "at_least_greedy", "greedy_completion",
-           "greedy_plan", "scenario_greedy"]
+__all__ = ["GreedySolver", "at_least_greedy", "fleet_completion_order",
+           "greedy_completion", "greedy_plan", "scenario_greedy"]
+
+
+def _in_time_order(instance: Instance, fleet_order: str) -> bool:
+    """Whether a plan is decided in time order across a fleet (a fleet,
+    and ``fleet_order="time"``); one satellite keeps its own path."""
+    if fleet_order not in FLEET_ORDERS:
+        raise ValueError(f"unknown fleet order {fleet_order!r}")
+    return fleet_order == "time" and instance.num_satellites > 1
 
 
 def greedy_plan(
-    instance: Instance, rule: str = "earliest", lookahead: float = 60.0
+    instance: Instance, rule: str = "earliest", lookahead: float = 60.0,
+    fleet_order: str = "time",
 ) -> Plan:
-    """A greedy plan (see the module docstring for the rules).
+    """A greedy plan (see the module docstring for the rules and
+    ``fleet_order``).
 
     Examples
     --------
@@ -52,6 +72,8 @@ def greedy_plan(
     >>> greedy_plan(inst).collects.tolist()
     [0, 1, 2]
     """
+    if rule == "earliest" and _in_time_order(instance, fleet_order):
+        return Plan(chain_ordered(instance, _fleet_earliest(instance)))
     c = instance.collects
     taken = np.zeros(instance.num_targets, dtype=bool)
     chosen: list[int] = []
@@ -65,16 +87,66 @@ def greedy_plan(
             chosen.append(int(i))
             taken[c.target[i]] = True
         return Plan(np.asarray(chosen, dtype=np.int64))
-    return greedy_completion(instance, [], lookahead)
+    return greedy_completion(instance, [], lookahead, fleet_order)
+
+
+def _fleet_earliest(instance: Instance) -> list[int]:
+    """The ``earliest`` rule in time order across a fleet: the candidate
+    of any satellite that ends first (real time; ties by index), in
+    decision order."""
+    c = instance.collects
+    taken = np.zeros(instance.num_targets, dtype=bool)
+    cur = FleetCursors(instance)
+    while True:
+        cand = cur.candidates(lambda x: ~taken[c.target[x]])
+        if cand.size == 0:
+            return cur.chosen
+        best = int(cand[np.lexsort((cand, c.end[cand]))[0]])
+        cur.advance(best)
+        taken[c.target[best]] = True
+
+
+def fleet_completion_order(
+    instance: Instance, prefix: Sequence[int] | NDArray[np.int64],
+    lookahead: float = 60.0,
+) -> list[int]:
+    """``prefix`` completed by the ``probability`` rule in time order
+    across the fleet, in decision order (each satellite's collects in
+    time order, the satellites interleaved).
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import random_fleet_instance
+    >>> inst = random_fleet_instance(12, 2, horizon=3 * 3600.0, seed=1)[0]
+    >>> plan = fleet_completion_order(inst, [])
+    >>> len(set(inst.collect_satellite[plan].tolist()))
+    2
+    """
+    c = instance.collects
+    taken = np.zeros(instance.num_targets, dtype=bool)
+    taken[c.target[np.asarray(prefix, dtype=np.int64)]] = True
+    value = instance.collect_reward * instance.p
+    cur = FleetCursors(instance, prefix)
+    while True:
+        cand = cur.candidates(lambda x: ~taken[c.target[x]])
+        if cand.size == 0:
+            return cur.chosen
+        near = cur.near(cand, lookahead)
+        # real end breaks ties, as the chain clock does for one satellite
+        best = int(near[np.lexsort((c.end[near], -value[near]))[0]])
+        cur.advance(best)
+        taken[c.target[best]] = True
 
 
 def greedy_completion(
     instance: Instance, prefix: Sequence[int] | NDArray[np.int64],
-    lookahead: float = 60.0,
+    lookahead: float = 60.0, fleet_order: str = "time",
 ) -> Plan:
-    """``prefix`` (a feasible plan in time order) extended to the end of
-    the day by the ``probability`` rule; from an empty prefix, the
-    ``probability`` greedy plan.
+    """``prefix`` (a feasible plan, each satellite's collects in time
+    order) extended to the end of the day by the ``probability`` rule;
+    from an empty prefix, the ``probability`` greedy plan. On a fleet in
+    time order (:func:`fleet_completion_order`) the plan comes back in
+    chain order.
 
     Examples
     --------
@@ -82,6 +154,9 @@ def greedy_completion(
     >>> greedy_completion(chain_instance(4), [1]).collects.tolist()
     [1, 2, 3]
     """
+    if _in_time_order(instance, fleet_order):
+        return Plan(chain_ordered(
+            instance, fleet_completion_order(instance, prefix, lookahead)))
     c = instance.collects
     taken = np.zeros(instance.num_targets, dtype=bool)
     chosen = [int(i) for i in prefix]
@@ -106,7 +181,7 @@ def greedy_completion(
 
 def scenario_greedy(
     instance: Instance, lookahead: float = 60.0, max_per_target: int = 1,
-    deadline: float | None = None,
+    deadline: float | None = None, fleet_order: str = "time",
 ) -> Plan:
     """The ``scenario`` greedy plan: by marginal scenario gain, with up to
     ``max_per_target`` collects of a target (one per window).
@@ -124,6 +199,8 @@ def scenario_greedy(
         A :func:`time.monotonic` value: past it the rest of the day is
         completed by the ``probability`` rule (new targets only), which
         reads no scenario and takes a fraction of the time.
+    fleet_order
+        ``time`` (decide in time order across a fleet) or ``chain``.
 
     Examples
     --------
@@ -131,16 +208,20 @@ def scenario_greedy(
     >>> scenario_greedy(chain_instance(3)).collects.tolist()
     [0, 1, 2]
     """
-    return _scenario_greedy(instance, lookahead, max_per_target, deadline)[0]
+    return _scenario_greedy(instance, lookahead, max_per_target, deadline,
+                            fleet_order)[0]
 
 
 def _scenario_greedy(
     instance: Instance, lookahead: float, max_per_target: int,
-    deadline: float | None,
+    deadline: float | None, fleet_order: str = "time",
 ) -> tuple[Plan, bool]:
     """:func:`scenario_greedy`'s plan, and whether its deadline cut the
     scenario rule short (the rest of the day by the ``probability``
     rule)."""
+    if _in_time_order(instance, fleet_order):
+        return _fleet_scenario_greedy(instance, lookahead, max_per_target,
+                                      deadline)
     c = instance.collects
     k = instance.num_scenarios
     captured = np.zeros((instance.num_targets, k), dtype=bool)
@@ -158,7 +239,8 @@ def _scenario_greedy(
             cand = instance.successors(chosen[-1])
         t = c.target[cand]
         cand = cand[(count[t] < max_per_target) & ~win_taken[c.window[cand]]]
-        near, new = _near_gains(instance, cand, count, captured, lookahead)
+        near, new = _near_gains(instance, cand, count, captured, lookahead,
+                                instance.chain_start)
         if near.size == 0:
             break
         gain = reward[c.target[near]] * new / k
@@ -172,13 +254,53 @@ def _scenario_greedy(
                 max_collects_per_target=max_per_target), False
 
 
+def _fleet_scenario_greedy(
+    instance: Instance, lookahead: float, max_per_target: int,
+    deadline: float | None,
+) -> tuple[Plan, bool]:
+    """:func:`_scenario_greedy` in time order across a fleet (real
+    starts and ends; the plan in chain order)."""
+    c = instance.collects
+    k = instance.num_scenarios
+    captured = np.zeros((instance.num_targets, k), dtype=bool)
+    count = np.zeros(instance.num_targets, dtype=np.int64)
+    win_taken = np.zeros(instance.num_windows, dtype=bool)
+    reward = instance.targets.reward
+    cur = FleetCursors(instance)
+
+    def keep(x: NDArray[np.int64]) -> NDArray[np.bool_]:
+        # monotone: counts and used windows only grow
+        return (count[c.target[x]] < max_per_target) & ~win_taken[c.window[x]]
+
+    while True:
+        if deadline is not None and time.monotonic() >= deadline:
+            return _completed(instance, cur.chosen, lookahead,
+                              max_per_target), True
+        cand = cur.candidates(keep)
+        near, new = _near_gains(instance, cand, count, captured, lookahead,
+                                c.start)
+        if near.size == 0:
+            break
+        gain = reward[c.target[near]] * new / k
+        best = int(near[np.lexsort((c.end[near], -gain))[0]])
+        cur.advance(best)
+        tb = int(c.target[best])
+        captured[tb] |= instance.feasible[best]
+        count[tb] += 1
+        win_taken[c.window[best]] = True
+    return Plan(chain_ordered(instance, cur.chosen),
+                max_collects_per_target=max_per_target), False
+
+
 def _near_gains(
     instance: Instance, cand: NDArray[np.int64], count: NDArray[np.int64],
-    captured: NDArray[np.bool_], lookahead: float,
+    captured: NDArray[np.bool_], lookahead: float, clock: NDArray[np.float64],
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """The candidates within ``lookahead`` of the earliest one worth
     taking (a first collect of its target, or a backup that captures a new
     scenario), in ``cand``'s order, and the new scenarios each captures.
+    ``clock`` holds the collect starts the look-ahead reads: the chain
+    clock, or real time for decisions in time order across a fleet.
 
     Only the backups that could be the earliest and the candidates near it
     read the ``(collects, K)`` feasibility rows: a day's candidates are
@@ -186,7 +308,7 @@ def _near_gains(
     """
     c = instance.collects
     feas = instance.feasible
-    start = instance.chain_start[cand]  # chain clock (time for one satellite)
+    start = clock[cand]
     fresh = count[c.target[cand]] == 0
     t_fresh = float(start[fresh].min()) if fresh.any() else np.inf
     keep = fresh.copy()
@@ -207,6 +329,8 @@ def _completed(instance: Instance, chosen: list[int], lookahead: float,
                max_per_target: int) -> Plan:
     """``chosen`` completed by the ``probability`` rule, in time order,
     with ``max_per_target`` collects a target allowed."""
+    # a fleet's chosen collects are in decision order: the completion
+    # reads their cursors and comes back in chain order
     done = greedy_completion(instance, chosen, lookahead)
     return Plan(done.collects, max_collects_per_target=max_per_target)
 
@@ -257,6 +381,10 @@ class GreedySolver(SolverBase):
                             "scenario for rule=scenario, the rule's own "
                             "measure; else expected)",
                             choices=("", "nominal", "expected", "scenario")),
+        "fleet_order": Option(str, "time", "fleet decisions: time (in time "
+                              "order across the satellites) | chain "
+                              "(satellite 0's day first)",
+                              choices=FLEET_ORDERS),
         **BACKUP_OPTIONS,
     }
 
@@ -271,10 +399,13 @@ class GreedySolver(SolverBase):
         scenario = o["rule"] == "scenario"
         # the scenario rule reads K feasibility rows per step: past the
         # limit it completes the day by the probability rule
+        order = o["fleet_order"]
         plan, cut = (_scenario_greedy(
             instance, o["lookahead"], m,
-            deadline=time.monotonic() + timer.remaining) if scenario
-            else (greedy_plan(instance, o["rule"], o["lookahead"]), False))
+            deadline=time.monotonic() + timer.remaining,
+            fleet_order=order) if scenario
+            else (greedy_plan(instance, o["rule"], o["lookahead"], order),
+                  False))
         kind = o["objective"] or ("scenario" if scenario else "expected")
         return make_result(
             self.name, instance, plan,
@@ -284,5 +415,5 @@ class GreedySolver(SolverBase):
                          else Termination.HEURISTIC),
             status=SolutionStatus.FEASIBLE,
             bound=None, runtime=timer.elapsed, params=params,
-            details={"rule": o["rule"]},
+            details={"rule": o["rule"], "fleet_order": order},
         )
