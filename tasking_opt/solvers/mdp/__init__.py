@@ -4,7 +4,10 @@ Registered as ``mdp`` (:mod:`.forward`) and ``mcts`` (:mod:`.mcts`). Both
 plan on the tasking MDP of Eddy & Kochenderfer -- state = last collect and
 collected targets, actions = collects that may follow within a look-ahead
 horizon, success with probability p(collect), reward on success -- and
-commit one action at a time, stepping as if it succeeded.
+commit one action at a time, stepping as if it succeeded. On a fleet
+(``fleet_order="time"``, the default) they decide in time order across the
+satellites (:mod:`.fleet`); ``fleet_order="chain"`` walks the chain,
+satellite 0's day first. One satellite takes the same path either way.
 """
 
 from __future__ import annotations
@@ -32,8 +35,10 @@ from ..base import (
     max_collects_of,
     register,
 )
-from ..heuristics.greedy import greedy_completion
+from ..heuristics.fleet_order import FLEET_ORDERS, chain_ordered
+from ..heuristics.greedy import fleet_completion_order, greedy_completion
 from .actions import ActionModel
+from .fleet import plan_forward_fleet, plan_mcts_fleet
 from .forward import ForwardSearch
 from .mcts import Mcts
 from .memory import MemorySearch, ScenarioBits, scenario_value
@@ -59,7 +64,18 @@ def _common_options() -> dict[str, Option]:
                            check_msg="must be in (0, 1]"),
         "semi_markov": Option(bool, False, "discount by elapsed time, "
                               "gamma ** dt"),
+        "fleet_order": Option(str, "time", "fleet decisions: time (in time "
+                              "order across the satellites) | chain "
+                              "(satellite 0's day first)",
+                              choices=FLEET_ORDERS),
     }
+
+
+def _time_order(instance: Instance, params: SolveParams) -> bool:
+    """Whether the run decides in time order across a fleet (one
+    satellite keeps its own loop, bit for bit)."""
+    return (params.options["fleet_order"] == "time"
+            and instance.num_satellites > 1)
 
 
 #: Factor on the estimated time of a greedy completion that a search
@@ -84,16 +100,26 @@ class GreedyFloor:
         The day.
     model
         The search's action model (its clock: collect starts and ends).
+    time_order
+        A fleet decided in time order: the greedy plan in time order too,
+        its collects in decision order (which a search's prefix follows),
+        its clock the real one.
     """
 
-    def __init__(self, instance: Instance, model: ActionModel) -> None:
+    def __init__(self, instance: Instance, model: ActionModel,
+                 time_order: bool = False) -> None:
         t0 = time.perf_counter()
-        self.collects: NDArray[np.int64] = greedy_completion(
-            instance, []).collects
+        self.time_order = time_order
+        self.collects: NDArray[np.int64] = (
+            np.asarray(fleet_completion_order(instance, []), dtype=np.int64)
+            if time_order else greedy_completion(
+                instance, [], fleet_order="chain").collects)
         self.seconds = time.perf_counter() - t0
         self.instance = instance
-        self._end = model.end
-        self._starts = np.sort(model.start[self.collects])
+        c = instance.collects
+        self._end = c.end if time_order else model.end
+        self._starts = np.sort((c.start if time_order else model.start)[
+            self.collects])
 
     def _starts_greedy(self, prefix: list[int]) -> bool:
         """Whether ``prefix`` is the start of the greedy plan, whose
@@ -118,15 +144,19 @@ class GreedyFloor:
         made again, where ``prefix`` is its start)."""
         if self._starts_greedy(prefix):
             return self.collects.tolist()
-        return greedy_completion(self.instance, prefix).collects.tolist()
+        if self.time_order:
+            return fleet_completion_order(self.instance, prefix)
+        return greedy_completion(self.instance, prefix,
+                                 fleet_order="chain").collects.tolist()
 
 
 def _floor_first(instance: Instance, model: ActionModel,
-                 timer: Timer) -> GreedyFloor | None:
+                 timer: Timer, time_order: bool = False
+                 ) -> GreedyFloor | None:
     """The greedy floor, made now where the limit is finite (a run without
     a limit is never cut and never needs it)."""
-    return GreedyFloor(instance, model) if math.isfinite(timer.limit) \
-        else None
+    return (GreedyFloor(instance, model, time_order)
+            if math.isfinite(timer.limit) else None)
 
 
 def _day_result(
@@ -147,7 +177,9 @@ def _day_result(
     backups = max_collects_of(params) > 1
     if not finished:
         greedy = (floor.collects if floor is not None
-                  else greedy_completion(instance, []).collects)
+                  else greedy_completion(
+                      instance, [],
+                      fleet_order=params.options["fleet_order"]).collects)
         if backups:
             bits = ScenarioBits(instance.feasible)
             args = (bits, instance.collect_reward,
@@ -160,8 +192,10 @@ def _day_result(
             used = float(w[greedy].sum()) > float(w[collects].sum())
         collects = greedy if used else collects
         details = {**details, "greedy_floor": used}
+    # a fleet decided in time order interleaves its satellites: the plan
+    # is their chain (a chain-order plan is already one)
     return make_result(
-        name, instance, Plan(collects),
+        name, instance, Plan(chain_ordered(instance, collects)),
         objective_kind="scenario" if backups else "expected",
         termination=(Termination.HEURISTIC if finished
                      else Termination.TIME_LIMIT),
@@ -222,18 +256,21 @@ class MdpSolver(SolverBase):
                                o["semi_markov"], o["breadth"],
                                value=o["value"],
                                probability=o["probability"])
-        floor = _floor_first(instance, model, timer)
+        fleet = _time_order(instance, params)
+        floor = _floor_first(instance, model, timer, fleet)
         # the search paces itself over the time the floor left (its own
         # clock from now: the pace compares the clock with the day done)
         clock = (timer if floor is None
                  else Timer(max(timer.remaining, 1e-9)))
-        plan, full = fs.plan(clock)
+        plan, full = (plan_forward_fleet(fs, clock) if fleet
+                      else fs.plan(clock))
         # the plan always covers the day; under a binding time limit some
         # steps were taken at depth 1 to keep pace
         return _day_result(
             self.name, instance, plan, full, timer, params,
             {"tree_states": fs.nodes, "fallback_steps": fs.fallback_steps,
-             "capped_levels": fs.capped_levels}, floor)
+             "capped_levels": fs.capped_levels,
+             "fleet_order": o["fleet_order"]}, floor)
 
 
 @register
@@ -274,15 +311,20 @@ class MctsSolver(SolverBase):
                   exploration=o["exploration"], rollout=o["rollout"],
                   discount=o["discount"], semi_markov=o["semi_markov"],
                   seed=params.seed, memory=memory)
-        floor = _floor_first(instance, model, timer)
+        fleet = _time_order(instance, params)
+        floor = _floor_first(instance, model, timer, fleet)
         # the search stops in time for the greedy completion of its plan
-        plan, finished = mc.plan(
-            timer, None if floor is None else floor.completion_s)
+        reserve = None if floor is None else floor.completion_s
+        plan, finished = (plan_mcts_fleet(mc, timer, reserve) if fleet
+                          else mc.plan(timer, reserve))
         if not finished:
             # the rest of the day by the greedy rule: cheap, where one
             # more decision of the search could take seconds
             plan = (floor.complete(plan) if floor is not None else
-                    greedy_completion(instance, plan).collects.tolist())
+                    greedy_completion(
+                        instance, plan,
+                        fleet_order=o["fleet_order"]).collects.tolist())
         return _day_result(
             self.name, instance, plan, finished, timer, params,
-            {"simulations": mc.simulations, "finished": finished}, floor)
+            {"simulations": mc.simulations, "finished": finished,
+             "fleet_order": o["fleet_order"]}, floor)

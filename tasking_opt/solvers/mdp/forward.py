@@ -277,22 +277,25 @@ class ForwardSearch:
 
     # -- one decision -------------------------------------------------------
     def best_action(
-        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_]
+        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_],
+        root_time: NDArray[np.float64] | None = None,
     ) -> tuple[int, float]:
-        """Best root action and its value (-1 if ``root`` is empty)."""
+        """Best root action and its value (-1 if ``root`` is empty).
+
+        ``root_time`` (a fleet decided in time order): each root action's
+        time of its own satellite's state on the model's clock, which the
+        semi-Markov discount reads, in place of ``last``'s end."""
         if root.size == 0:
             return -1, 0.0
         if self.value == "state":
-            return self._best_action_state(last, root, taken)
+            return self._best_action_state(last, root, taken, root_time)
         d = self.depth
-        t_root = (float(self.model.end[last]) if last >= 0
-                  else float(self.model.start[root].min()))
         levels = []  # per level: (state of element, action, fail, succ)
         # level 0: the root's elements are given
         st = np.zeros(root.size, dtype=np.int64)
         act = root
         e_rows = np.zeros((root.size, 0), dtype=np.int64)
-        st_time = np.full(root.size, t_root)
+        st_time = root_times(self.model, last, root, root_time)
         n_states = 1
         for k in range(d):
             if k == d - 1:
@@ -325,19 +328,18 @@ class ForwardSearch:
         return int(root[k]), float(q[k])
 
     def _best_action_state(
-        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_]
+        self, last: int, root: NDArray[np.int64], taken: NDArray[np.bool_],
+        root_time: NDArray[np.float64] | None = None,
     ) -> tuple[int, float]:
         """:meth:`best_action` under the paper's state-reward rule."""
         d = self.depth
         r = np.asarray(self.model.instance.targets.reward, dtype=float)
         r0 = float(r[taken].sum() - r[~taken].sum())
-        t_root = (float(self.model.end[last]) if last >= 0
-                  else float(self.model.start[root].min()))
         levels = []
         st = np.zeros(root.size, dtype=np.int64)
         act = root
         e_rows = np.zeros((root.size, 0), dtype=np.int64)
-        st_time = np.full(root.size, t_root)
+        st_time = root_times(self.model, last, root, root_time)
         d_state = np.zeros(1)  # R(s) - R(root): twice the tree's reward
         n_states = 1
         for k in range(d):
@@ -438,6 +440,18 @@ class ForwardSearch:
                 t = float(self.model.start[a])
                 self.model.forget_before(t)
                 self._value_cache.forget_before(t)
+
+
+def root_times(model: ActionModel, last: int, root: NDArray[np.int64],
+               root_time: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """The time of the root state for each root action (model clock):
+    ``root_time`` where given (a fleet in time order), else the end of
+    ``last`` (the start of the earliest action before the first)."""
+    if root_time is not None:
+        return np.asarray(root_time, dtype=float)
+    t_root = (float(model.end[last]) if last >= 0
+              else float(model.start[root].min()))
+    return np.full(root.size, t_root)
 
 
 _FORGET_EVERY = 16  # committed steps between cache clean-ups

@@ -96,6 +96,8 @@ class Mcts:
         self.pv = self.p * self.r
         self.target = model.target
         self.simulations = 0
+        # per root action, its satellite's time (a fleet in time order)
+        self._root_from: NDArray[np.float64] | None = None
 
     def _gain(self, t_from: float, a: int) -> float:
         if not self.semi_markov:
@@ -192,7 +194,11 @@ class Mcts:
         a = int(node.actions[k])
         r, nxt = self._step(a, extra)
         ok = self.memory is not None or len(nxt) > len(extra)
-        g = self._gain(self._time(last, node.actions), a)
+        # at a fleet's root each action's own satellite's time
+        t_from = (float(self._root_from[k])
+                  if root is not None and self._root_from is not None
+                  else self._time(last, node.actions))
+        g = self._gain(t_from, a)
         q = r + g * self._simulate(tree, (*key, a, ok), a, taken, nxt,
                                    depth - 1, None)
         node.visits += 1
@@ -202,13 +208,16 @@ class Mcts:
 
     def best_action(self, last: int, root: NDArray[np.int64],
                     taken: NDArray[np.bool_],
-                    timer: Timer | None = None) -> int:
+                    timer: Timer | None = None,
+                    root_time: NDArray[np.float64] | None = None) -> int:
         """Run the simulations and return the best root action (-1: none;
-        -2: ``timer`` expired before the first simulation)."""
+        -2: ``timer`` expired before the first simulation). ``root_time``
+        as for :meth:`~.forward.ForwardSearch.best_action`."""
         if root.size == 0:
             return -1
         if root.size == 1:
             return int(root[0])
+        self._root_from = root_time
         tree: dict = {}
         for _ in range(self.iterations):
             if timer is not None and timer.expired():

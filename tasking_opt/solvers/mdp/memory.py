@@ -47,6 +47,7 @@ from .forward import (
     _first_and_inverse,
     _relevant_sorted,
     _segment_max,
+    root_times,
 )
 
 __all__ = ["MemorySearch", "ScenarioBits", "popcount", "scenario_value"]
@@ -317,20 +318,20 @@ class MemorySearch(ForwardSearch):
 
     # -- one decision -------------------------------------------------------
     def best_action_memory(
-        self, last: int, root: NDArray[np.int64]
+        self, last: int, root: NDArray[np.int64],
+        root_time: NDArray[np.float64] | None = None,
     ) -> tuple[int, float]:
         """Best root action from the committed state and its value (-1 if
-        ``root`` is empty). Ties go to the earliest root action."""
+        ``root`` is empty). Ties go to the earliest root action.
+        ``root_time`` as for :meth:`~.forward.ForwardSearch.best_action`."""
         if root.size == 0:
             return -1, 0.0
         d = self.depth
-        t_root = (float(self.model.end[last]) if last >= 0
-                  else float(self.model.start[root].min()))
         st = np.zeros(root.size, dtype=np.int64)
         act = root
         e_rows = np.zeros((root.size, 0), dtype=np.int64)
         gain, _ = self._gains(act, e_rows)
-        st_time = np.full(root.size, t_root)
+        st_time = root_times(self.model, last, root, root_time)
         n_states = 1
         levels = []  # per level: (state of element, action, gain, child)
         for k in range(d):
