@@ -122,3 +122,22 @@ def test_cursors_follow_the_prefix_per_satellite():
 def test_an_unknown_fleet_order_is_refused():
     with pytest.raises(ValueError, match="fleet order"):
         greedy_plan(_fleet(), "probability", 60.0, "sideways")
+
+
+def test_local_search_and_warm_start_improve_a_fleet_plan():
+    from tasking_opt.solvers.base import collect_weights
+    from tasking_opt.solvers.heuristics.local_search import (
+        eject_and_insert,
+        iterated_ejection,
+    )
+    from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
+
+    inst = random_fleet_instance(80, 2, horizon=1800.0, seed=3)[0]
+    w = collect_weights(inst, "expected")
+    start = greedy_plan(inst, "probability")
+    for plan in (eject_and_insert(inst, start, w),
+                 iterated_ejection(inst, start, w, kicks=5),
+                 heuristic_plan(inst, "expected", kicks=2)):
+        assert is_feasible(plan.with_sequences(inst), inst).ok
+        assert w[plan.collects].sum() >= w[start.collects].sum() - 1e-9
+        assert (_per_satellite(inst, plan) > 0).sum() == 2
