@@ -32,7 +32,8 @@ __all__ = ["FLEET_ORDERS", "FleetCursors", "chain_ordered"]
 FLEET_ORDERS = ("time", "chain")
 
 
-def chain_ordered(instance: Instance, collects: Sequence[int]
+def chain_ordered(instance: Instance,
+                  collects: Sequence[int] | NDArray[np.int64]
                   ) -> NDArray[np.int64]:
     """``collects`` (each satellite's in time order, satellites
     interleaved) put in chain order: by satellite, each satellite's in the

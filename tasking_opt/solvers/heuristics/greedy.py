@@ -32,7 +32,6 @@ from numpy.typing import NDArray
 from ...exceptions import SolverError
 from ...instance import Instance
 from ...plan import Plan
-from .fleet_order import FLEET_ORDERS, FleetCursors, chain_ordered
 from ..base import (
     BACKUP_OPTIONS,
     Option,
@@ -45,6 +44,7 @@ from ..base import (
     make_result,
     register,
 )
+from .fleet_order import FLEET_ORDERS, FleetCursors, chain_ordered
 
 __all__ = ["GreedySolver", "at_least_greedy", "fleet_completion_order",
            "greedy_completion", "greedy_plan", "scenario_greedy"]

@@ -128,11 +128,11 @@ def plan_forward_fleet(fs: ForwardSearch, timer: Timer | None = None
     in time order; False if a step fell back to depth 1 to keep pace."""
     model = fs.model
     inst = model.instance
-    memory = isinstance(fs, MemorySearch)
+    mem = fs if isinstance(fs, MemorySearch) else None
     taken = np.zeros(inst.num_targets, dtype=bool)
-    if memory:
-        fs.reset()
-        root = FleetRoot(model, fs._root_ok, fs.root_actions)
+    if mem is not None:
+        mem.reset()
+        root = FleetRoot(model, mem._root_ok, mem.root_actions)
     else:
         root = FleetRoot(model, lambda x: ~taken[fs.target[x]],
                          lambda c: model.root_actions(c, taken))
@@ -154,10 +154,10 @@ def plan_forward_fleet(fs: ForwardSearch, timer: Timer | None = None
                        > done(out[-1] if out else -1) + PACE_SLACK
                        or timer.remaining < step_s)
         t_step = timer.elapsed if paced and timer is not None else 0.0
-        if memory and shallow:
-            a = int(acts[int(np.argmax(fs.root_gain(acts)))])
-        elif memory:
-            a, _ = fs.best_action_memory(-1, acts, t_root)
+        if mem is not None and shallow:
+            a = int(acts[int(np.argmax(mem.root_gain(acts)))])
+        elif mem is not None:
+            a, _ = mem.best_action_memory(-1, acts, t_root)
         else:
             a, _ = (greedy if shallow else fs).best_action(
                 -1, acts, taken, t_root)
@@ -166,8 +166,8 @@ def plan_forward_fleet(fs: ForwardSearch, timer: Timer | None = None
         elif paced and timer is not None:
             step_s = max(step_s, timer.elapsed - t_step)
         out.append(a)
-        if memory:
-            fs.commit(a)
+        if mem is not None:
+            mem.commit(a)
         taken[fs.target[a]] = True
         root.advance(a)
         if len(out) % _FORGET_EVERY == 0:
