@@ -24,6 +24,8 @@ from numpy.typing import NDArray
 
 from ...instance import Instance
 
+_CHUNK = 2048  # candidates a scan of a satellite's day reads at a time
+
 __all__ = ["FLEET_ORDERS", "FleetCursors", "chain_ordered"]
 
 #: Values of the planners' ``fleet_order`` option: ``time`` decides in
@@ -78,6 +80,9 @@ class FleetCursors:
         self.ptr = instance.satellite_collect_ptr
         self.sat = instance.collect_satellite
         self.start = instance.collects.start  # real time, not chain clock
+        # each collect's window opening: nondecreasing in index within a
+        # block, a lower bound on the collect's start and end
+        self.wstart = instance.windows.start[instance.collects.window]
         n_sat = instance.num_satellites
         self.cursor = np.full(n_sat, -1, dtype=np.int64)
         # each satellite's live candidates: recomputed only when its own
@@ -94,9 +99,12 @@ class FleetCursors:
         c = int(self.cursor[s])
         if c < 0:
             return np.arange(lo, hi, dtype=np.int64)
-        succ = self.instance.successors(c)
-        # sorted: the block's end cuts the later satellites' collects
-        return succ[:int(np.searchsorted(succ, hi))]
+        # the ranges cut at the block's end: the far suffix runs on over
+        # the later satellites' blocks (a whole fleet day of indices)
+        parts = [np.arange(a, min(b, hi), dtype=np.int64) for a, b
+                 in self.instance.transitions.successor_ranges(c) if a < hi]
+        return (np.concatenate(parts) if parts
+                else np.zeros(0, dtype=np.int64))
 
     def candidates(
         self, keep: Callable[[NDArray[np.int64]], NDArray[np.bool_]]
@@ -112,6 +120,52 @@ class FleetCursors:
             cand = cand[keep(cand)]
             self._cand[s] = cand
             parts.append(cand)
+        return np.concatenate(parts) if parts else np.zeros(0, np.int64)
+
+    def front(
+        self, keep: Callable[[NDArray[np.int64]], NDArray[np.bool_]],
+        key: NDArray[np.float64], slack: float,
+        anchor: Callable[[NDArray[np.int64]], NDArray[np.bool_]] | None
+        = None,
+    ) -> NDArray[np.int64]:
+        """Every satellite's candidates that pass ``keep`` and may have
+        ``key`` (a collect start or end, real time) within ``slack`` of
+        the satellite's smallest ``key`` among its ``anchor`` candidates
+        (all kept ones by default); a superset, satellite by satellite.
+
+        A satellite's candidates are in index order, which is the order
+        of their windows' starts, and a collect starts and ends after its
+        window opens: the scan stops at the first chunk past the bound, so
+        a step reads the head of each satellite's day, not all of it (a
+        dense fleet day has ~10^5 candidates a satellite). ``keep`` must be
+        monotone; the scanned drops are remembered.
+        """
+        parts = []
+        for s in range(self.cursor.size):
+            cand = self._cand[s]
+            if cand is None:
+                cand = self._successors(s)
+            kept, pos, bound, dropped = [], 0, np.inf, False
+            while pos < cand.size:
+                chunk = cand[pos:pos + _CHUNK]
+                pos += chunk.size
+                ok = keep(chunk)
+                if not ok.all():
+                    dropped = True
+                    chunk = chunk[ok]
+                kept.append(chunk)
+                a = chunk if anchor is None else chunk[anchor(chunk)]
+                if a.size:
+                    bound = min(bound, float(key[a].min()) + slack)
+                if chunk.size and self.wstart[chunk[-1]] > bound:
+                    break
+            head = (np.concatenate(kept) if kept
+                    else np.zeros(0, np.int64))
+            if dropped:  # else the list is unchanged: no copy of it
+                self._cand[s] = np.concatenate([head, cand[pos:]])
+            else:
+                self._cand[s] = cand
+            parts.append(head)
         return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
     def advance(self, a: int) -> None:

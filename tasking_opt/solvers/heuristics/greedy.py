@@ -98,10 +98,12 @@ def _fleet_earliest(instance: Instance) -> list[int]:
     taken = np.zeros(instance.num_targets, dtype=bool)
     cur = FleetCursors(instance)
     while True:
-        cand = cur.candidates(lambda x: ~taken[c.target[x]])
+        cand = cur.front(lambda x: ~taken[c.target[x]], c.end, 0.0)
         if cand.size == 0:
             return cur.chosen
-        best = int(cand[np.lexsort((cand, c.end[cand]))[0]])
+        # cand is increasing, so the first minimum is the lowest index
+        # among ties (one pass: a dense fleet day has ~10^5 candidates)
+        best = int(cand[int(np.argmin(c.end[cand]))])
         cur.advance(best)
         taken[c.target[best]] = True
 
@@ -128,7 +130,8 @@ def fleet_completion_order(
     value = instance.collect_reward * instance.p
     cur = FleetCursors(instance, prefix)
     while True:
-        cand = cur.candidates(lambda x: ~taken[c.target[x]])
+        cand = cur.front(lambda x: ~taken[c.target[x]], c.start,
+                         lookahead)
         if cand.size == 0:
             return cur.chosen
         near = cur.near(cand, lookahead)
@@ -276,7 +279,10 @@ def _fleet_scenario_greedy(
         if deadline is not None and time.monotonic() >= deadline:
             return _completed(instance, cur.chosen, lookahead,
                               max_per_target), True
-        cand = cur.candidates(keep)
+        # anchored at the first collects of their targets, which fix the
+        # look-ahead of _near_gains
+        cand = cur.front(keep, c.start, lookahead,
+                         lambda x: count[c.target[x]] == 0)
         near, new = _near_gains(instance, cand, count, captured, lookahead,
                                 c.start)
         if near.size == 0:
