@@ -237,7 +237,7 @@ def _scenario_greedy(
     while True:
         if deadline is not None and time.monotonic() >= deadline:
             return _completed(instance, chosen, lookahead,
-                              max_per_target), True
+                              max_per_target, "chain"), True
         if chosen:
             cand = instance.successors(chosen[-1])
         t = c.target[cand]
@@ -278,7 +278,7 @@ def _fleet_scenario_greedy(
     while True:
         if deadline is not None and time.monotonic() >= deadline:
             return _completed(instance, cur.chosen, lookahead,
-                              max_per_target), True
+                              max_per_target, "time"), True
         # anchored at the first collects of their targets, which fix the
         # look-ahead of _near_gains
         cand = cur.front(keep, c.start, lookahead,
@@ -332,12 +332,12 @@ def _near_gains(
 
 
 def _completed(instance: Instance, chosen: list[int], lookahead: float,
-               max_per_target: int) -> Plan:
-    """``chosen`` completed by the ``probability`` rule, in time order,
+               max_per_target: int, fleet_order: str) -> Plan:
+    """``chosen`` completed by the ``probability`` rule in ``fleet_order``,
     with ``max_per_target`` collects a target allowed."""
-    # a fleet's chosen collects are in decision order: the completion
-    # reads their cursors and comes back in chain order
-    done = greedy_completion(instance, chosen, lookahead)
+    # in time order a fleet's chosen collects are in decision order: the
+    # completion reads their cursors and comes back in chain order
+    done = greedy_completion(instance, chosen, lookahead, fleet_order)
     return Plan(done.collects, max_collects_per_target=max_per_target)
 
 
