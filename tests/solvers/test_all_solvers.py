@@ -115,8 +115,9 @@ def _robust_defaults() -> list[tuple[str, dict]]:
 
 _BEST: dict[tuple[str, str, int], float] = {}
 #: Largest brute-force day for plans with backups (the enumeration of
-#: two collects per target took 7 s on 35 collects and about 400 s on 49)
-BACKUP_BRUTE_FORCE_MAX = 40
+#: two collects per target took 7-20 s on 35 collects and about 400 s on
+#: 49; the tiny days of at most 30 keep the default run short)
+BACKUP_BRUTE_FORCE_MAX = 30
 
 
 def brute_force_optimum(inst, kind: str, m: int = 1) -> float:
@@ -177,7 +178,8 @@ def test_optimal_claims_and_bounds(case, inst_name):
     m = case[1].get("max_collects_per_target", 1)
     if m > 1 and inst.num_collects > BACKUP_BRUTE_FORCE_MAX:
         pytest.skip(f"brute force with backups on {inst.num_collects} "
-                    "collects takes minutes")
+                    f"collects takes 20 s to minutes (> "
+                    f"{BACKUP_BRUTE_FORCE_MAX})")
     res = _solve(inst, case)
     best = brute_force_optimum(inst, res.objective_kind, m)
     assert res.objective <= best + 1e-9

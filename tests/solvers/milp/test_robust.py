@@ -19,12 +19,16 @@ CASES = [("cvar", 1), ("cvar", 2), ("mean-risk", 2), ("scenario", 2)]
 
 
 def _grid() -> list:
-    """Every front end on one day by default, on all three with -m slow."""
+    """Every front end on one day by default (its brute force with backups
+    takes about 20 s an objective: those cases run with -m slow, and the
+    HiGHS front end covers backups by default on the two smaller days),
+    on all three with -m slow."""
     out = []
     for frontend in ("highs", "pyomo", "cvxpy", "cpsat"):
         for name in ("rand5s1", "one_target_two_windows", "tiny_random_1"):
             for objective, m in CASES:
-                slow = name != "rand5s1" and frontend != "highs"
+                slow = ((name != "rand5s1" and frontend != "highs")
+                        or (name == "rand5s1" and m > 1))
                 out.append(pytest.param(
                     frontend, objective, m, name,
                     marks=[pytest.mark.slow] if slow else []))
