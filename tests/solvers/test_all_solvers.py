@@ -116,7 +116,9 @@ def _robust_defaults() -> list[tuple[str, dict]]:
 _BEST: dict[tuple[str, str, int], float] = {}
 #: Largest brute-force day for plans with backups (the enumeration of
 #: two collects per target took 7-20 s on 35 collects and about 400 s on
-#: 49; the tiny days of at most 30 keep the default run short)
+#: 49): the days of at most 30 collects check backups against it, which
+#: keeps the suite short (tests/solvers/milp/test_robust.py checks more
+#: days of backups with -m slow)
 BACKUP_BRUTE_FORCE_MAX = 30
 
 
