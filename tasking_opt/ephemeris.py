@@ -116,11 +116,10 @@ class Ephemeris:
 
     def samples(self, satellite: int) -> slice:
         """The rows of one satellite."""
-        ptr = self._ptr
-        if not 0 <= satellite < ptr.shape[0] - 1 or \
-                ptr[satellite] == ptr[satellite + 1]:
+        if not self.covers(satellite):
             raise KeyError(f"the ephemeris has no samples of satellite "
                            f"{satellite}")
+        ptr = self._ptr
         return slice(int(ptr[satellite]), int(ptr[satellite + 1]))
 
     def covers(self, satellite: int) -> bool:

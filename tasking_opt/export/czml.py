@@ -28,8 +28,8 @@ _COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
             (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207))
 
 
-def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
-    from czml3 import Packet
+def _satellite_packet(instance: Instance, s: int) -> Any:
+    from czml3 import Packet, TimeInterval
     from czml3.properties import (
         Color,
         Label,
@@ -49,8 +49,8 @@ def _satellite_packet(instance: Instance, s: int, czml: Any) -> Any:
     epoch = instance.meta.epoch
     return Packet(
         id=f"satellite/{name}", name=name,
-        availability=czml.TimeInterval(start=utc(epoch, t[0]),
-                                       end=utc(epoch, t[-1])),
+        availability=TimeInterval(start=utc(epoch, t[0]),
+                                  end=utc(epoch, t[-1])),
         position=Position(epoch=utc(epoch, 0.0), referenceFrame="FIXED",
                           cartesian=samples, interpolationAlgorithm="LAGRANGE",
                           interpolationDegree=5),
@@ -79,8 +79,8 @@ def _target_packets(instance: Instance, imaged: np.ndarray) -> list[Any]:
     ]
 
 
-def _collect_packets(instance: Instance, plan: Plan, czml: Any) -> list[Any]:
-    from czml3 import Packet
+def _collect_packets(instance: Instance, plan: Plan) -> list[Any]:
+    from czml3 import Packet, TimeInterval
     from czml3.properties import (
         Color,
         Polyline,
@@ -98,8 +98,8 @@ def _collect_packets(instance: Instance, plan: Plan, czml: Any) -> list[Any]:
         tid = instance.targets.id[int(c.target[k])]
         out.append(Packet(
             id=f"collect/{k}", name=f"{s} images {tid}",
-            availability=czml.TimeInterval(start=utc(epoch, c.start[k]),
-                                           end=utc(epoch, c.end[k])),
+            availability=TimeInterval(start=utc(epoch, c.start[k]),
+                                      end=utc(epoch, c.end[k])),
             polyline=Polyline(
                 positions=PositionList(references=[
                     f"satellite/{s}#position", f"target/{tid}#position"]),
@@ -131,8 +131,7 @@ def plan_czml(instance: Instance, plan: Plan) -> str:
     InvalidInstanceError
         The instance holds no ephemeris (a synthetic instance).
     """
-    import czml3
-    from czml3 import Document, Packet
+    from czml3 import Document, Packet, TimeInterval
     from czml3.properties import Clock
 
     eph = instance.ephemeris
@@ -147,14 +146,14 @@ def plan_czml(instance: Instance, plan: Plan) -> str:
     preamble = Packet(
         id="document", name=f"{instance.name}: {plan.solver or 'plan'}",
         version="1.0",
-        clock=Clock(interval=czml3.TimeInterval(start=utc(epoch, 0.0),
-                                                end=utc(epoch, horizon)),
+        clock=Clock(interval=TimeInterval(start=utc(epoch, 0.0),
+                                          end=utc(epoch, horizon)),
                     currentTime=utc(epoch, 0.0), multiplier=60))
     packets = [preamble]
-    packets += [_satellite_packet(instance, s, czml3)
+    packets += [_satellite_packet(instance, s)
                 for s in range(len(instance.satellites)) if eph.covers(s)]
     packets += _target_packets(instance, imaged)
-    packets += _collect_packets(instance, plan, czml3)
+    packets += _collect_packets(instance, plan)
     return Document(packets=packets).dumps(indent=1)
 
 

@@ -39,20 +39,19 @@ def utc(epoch: str, seconds: float) -> str:
 
 
 def _off_nadir(instance: Instance, idx: np.ndarray, when: np.ndarray,
-               sat: np.ndarray) -> np.ndarray:
-    """Off-nadir angle of each collect at ``when`` from the nominal
-    ephemeris; NaN where the instance has none for that satellite."""
+               sat: np.ndarray, target_r: np.ndarray) -> np.ndarray:
+    """Off-nadir angle of each collect ``idx`` at ``when`` from the
+    nominal ephemeris, its target at Earth-fixed ``target_r``; NaN where
+    the instance has no ephemeris of that satellite."""
     out = np.full(idx.shape[0], np.nan)
     eph = instance.ephemeris
     if eph is None:
         return out
-    tg = instance.targets
-    tr = ecef_of(tg.lat, tg.lon, tg.alt)[instance.collects.target[idx]]
     for s in np.unique(sat):
         if not eph.covers(int(s)):
             continue
         m = sat == s
-        out[m] = off_nadir(eph.position_at(int(s), when[m]), tr[m])
+        out[m] = off_nadir(eph.position_at(int(s), when[m]), target_r[m])
     return out
 
 
@@ -78,8 +77,11 @@ def schedule_rows(instance: Instance, plan: Plan) -> list[dict[str, Any]]:
     sat = np.asarray(instance.collect_satellite)[idx]
     order = np.lexsort((c.start[idx], sat))
     idx, sat = idx[order], sat[order]
-    on_start = _off_nadir(instance, idx, c.start[idx], sat)
-    on_end = _off_nadir(instance, idx, c.end[idx], sat)
+    tg = instance.targets
+    t = c.target[idx]
+    target_r = ecef_of(tg.lat[t], tg.lon[t], tg.alt[t])
+    on_start = _off_nadir(instance, idx, c.start[idx], sat, target_r)
+    on_end = _off_nadir(instance, idx, c.end[idx], sat, target_r)
     names = instance.satellites.name
     epoch = instance.meta.epoch
     rows = []
