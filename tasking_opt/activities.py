@@ -27,7 +27,9 @@ The rules are those of the onboard-resources specification (issue 28):
   capped at ``battery_capacity``; sunlit means outside the satellite's
   eclipses. Loads: ``imaging_power`` during collects, ``downlink_power``
   during downlinks, ``slewing_power`` for ``slew_time`` seconds right
-  after each activity that has a successor, ``idle_power`` otherwise.
+  before each activity that has a predecessor (the satellite holds its
+  attitude, or points at the sun, until it turns to the next activity
+  just in time), ``idle_power`` otherwise.
   Power is constant between breakpoints (activity, slew and eclipse
   edges, and the instants the battery fills), so the charge is linear
   between them and its minimum lies at one.
@@ -281,23 +283,27 @@ def _power_segments(tl: Timeline, res: Resources, onboard: Onboard,
     """Breakpoints ``(P,)`` over ``[0, horizon]`` and the net power
     ``(P - 1,)`` (charging minus load, W) on each segment between them."""
     n = len(tl)
-    slew_end = tl.end + tl.slew  # 0 after the last activity: no slewing
+    # the slew into each activity ends as it starts (none into the first)
+    slew_start = tl.start.copy()
+    if n > 1:
+        slew_start[1:] -= tl.slew[:-1]
     ecl = onboard.eclipses
     mine = ecl.satellite == tl.satellite
     e0, e1 = ecl.start[mine], ecl.end[mine]
-    cuts = np.concatenate([[0.0, horizon], tl.start, tl.end, slew_end,
+    cuts = np.concatenate([[0.0, horizon], tl.start, tl.end, slew_start,
                            e0, e1])
     t = np.unique(np.clip(cuts, 0.0, horizon))
     mid = 0.5 * (t[:-1] + t[1:])
-    # the activity started last before each segment: it, or the slew
-    # after it, or nothing covers the segment
+    # the activity started last before each segment: it covers the
+    # segment, or the slew into the next activity does, or nothing
     i = np.searchsorted(tl.start, mid, side="right") - 1
     started = i >= 0
     j = np.where(started, i, 0)
     load = np.full(mid.size, res.idle_power)
     if n:
         busy = started & (mid < tl.end[j])
-        slewing = started & ~busy & (mid < slew_end[j])
+        nxt = np.minimum(i + 1, n - 1)
+        slewing = started & ~busy & (i + 1 < n) & (mid >= slew_start[nxt])
         act = np.where(tl.kind[j] == COLLECT, res.imaging_power,
                        res.downlink_power)
         load = np.where(busy, act, np.where(slewing, res.slewing_power,
@@ -362,8 +368,8 @@ def battery_low(plan: Plan, instance: Instance, satellite: int
         what = "before its first activity"
     elif at < tl.end[j]:
         what = f"during {tl.name(j)}"
-    elif at < tl.end[j] + tl.slew[j]:
-        what = f"slewing after {tl.name(j)}"
+    elif j + 1 < len(tl) and at >= tl.start[j + 1] - tl.slew[j]:
+        what = f"slewing to {tl.name(j + 1)}"
     else:
         what = f"after {tl.name(j)}"
     return at, what

@@ -145,7 +145,7 @@ def _brute_force_charge(inst, plan, times, dt=5e-3):
     slew = inst.satellites.slew(0)
     spans = [(a[0], a[1], a[2]) for a in acts]
     for a, b in pairwise(acts):
-        spans.append((a[1], a[1] + float(slew.slew_time(a[4], b[3])),
+        spans.append((b[0] - float(slew.slew_time(a[4], b[3])), b[0],
                       res.slewing_power))
     ecl = inst.onboard.eclipses
     charge = res.battery_capacity if res.initial_charge is None \

@@ -15,7 +15,8 @@ The storage and battery it tracks follow the scorer's rules
 (:mod:`tasking_opt.onboard`): a collect's data is stored at its start, a
 downlink's leaves at its end; the battery charges with the solar power
 outside eclipses, capped at its capacity, and carries the imaging,
-downlink, slewing (for each slew's time after an activity) and idle loads.
+downlink, slewing (for each slew's time, just before the activity it
+turns to) and idle loads.
 """
 
 from __future__ import annotations
@@ -83,6 +84,29 @@ class Battery:
             lo = min(lo, charge)
             t = nxt
         return charge, lo
+
+    def follow(self, res: Resources, charge: float, t_end: float | None,
+               slew_s: float, start: float, end: float, load: float,
+               horizon: float) -> float | None:
+        """Charge at ``end`` after an activity over ``[start, end]`` with
+        ``load`` W, from ``charge`` at ``t_end`` (the previous activity's
+        end; None: no activity yet, ``charge`` at 0): idle, then the slew
+        of ``slew_s`` s just before ``start``, then the activity. None
+        where the charge falls below the minimum on the way, or would
+        idling from ``end`` to ``horizon`` (the reserve that keeps every
+        later choice open)."""
+        if t_end is None:
+            q, lo = self.advance(charge, 0.0, start, res.idle_power)
+        else:
+            turn = start - slew_s
+            q, lo1 = self.advance(charge, t_end, turn, res.idle_power)
+            q, lo2 = self.advance(q, turn, start, res.slewing_power)
+            lo = min(lo1, lo2)
+        q, lo3 = self.advance(q, start, end, load)
+        _, lo4 = self.advance(q, end, horizon, res.idle_power)
+        if min(lo, lo3, lo4) < self.minimum:
+            return None
+        return q
 
 
 def _slew_s(slew, a_los: NDArray, b_los: NDArray) -> float:
@@ -178,19 +202,9 @@ def _walk(instance: Instance, s: int, res: Resources,
             return False, charge
         if battery is None:
             return True, charge
-        if los_end is None:
-            q, lo = battery.advance(charge, 0.0, start, res.idle_power)
-        else:
-            q, lo1 = battery.advance(charge, t_end, t_end + gap,
-                                     res.slewing_power)
-            q, lo2 = battery.advance(q, t_end + gap, start, res.idle_power)
-            lo = min(lo1, lo2)
-        q, lo3 = battery.advance(q, start, start + length, load)
-        # idling from here to the horizon's end must stay above the
-        # minimum too, so that no later choice is forced
-        _, lo4 = battery.advance(q, start + length, horizon, res.idle_power)
-        ok = min(lo, lo3, lo4) >= battery.minimum
-        return ok, q
+        q = battery.follow(res, charge, None if los_end is None else t_end,
+                           gap, start, start + length, load, horizon)
+        return (False, charge) if q is None else (True, q)
 
     def data_of(a: int) -> float:
         return res.data_per_collect(float(c.end[a] - c.start[a])) or 0.0

@@ -14,7 +14,7 @@ The resources follow the scorer's rules (:mod:`tasking_opt.onboard`,
 ``min(stored, downlink_rate x duration)`` at its end; the battery charges
 with the solar power outside the satellite's eclipses, capped at its
 capacity, and carries the imaging, downlink, slewing (for the slew time
-right after an activity) and idle loads. The charge is advanced by
+just before the activity it turns to) and idle loads. The charge is advanced by
 :class:`~tasking_opt.solvers.downlinks.Battery`, the greedy repair's.
 
 An action is pruned when it would overfill the storage, take the charge
@@ -273,22 +273,11 @@ class ResourceModel:
         """Charge at the end of ``a`` taken from ``state``, or None where
         the battery would fall below its minimum on the way or idling
         from there to the horizon's end."""
-        start, end = float(self.start[a]), float(self.end[a])
-        if state.last < 0:
-            q, lo = bat.advance(state.charge, 0.0, start, r.idle_power)
-        else:
-            q, lo1 = bat.advance(state.charge, state.t_end,
-                                 state.t_end + gap, r.slewing_power)
-            q, lo2 = bat.advance(q, state.t_end + gap, start, r.idle_power)
-            lo = min(lo1, lo2)
         load = r.imaging_power if a < self.n else r.downlink_power
-        q, lo3 = bat.advance(q, start, end, load)
-        # the reserve rule: idling to the horizon's end stays above the
-        # minimum, so that no later state is a dead end
-        _, lo4 = bat.advance(q, end, self.day_end, r.idle_power)
-        if min(lo, lo3, lo4) < bat.minimum:
-            return None
-        return q
+        return bat.follow(r, state.charge,
+                          None if state.last < 0 else state.t_end, gap,
+                          float(self.start[a]), float(self.end[a]), load,
+                          self.day_end)
 
     def actions(self, s: int, state: Aboard
                 ) -> tuple[NDArray[np.int64], list[Aboard]]:

@@ -133,8 +133,10 @@ def rules_allow(inst, collects, downlinks):
             e = inst.onboard.eclipses
             shade = [(a, b) for k, (a, b) in enumerate(zip(e.start, e.end, strict=True))
                      if e.satellite[k] == s]
-            slew_end = [a[2] + sl for a, sl in zip(tl, slews, strict=False)]
-            cuts = {0.0, horizon, *slew_end}
+            # the slew into each activity runs just before it starts
+            slew_start = [b[1] - sl for b, sl in zip(tl[1:], slews,
+                                                     strict=True)]
+            cuts = {0.0, horizon, *slew_start}
             for a in tl:
                 cuts |= {a[1], a[2]}
             for a, b in shade:
@@ -149,7 +151,8 @@ def rules_allow(inst, collects, downlinks):
                     if a[1] <= mid < a[2]:
                         load = res.imaging_power if a[0] == "c" \
                             else res.downlink_power
-                    elif i < len(slews) and a[2] <= mid < slew_end[i]:
+                    elif i < len(slews) and slew_start[i] <= mid < \
+                            tl[i + 1][1]:
                         load = res.slewing_power
                 sun = not any(a <= mid < b for a, b in shade)
                 q = min(res.battery_capacity,

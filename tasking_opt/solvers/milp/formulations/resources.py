@@ -39,26 +39,26 @@ issue 28):
   ``min(capacity, E_j + net_j)`` is the largest sequence the rows admit,
   and the minimum of the charge lies at a breakpoint.
 * **Slewing load.** The scorer charges ``slewing_power`` for ``slew_time``
-  s right after each activity that has a successor, which depends on which
-  activity follows which: the clique and pairwise models have no arcs for
-  that. Where ``slewing_power == idle_power`` there is nothing to model
-  (exact). Where ``slewing_power < idle_power`` slews are charged as idle
-  (conservative: the model's load is never below the true one). Where
-  ``slewing_power > idle_power`` each activity ``a`` may slew over
-  ``[end_a, end_a + s_a]``, ``s_a`` its longest slew to any activity that
-  may follow it: a ``w_j in [0, 1]`` per segment, ``w_j >= x_a + later_a -
-  1 - sum_{c in S} x_c`` for each segment ``j`` of that window, ``S`` the
-  activities that start after ``a`` ends and by ``t_j`` (``a``'s slew has
-  ended before them) and those covering ``j``, ``later_a`` whether some
-  activity after ``a`` is taken (``later_i >= x_{i+1}``, ``later_i >=
-  later_{i+1}`` in start order); ``(slewing_power - idle_power) x length x
-  w_j`` of load. Conservative only where the successor is further away
-  than its slew and that slew is shorter than ``s_a``: never a plan the
-  scorer refuses, but possibly a refusal of one it allows, so the model's
-  bound is not one of the resource problem (:attr:`ResourceRows.exact`
-  says which case holds). With ``relaxed`` the load outside the
-  activities is the lesser of idle and slewing power and there are no
-  windows: a relaxation, whose bound holds.
+  s right before each activity that has a predecessor, which depends on
+  which activity precedes which: the clique and pairwise models have no
+  arcs for that. Where ``slewing_power == idle_power`` there is nothing to
+  model (exact). Where ``slewing_power < idle_power`` slews are charged as
+  idle (conservative: the model's load is never below the true one).
+  Where ``slewing_power > idle_power`` each activity ``b`` may slew over
+  ``[start_b - s_b, start_b]``, ``s_b`` its longest slew from any activity
+  that may precede it: a ``w_j in [0, 1]`` per segment, ``w_j >= x_b +
+  earlier_b - 1 - sum_{c in S} x_c`` for each segment ``j`` of that
+  window, ``S`` the activities that start before ``b`` and end after
+  ``t_j`` (``b``'s predecessor then ends after segment ``j``, and so does
+  the start of ``b``'s slew), ``earlier_b`` whether some activity before
+  ``b`` is taken (``earlier_i >= x_{i-1}``, ``earlier_i >= earlier_{i-1}``
+  in start order); ``(slewing_power - idle_power) x length x w_j`` of
+  load. Conservative only where the predecessor's slew is shorter than
+  ``s_b``: never a plan the scorer refuses, but possibly a refusal of one
+  it allows, so the model's bound is not one of the resource problem
+  (:attr:`ResourceRows.exact` says which case holds). With ``relaxed`` the
+  load outside the activities is the lesser of idle and slewing power and
+  there are no windows: a relaxation, whose bound holds.
 
 The objective is untouched: the reward at collection (the scorer's
 default ``reward_at``).
@@ -132,12 +132,13 @@ class _Satellite:
     # slewing windows: (segment, activity column)
     win_seg: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
     win_col: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
-    win_later: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
+    win_earlier: NDArray = field(default_factory=lambda: np.zeros(0,
+                                                                  np.int64))
     win_row: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
     win_member: NDArray = field(default_factory=lambda: np.zeros(0,
                                                                  np.int64))
-    later: int = -1
-    later_col: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
+    earlier: int = -1
+    earlier_col: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
     act_cols: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
 
 
@@ -343,14 +344,14 @@ class ResourceRows:
             # outside the activities the load is at least the lesser
             idle = min(idle, res.slewing_power)
         extra_slew = 0.0 if self.relaxed else res.slewing_power - idle
-        win_end = np.zeros(0)
+        win_start = np.zeros(0)
         if extra_slew > 0 and start.size:
-            win_end = np.minimum(
-                end + self._longest_slew(sat, start, end, l0, l1), horizon)
+            win_start = np.maximum(
+                start - self._longest_slew_in(sat, start, end, l0, l1), 0.0)
         e = ob.eclipses
         m = e.satellite == sat.s
         t = np.unique(np.clip(np.concatenate(
-            [[0.0, horizon], start, end, win_end, e.start[m], e.end[m]]),
+            [[0.0, horizon], start, end, win_start, e.start[m], e.end[m]]),
             0.0, horizon))
         sat.t = t
         length = np.diff(t)
@@ -383,86 +384,82 @@ class ResourceRows:
             col.append(sat.slewing + k)
             val.append(extra_slew * length)
             sat.act_cols = cols
-            self._slew_windows(model, sat, start, end, win_end, cols,
-                               seg, who)
+            self._slew_windows(model, sat, start, end, win_start, cols)
         model.add_rows(f"battery_s{sat.s}", nseg, np.concatenate(row),
                        np.concatenate(col), np.concatenate(val), -np.inf,
                        sat.base)
 
-    def _longest_slew(self, sat: _Satellite, start: NDArray, end: NDArray,
-                      l0: NDArray, l1: NDArray) -> NDArray[np.float64]:
-        """Per activity, its longest slew to an activity that may follow
-        it (0 where none may)."""
+    def _longest_slew_in(self, sat: _Satellite, start: NDArray,
+                         end: NDArray, l0: NDArray, l1: NDArray
+                         ) -> NDArray[np.float64]:
+        """Per activity, its longest slew from an activity that may
+        precede it (0 where none may)."""
         slew = self._slew_model(sat.s)
         out = np.zeros(start.size)
-        for a in range(start.size):
-            later = np.flatnonzero(start >= end[a])
-            if later.size == 0:
+        for b in range(start.size):
+            earlier = np.flatnonzero(end <= start[b])
+            if earlier.size == 0:
                 continue
-            s_ab = slew.slew_time(l1[a], l0[later])
-            ok = end[a] + s_ab <= start[later]
+            s_ab = slew.slew_time(l1[earlier], l0[b])
+            ok = end[earlier] + s_ab <= start[b]
             if ok.any():
-                out[a] = float(s_ab[ok].max())
+                out[b] = float(s_ab[ok].max())
         return out
 
     def _slew_windows(self, model: LinearModel, sat: _Satellite,
-                      start: NDArray, end: NDArray, win_end: NDArray,
-                      cols: NDArray, seg: NDArray, who: NDArray) -> None:
-        """Over each activity ``a``'s slew window: ``w_j >= x_a + later_a -
-        1 - sum_{c in S} x_c``, ``S`` the activities that start after
-        ``a`` ends and by ``t_j`` (``a``'s slew ended before they start)
-        and those covering ``j`` (overlapping ``a``); ``later_a`` says
-        that some activity after ``a`` is taken (the last one does not
-        slew): ``later_i >= x_{i+1}``, ``later_i >= later_{i+1}`` in start
-        order, 0 after the last."""
+                      start: NDArray, end: NDArray, win_start: NDArray,
+                      cols: NDArray) -> None:
+        """Over each activity ``b``'s slew window: ``w_j >= x_b +
+        earlier_b - 1 - sum_{c in S} x_c``, ``S`` the activities that
+        start before ``b`` and end after ``t_j`` (``b``'s slew starts after
+        segment ``j``); ``earlier_b`` says that some activity before ``b``
+        is taken (the first one does not slew): ``earlier_i >= x_{i-1}``,
+        ``earlier_i >= earlier_{i-1}`` in start order, 0 at the first."""
         t = sat.t
         n_act = start.size
         order = np.argsort(start, kind="stable")
         pos = np.empty(n_act, np.int64)
         pos[order] = np.arange(n_act)
-        st = start[order]
         up = np.ones(n_act)
-        up[-1] = 0.0
-        sat.later = model.add_columns(f"later_s{sat.s}", n_act, 0.0, up)
+        up[0] = 0.0
+        sat.earlier = model.add_columns(f"earlier_s{sat.s}", n_act, 0.0, up)
         m = max(n_act - 1, 0)
         k = np.arange(m)
-        # later_i - x_{o_{i+1}} >= 0 and later_i - later_{i+1} >= 0
-        model.add_rows(f"later_s{sat.s}", 2 * m,
+        # earlier_{i+1} - x_{o_i} >= 0 and earlier_{i+1} - earlier_i >= 0
+        model.add_rows(f"earlier_s{sat.s}", 2 * m,
                        np.concatenate([k, k, m + k, m + k]),
-                       np.concatenate([sat.later + k, cols[order[1:]],
-                                       sat.later + k, sat.later + k + 1]),
+                       np.concatenate([sat.earlier + k + 1, cols[order[:-1]],
+                                       sat.earlier + k + 1, sat.earlier + k]),
                        np.concatenate([np.ones(m), -np.ones(m), np.ones(m),
                                        -np.ones(m)]), 0.0, np.inf)
-        sat.later_col = sat.later + pos
-        j0 = np.searchsorted(t, end, side="left")
-        j1 = np.searchsorted(t, win_end, side="left")
+        sat.earlier_col = sat.earlier + pos
+        j0 = np.searchsorted(t, win_start, side="left")
+        j1 = np.searchsorted(t, start, side="left")
         cnt = np.maximum(j1 - j0, 0)
         wseg = ranges(j0, cnt)
         wact = np.repeat(np.arange(n_act), cnt)
         n = wseg.size
-        # S, first part: starts in (end_a, t_j]
-        lo = np.searchsorted(st, end[wact], side="right")
-        hi = np.searchsorted(st, t[wseg], side="right")
+        # S: activities ending after t_j that start before b; they end
+        # by b's start plus the longest activity (else they overlap b,
+        # which the conflict rows forbid anyway)
+        by_end = np.argsort(end, kind="stable")
+        en = end[by_end]
+        longest = float((end - start).max())
+        lo = np.searchsorted(en, t[wseg], side="right")
+        hi = np.searchsorted(en, start[wact] + longest, side="right")
         c1 = np.maximum(hi - lo, 0)
         r1 = np.repeat(np.arange(n), c1)
-        m1 = order[ranges(lo, c1)]
-        # second part: covering j, started by a's end
-        by_seg = np.argsort(seg, kind="stable")
-        seg_s, who_s = seg[by_seg], who[by_seg]
-        a = np.searchsorted(seg_s, wseg, side="left")
-        b = np.searchsorted(seg_s, wseg, side="right")
-        r2 = np.repeat(np.arange(n), b - a)
-        m2 = who_s[ranges(a, b - a)]
-        keep = start[m2] <= end[wact[r2]]
-        r2, m2 = r2[keep], m2[keep]
+        m1 = by_end[ranges(lo, c1)]
+        keep = (start[m1] < start[wact[r1]]) & (m1 != wact[r1])
+        r1, m1 = r1[keep], m1[keep]
         sat.win_seg, sat.win_col = wseg, cols[wact]
-        sat.win_later = sat.later_col[wact]
-        sat.win_row = np.concatenate([r1, r2])
-        sat.win_member = cols[np.concatenate([m1, m2])]
+        sat.win_earlier = sat.earlier_col[wact]
+        sat.win_row = r1
+        sat.win_member = cols[m1]
         row = np.concatenate([np.arange(n), np.arange(n), np.arange(n),
                               sat.win_row])
         col = np.concatenate([sat.slewing + wseg, sat.win_col,
-                              sat.win_later, sat.win_member])
+                              sat.win_earlier, sat.win_member])
         val = np.concatenate([np.ones(n), -np.ones(n), -np.ones(n),
                               np.ones(sat.win_row.size)])
         model.add_rows(f"slewing_window_s{sat.s}", n, row, col, val, -1.0,
@@ -514,19 +511,19 @@ class ResourceRows:
         np.add.at(net, sat.cov_seg, -sat.cov_val * np.diff(sat.t)[
             sat.cov_seg] * v[sat.cov_col])
         if sat.slewing >= 0:
-            # later: some activity after each one (in start order) taken
-            n_act = sat.later_col.size
+            # earlier: some activity before each one (in start order)
+            n_act = sat.earlier_col.size
             by_pos = np.empty(n_act)
-            by_pos[sat.later_col - sat.later] = v[sat.act_cols]
-            later = np.zeros(n_act)
+            by_pos[sat.earlier_col - sat.earlier] = v[sat.act_cols]
+            earlier = np.zeros(n_act)
             if n_act > 1:
-                later[:-1] = np.maximum.accumulate(by_pos[::-1])[::-1][1:]
-            v[sat.later: sat.later + n_act] = later
+                earlier[1:] = np.maximum.accumulate(by_pos)[:-1]
+            v[sat.earlier: sat.earlier + n_act] = earlier
             started = np.bincount(sat.win_row, v[sat.win_member],
                                   minlength=sat.win_seg.size)
             w = np.zeros(nseg)
             np.maximum.at(w, sat.win_seg, v[sat.win_col]
-                          + v[sat.win_later] - 1.0 - started)
+                          + v[sat.win_earlier] - 1.0 - started)
             w = np.clip(w, 0.0, 1.0)
             v[sat.slewing: sat.slewing + nseg] = w
             net -= (sat.res.slewing_power - sat.idle) * np.diff(sat.t) * w
@@ -597,18 +594,17 @@ def plan_fits(instance: Instance, plan: Plan) -> bool:
             lows = []
             t = 0.0
             for i in range(start.size):
-                q, lo = bat.advance(q, t, float(start[i]), res.idle_power)
+                turn = float(start[i]) - (float(slew_s[i - 1]) if i else 0.0)
+                q, lo = bat.advance(q, t, turn, res.idle_power)
+                lows.append(lo)
+                q, lo = bat.advance(q, turn, float(start[i]),
+                                    res.slewing_power)
                 lows.append(lo)
                 load = res.imaging_power if kind[i] == 0 else \
                     res.downlink_power
                 q, lo = bat.advance(q, float(start[i]), float(end[i]), load)
                 lows.append(lo)
                 t = float(end[i])
-                if i + 1 < start.size:
-                    q, lo = bat.advance(q, t, t + float(slew_s[i]),
-                                        res.slewing_power)
-                    lows.append(lo)
-                    t += float(slew_s[i])
             q, lo = bat.advance(q, t, horizon, res.idle_power)
             lows.append(lo)
             mn = float(res.minimum_charge)
