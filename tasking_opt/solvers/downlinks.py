@@ -31,7 +31,7 @@ from ..instance import Instance
 from ..onboard import Resources
 from ..plan import Plan
 
-__all__ = ["Battery", "schedule_downlinks"]
+__all__ = ["Battery", "IdleWalk", "schedule_downlinks"]
 
 class Battery:
     """A satellite's charge, advanced interval by interval.
@@ -60,6 +60,8 @@ class Battery:
         self.solar = float(res.solar_power)
         self.start = np.asarray(shadow_start, dtype=np.float64)
         self.end = np.asarray(shadow_end, dtype=np.float64)
+        self._reserve: dict[tuple[float, float], tuple[NDArray, NDArray]] \
+            = {}
 
     def advance(self, charge: float, t0: float, t1: float, load: float
                 ) -> tuple[float, float]:
@@ -85,28 +87,213 @@ class Battery:
             t = nxt
         return charge, lo
 
+    def reserve(self, t: float, horizon: float, idle: float) -> float:
+        """The least charge at ``t`` from which idling (``idle`` W) to
+        ``horizon`` keeps the charge at or above the minimum (``inf``
+        where none does): the same verdict as :meth:`advance`'s lowest
+        charge, read off a table instead of walked.
+
+        Backwards over the eclipse edges: on a piece of net power ``p``
+        and length ``L`` the charge needed at its start is ``max(minimum,
+        R_end - p L)``, infinite above the capacity (and so before it):
+        where the need at a piece's end can be met at all, a charge
+        capped on the way ends the piece at the capacity, above it.
+        """
+        key = (float(horizon), float(idle))
+        table = self._reserve.get(key)
+        if table is None:
+            table = self._reserve_table(*key)
+            self._reserve[key] = table
+        knots, need = table
+        if t >= horizon:
+            return self.minimum
+        i = int(np.searchsorted(knots, t, side="right"))  # piece [i-1, i]
+        power = self._power_at(0.5 * (knots[i - 1] + knots[i]), idle)
+        return max(self.minimum, float(need[i]) - power * (knots[i] - t))
+
+    def advance_many(self, charge: NDArray, t0: NDArray, t1: NDArray,
+                     load: NDArray | float
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`advance` on many intervals at once: the charge at each
+        ``t1`` and the lowest over each ``[t0, t1]``, one numpy step per
+        eclipse edge crossed."""
+        q = np.array(charge, dtype=np.float64)
+        t = np.array(t0, dtype=np.float64)
+        t1 = np.asarray(t1, dtype=np.float64)
+        load = np.broadcast_to(np.asarray(load, dtype=np.float64), t.shape)
+        lo = q.copy()
+        n = self.start.size
+        i = np.searchsorted(self.end, t, side="right")
+        active = t < t1
+        while active.any():
+            has = i < n
+            j = np.minimum(i, max(n - 1, 0))
+            st = np.where(has, self.start[j] if n else np.inf, np.inf)
+            en = np.where(has, self.end[j] if n else np.inf, np.inf)
+            dark = has & (st <= t)
+            nxt = np.minimum(np.where(dark, en, st), t1)
+            power = np.where(dark, 0.0, self.solar) - load
+            step = np.minimum(self.capacity, q + power * (nxt - t))
+            q = np.where(active, step, q)
+            lo = np.where(active, np.minimum(lo, q), lo)
+            i = np.where(active & dark, i + 1, i)
+            t = np.where(active, nxt, t)
+            active = t < t1
+        return q, lo
+
+    def follow_many(self, res: Resources, charge: float,
+                    t_end: float | None, slew_s: NDArray, start: NDArray,
+                    end: NDArray, load: NDArray, horizon: float,
+                    walk: IdleWalk | None = None) -> NDArray[np.float64]:
+        """:meth:`follow` for many next activities from one state: the
+        charge at each one's end, NaN where :meth:`follow` says None."""
+        start = np.asarray(start, dtype=np.float64)
+        turn = start if t_end is None else start - np.asarray(slew_s)
+        if walk is None:
+            walk = self.idle_walk(charge, 0.0 if t_end is None else t_end,
+                                  horizon, res.idle_power)
+        q, lo = walk.charges(turn), walk.lows(turn)
+        if t_end is not None:
+            q, lo2 = self.advance_many(q, turn, start, res.slewing_power)
+            lo = np.minimum(lo, lo2)
+        q, lo3 = self.advance_many(q, start, end, load)
+        ok = (np.minimum(lo, lo3) >= self.minimum) & \
+            (q >= self.reserves(end, horizon, res.idle_power))
+        return np.where(ok, q, np.nan)
+
+    def reserves(self, t: NDArray, horizon: float, idle: float
+                 ) -> NDArray[np.float64]:
+        """:meth:`reserve` at each of ``t`` (sorted or not)."""
+        key = (float(horizon), float(idle))
+        table = self._reserve.get(key)
+        if table is None:
+            table = self._reserve_table(*key)
+            self._reserve[key] = table
+        knots, need = table
+        t = np.asarray(t, dtype=np.float64)
+        i = np.clip(np.searchsorted(knots, t, side="right"), 1,
+                    knots.size - 1)
+        mid = 0.5 * (knots[i - 1] + knots[i])
+        k = np.searchsorted(self.start, mid, side="right") - 1
+        dark = (k >= 0) & (mid < self.end[np.maximum(k, 0)]) \
+            if self.start.size else np.zeros(mid.size, bool)
+        power = np.where(dark, 0.0, self.solar) - idle
+        with np.errstate(invalid="ignore"):
+            out = np.maximum(self.minimum, need[i] - power * (knots[i] - t))
+        return np.where(t >= horizon, self.minimum, out)
+
+    def _power_at(self, t: float, idle: float) -> float:
+        k = int(np.searchsorted(self.start, t, side="right")) - 1
+        dark = k >= 0 and t < self.end[k]
+        return (0.0 if dark else self.solar) - idle
+
+    def _reserve_table(self, horizon: float, idle: float
+                       ) -> tuple[NDArray, NDArray]:
+        edges = np.concatenate([self.start, self.end])
+        knots = np.unique(np.concatenate(
+            [[0.0, horizon], edges[(edges > 0.0) & (edges < horizon)]]))
+        need = np.empty(knots.size)
+        need[-1] = self.minimum
+        for i in range(knots.size - 2, -1, -1):
+            p = self._power_at(0.5 * (knots[i] + knots[i + 1]), idle)
+            need[i] = max(self.minimum,
+                          need[i + 1] - p * (knots[i + 1] - knots[i]))
+            if need[i] > self.capacity:
+                # no charge meets it: the battery holds no more
+                need[i] = np.inf
+        return knots, need
+
+    def idle_walk(self, charge: float, t0: float, horizon: float,
+                  idle: float) -> IdleWalk:
+        """The charge idling (``idle`` W) from ``charge`` at ``t0`` to
+        ``horizon``, walked once over the eclipse edges so that many
+        stopping times can be read off it (:class:`IdleWalk`)."""
+        edges = np.concatenate([self.start, self.end])
+        knots = np.unique(np.concatenate(
+            [[t0, max(t0, horizon)], edges[(edges > t0) & (edges < horizon)]]))
+        mid = 0.5 * (knots[:-1] + knots[1:])
+        k = np.searchsorted(self.start, mid, side="right") - 1
+        dark = (k >= 0) & (mid < self.end[np.maximum(k, 0)]) \
+            if self.start.size else np.zeros(mid.size, bool)
+        power = np.where(dark, 0.0, self.solar) - idle
+        run = charge + np.concatenate([[0.0],
+                                       np.cumsum(power * np.diff(knots))])
+        # capped at the capacity: the walk reflected at it
+        value = run - np.maximum(0.0, np.maximum.accumulate(
+            run - self.capacity))
+        return IdleWalk(knots, value, np.minimum.accumulate(value), power,
+                        self.capacity)
+
     def follow(self, res: Resources, charge: float, t_end: float | None,
                slew_s: float, start: float, end: float, load: float,
-               horizon: float) -> float | None:
+               horizon: float, walk: IdleWalk | None = None
+               ) -> float | None:
         """Charge at ``end`` after an activity over ``[start, end]`` with
         ``load`` W, from ``charge`` at ``t_end`` (the previous activity's
         end; None: no activity yet, ``charge`` at 0): idle, then the slew
         of ``slew_s`` s just before ``start``, then the activity. None
         where the charge falls below the minimum on the way, or would
         idling from ``end`` to ``horizon`` (the reserve that keeps every
-        later choice open)."""
-        if t_end is None:
-            q, lo = self.advance(charge, 0.0, start, res.idle_power)
+        later choice open). ``walk``: :meth:`idle_walk` from ``charge`` at
+        ``t_end`` (at 0 when None), to test many activities from one
+        state without walking the idle time again."""
+        turn = start if t_end is None else start - slew_s
+        if walk is not None:
+            q, lo = walk.at(turn)
         else:
-            turn = start - slew_s
-            q, lo1 = self.advance(charge, t_end, turn, res.idle_power)
+            q, lo = self.advance(charge, 0.0 if t_end is None else t_end,
+                                 turn, res.idle_power)
+        if t_end is not None:
             q, lo2 = self.advance(q, turn, start, res.slewing_power)
-            lo = min(lo1, lo2)
+            lo = min(lo, lo2)
         q, lo3 = self.advance(q, start, end, load)
-        _, lo4 = self.advance(q, end, horizon, res.idle_power)
-        if min(lo, lo3, lo4) < self.minimum:
+        if min(lo, lo3) < self.minimum or \
+                q < self.reserve(end, horizon, res.idle_power):
             return None
         return q
+
+
+class IdleWalk:
+    """A battery's charge idling from one state: at each knot (the state's
+    time and the eclipse edges after it) the charge, the lowest charge so
+    far and the net power of the piece that follows."""
+
+    def __init__(self, knots: NDArray, value: NDArray, low: NDArray,
+                 power: NDArray, capacity: float) -> None:
+        self.knots, self.value, self.low = knots, value, low
+        self.power, self.capacity = power, capacity
+
+    def at(self, t: float) -> tuple[float, float]:
+        """Charge at ``t`` and the lowest charge up to it (as
+        :meth:`Battery.advance`); ``t`` before the walk's start: its
+        start."""
+        k = self.knots
+        if t <= k[0]:
+            return float(self.value[0]), float(self.value[0])
+        i = min(int(np.searchsorted(k, t, side="right")) - 1, k.size - 2)
+        q = min(self.capacity,
+                float(self.value[i] + self.power[i] * (t - k[i])))
+        return q, min(float(self.low[i]), q)
+
+    def _piece(self, t: NDArray) -> tuple[NDArray, NDArray]:
+        k = self.knots
+        t = np.maximum(np.asarray(t, dtype=np.float64), k[0])
+        return t, np.clip(np.searchsorted(k, t, side="right") - 1, 0,
+                          max(k.size - 2, 0))
+
+    def charges(self, t: NDArray) -> NDArray[np.float64]:
+        """Charge at each of ``t`` (the first value of :meth:`at`)."""
+        t, i = self._piece(t)
+        if self.power.size == 0:
+            return np.full(t.size, float(self.value[0]))
+        return np.minimum(self.capacity, self.value[i]
+                          + self.power[i] * (t - self.knots[i]))
+
+    def lows(self, t: NDArray) -> NDArray[np.float64]:
+        """Lowest charge up to each of ``t`` (the second value of
+        :meth:`at`)."""
+        _, i = self._piece(t)
+        return np.minimum(self.low[i], self.charges(t))
 
 
 def _slew_s(slew, a_los: NDArray, b_los: NDArray) -> float:

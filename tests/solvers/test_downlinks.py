@@ -121,6 +121,83 @@ def test_battery_advance_caps_at_capacity_and_finds_the_low_point():
     assert (q, lo) == (5.0, 0.0)
 
 
+def _random_battery(rng):
+    n = int(rng.integers(0, 6))
+    e = np.sort(rng.uniform(0.0, 1000.0, 2 * n)).reshape(-1, 2)
+    res = Resources(battery_capacity=100.0,
+                    minimum_charge=float(rng.uniform(0.0, 50.0)),
+                    solar_power=float(rng.uniform(0.0, 3.0)),
+                    idle_power=float(rng.uniform(0.0, 2.0)),
+                    slewing_power=float(rng.uniform(0.0, 4.0)))
+    return res, Battery(res, e[:, 0], e[:, 1])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_reserve_says_what_idling_to_the_end_says(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        res, b = _random_battery(rng)
+        t = rng.uniform(0.0, 1000.0, 30)
+        q = rng.uniform(0.0, 100.0, 30)
+        walked = np.array([b.advance(qi, ti, 1000.0, res.idle_power)[1]
+                           for qi, ti in zip(q, t, strict=True)])
+        need = b.reserves(t, 1000.0, res.idle_power)
+        assert need.tolist() == pytest.approx(
+            [b.reserve(ti, 1000.0, res.idle_power) for ti in t])
+        clear = np.abs(walked - b.minimum) > 1e-9
+        assert ((walked >= b.minimum) == (q >= need))[clear].all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_vectorised_steps_match_the_scalar_walk(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        res, b = _random_battery(rng)
+        q0, t0 = float(rng.uniform(0.0, 100.0)), float(rng.uniform(0, 500))
+        walk = b.idle_walk(q0, t0, 1000.0, res.idle_power)
+        t = rng.uniform(t0, 1000.0, 25)
+        scalar = np.array([b.advance(q0, t0, ti, res.idle_power)
+                           for ti in t])
+        assert walk.charges(t) == pytest.approx(scalar[:, 0], abs=1e-9)
+        assert walk.lows(t) == pytest.approx(scalar[:, 1], abs=1e-9)
+        # many activities from one state, against follow one at a time
+        start = np.sort(rng.uniform(t0 + 5.0, 990.0, 25))
+        end = np.minimum(start + rng.uniform(0.0, 60.0, 25), 1000.0)
+        slew = rng.uniform(0.0, 5.0, 25)
+        load = rng.uniform(0.0, 6.0, 25)
+        many = b.follow_many(res, q0, t0, slew, start, end, load, 1000.0)
+        one = [b.follow(res, q0, t0, float(sl), float(st), float(en),
+                        float(ld), 1000.0)
+               for sl, st, en, ld in zip(slew, start, end, load,
+                                         strict=True)]
+        for m, o in zip(many, one, strict=True):
+            if o is None:
+                assert np.isnan(m) or abs(m - b.minimum) < 1e-6
+            else:
+                assert m == pytest.approx(o, abs=1e-9)
+
+
+def test_a_satellite_at_its_minimum_recharges_before_it_slews_again():
+    # slewing (10 W) outdraws the array (8 W): a slew started at the
+    # minimum would go below it. c0 leaves the battery at its minimum;
+    # the slew to c1 runs just before c1, after the idle time has
+    # refilled it, so c1 is flown and the day goes on
+    from tests.helpers import tiny_onboard_instance
+    inst = tiny_onboard_instance({"battery_capacity": 500.0,
+                                  "initial_charge": 400.0,
+                                  "minimum_charge": 300.0,
+                                  "imaging_power": 25.0,
+                                  "slewing_power": 10.0})
+    plan = Plan([0, 1])
+    assert is_feasible(plan, inst).ok
+    assert schedule_downlinks(inst, plan).collects.tolist() == [0, 1]
+    from tasking_opt.activities import battery_profile
+    p = battery_profile(plan, inst, 0)
+    # at the minimum after c0, then charging at 7 W while idle
+    assert np.interp([20.0, 21.0], p.time, p.value) == pytest.approx(
+        [300.0, 307.0])
+
+
 def test_without_onboard_the_plan_is_unchanged():
     inst = chain_instance(4)
     plan = Plan(np.arange(4))

@@ -54,7 +54,7 @@ __all__ = ["DOWNLINK_VALUES", "Aboard", "ResourceModel"]
 #: ``shadow`` (a shadow price per bit, see the module notes) or ``zero``.
 DOWNLINK_VALUES = ("shadow", "zero")
 
-_SCAN = 256  # activities examined per block when skipping ahead
+_SCAN = 2048  # activities examined per block when skipping ahead
 
 
 class Aboard(NamedTuple):
@@ -253,31 +253,20 @@ class ResourceModel:
                 0.0, state.stored - self.volume[acts[~is_c]])
         keep = np.flatnonzero(ok)
         bat = self.battery[s]
-        out_a: list[int] = []
-        out_s: list[Aboard] = []
-        for i in keep:
-            a = int(acts[i])
-            charge = state.charge
-            if bat is not None:
-                q = self._charge(r, bat, state, a, float(gap[i]))
-                if q is None:
-                    continue
-                charge = q
-            out_a.append(a)
-            out_s.append(Aboard(a, float(self.end[a]),
-                                float(stored_after[i]), charge))
-        return np.asarray(out_a, dtype=np.int64), out_s
-
-    def _charge(self, r, bat: Battery, state: Aboard, a: int, gap: float
-                ) -> float | None:
-        """Charge at the end of ``a`` taken from ``state``, or None where
-        the battery would fall below its minimum on the way or idling
-        from there to the horizon's end."""
-        load = r.imaging_power if a < self.n else r.downlink_power
-        return bat.follow(r, state.charge,
-                          None if state.last < 0 else state.t_end, gap,
-                          float(self.start[a]), float(self.end[a]), load,
-                          self.day_end)
+        charge = np.full(keep.size, state.charge)
+        if bat is not None and keep.size:
+            a_k = acts[keep]
+            charge = bat.follow_many(
+                r, state.charge, None if last < 0 else state.t_end,
+                gap[keep], self.start[a_k], self.end[a_k],
+                np.where(a_k < n, r.imaging_power, r.downlink_power),
+                self.day_end)
+            fits = ~np.isnan(charge)
+            keep, charge = keep[fits], charge[fits]
+        out_s = [Aboard(int(acts[i]), float(self.end[acts[i]]),
+                        float(stored_after[i]), float(q))
+                 for i, q in zip(keep, charge, strict=True)]
+        return acts[keep].astype(np.int64), out_s
 
     def actions(self, s: int, state: Aboard
                 ) -> tuple[NDArray[np.int64], list[Aboard]]:
@@ -318,6 +307,32 @@ class ResourceModel:
             ok[c] = okc
         return ok
 
+    def _may_afford(self, s: int, state: Aboard, acts: NDArray[np.int64]
+                    ) -> NDArray[np.bool_]:
+        """A necessary test, vectorised, that each activity fits the
+        storage and the battery from ``state`` (:meth:`_reachable` decides):
+        a collect must fit in the storage, a downlink find data aboard;
+        where slewing draws at least the idle load, idling to the
+        activity's start and then running it in sunlight must leave the
+        charge the reserve asks at its end."""
+        r = self.res[s]
+        is_c = acts < self.n
+        ok = np.ones(acts.size, dtype=bool)
+        if r.storage_capacity is not None:
+            ok &= ~is_c | (state.stored + self.data[np.where(is_c, acts, 0)]
+                           <= r.storage_capacity)
+        ok &= is_c | (state.stored > 0.0)
+        bat = self.battery[s]
+        if bat is None or r.slewing_power < r.idle_power or not ok.any():
+            return ok
+        t0 = 0.0 if state.last < 0 else state.t_end
+        walk = bat.idle_walk(state.charge, t0, self.day_end, r.idle_power)
+        start, end = self.start[acts], self.end[acts]
+        load = np.where(is_c, r.imaging_power, r.downlink_power)
+        best = walk.charges(start) + (r.solar_power - load) * (end - start)
+        need = bat.reserves(end, self.day_end, r.idle_power)
+        return ok & (best >= need - 1e-6 * max(1.0, bat.capacity))
+
     def root_actions(self, s: int, state: Aboard, taken: NDArray[np.bool_]
                      ) -> tuple[NDArray[np.int64], list[Aboard]]:
         """The actions of a committed state, skipping ahead: where none
@@ -335,6 +350,7 @@ class ResourceModel:
         while lo < allc.size:
             blk = allc[lo:lo + _SCAN]
             blk = blk[self.allowed(blk, taken)]
+            blk = blk[self._may_afford(s, state, blk)]
             a, _ = self._reachable(s, state, blk)
             if a.size:
                 t1 = float(self.start[a[0]])
