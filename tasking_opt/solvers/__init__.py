@@ -9,9 +9,12 @@
 from __future__ import annotations
 
 import importlib
+import logging
+import math
 from dataclasses import replace
 from typing import Any
 
+from ..engine.synthetic import random_instance
 from ..exceptions import SolverError
 from ..instance import Instance
 from ..plan import Plan
@@ -58,16 +61,80 @@ def _load() -> None:
 
 
 _COMPILED: list[bool] = []  # whether the compiled code is loaded
+#: The warm-ups run in this process (:func:`_warm_key`).
+_WARMED: set[tuple[Any, ...]] = set()
+#: Targets of the tiny day a warm-up solves (:func:`_twin`).
+TWIN_TARGETS = 6
+#: Time limit of a warm-up's solve, s: finite, so that it takes the paced
+#: code paths of a solve under a limit, and long enough for numba to
+#: compile every kernel on an empty cache (about a minute on a loaded
+#: machine).
+TWIN_LIMIT_S = 3600.0
+
+log = logging.getLogger("tasking_opt")
 
 
-def _load_compiled(instance: Instance) -> None:
-    """Load the compiled transition test once per process, before a
-    solver's clock starts: numba's first load of compiled code takes about
-    a second, which a short limit's greedy floor
-    (:data:`~.base.FLOOR_GRACE_S`) would spend on it instead of the plan."""
-    if not _COMPILED and instance.num_collects:
+def _twin(instance: Instance) -> Instance:
+    """A tiny day shaped like ``instance``: as many satellites and
+    planning scenarios, the same horizon, and its onboard resources where
+    it has them. Its arrays have the dtypes of every instance (the
+    :class:`~tasking_opt.instance.Instance` check fixes them), so the
+    kernels it compiles are those the day calls."""
+    twin, _ = random_instance(
+        TWIN_TARGETS, horizon=instance.meta.horizon, seed=0,
+        num_scenarios=instance.num_scenarios, num_evaluation=1,
+        satellites=instance.num_satellites)
+    if instance.onboard is not None:
+        twin = twin.replace(onboard=instance.onboard)
+    return twin
+
+
+def _warm_key(instance: Instance, name: str,
+              params: SolveParams) -> tuple[Any, ...]:
+    """What decides which kernels a solve compiles: the solver and its
+    options (they choose the code paths), a fleet, onboard resources."""
+    opts = tuple(sorted((k, repr(v)) for k, v in params.options.items()))
+    return (name, opts, instance.num_satellites,
+            instance.onboard is not None)
+
+
+def _load_compiled(instance: Instance, impl: Any = None,
+                   params: SolveParams | None = None) -> None:
+    """Load or compile the kernels a solve calls, before its clock starts.
+
+    Numba's first load of compiled code takes about a second, which a
+    short limit's greedy floor (:data:`~.base.FLOOR_GRACE_S`) would spend
+    on it instead of the plan; on an empty cache (a fresh checkout) the
+    compilation of a solver's kernels takes tens of seconds, and a solver
+    that paces itself against its clock (``mdp``) would take its steps at
+    depth 1 and return another plan than the same seed on a warm cache.
+
+    The transition test is loaded for every solve. A solver that sets
+    ``warm_up`` and runs under a finite limit first solves a tiny day
+    shaped like ``instance`` (:func:`_twin`) with the same options, once
+    per process and :func:`_warm_key`: that takes every code path, and so
+    every kernel, of the solve to come. Without a limit the clock decides
+    nothing, and the compilation is left to the solve."""
+    if not instance.num_collects:
+        return
+    if not _COMPILED:
         instance.may_follow(0, 0)
         _COMPILED.append(True)
+    if (impl is None or params is None or not getattr(impl, "warm_up", False)
+            or not math.isfinite(params.time_limit)):
+        return
+    key = _warm_key(instance, impl.name, params)
+    if key in _WARMED:
+        return
+    _WARMED.add(key)
+    try:
+        impl.solve(_twin(instance), replace(
+            params, time_limit=TWIN_LIMIT_S, initial_plan=None,
+            verbose=False))
+    except Exception as exc:  # noqa: BLE001
+        # the warm-up only moves compilation before the clock: a day it
+        # cannot mimic compiles under the clock, as without it
+        log.debug("warm-up of %s failed: %s", impl.name, exc)
 
 
 def solver_names() -> list[str]:
@@ -174,5 +241,5 @@ def solve(instance: Instance, solver: str = "milp", **options: Any) -> Result:
     impl = get_solver(solver)()
     if not impl.available():
         raise SolverError(f"solver {solver!r} is not available here")
-    _load_compiled(instance)
+    _load_compiled(instance, impl, params)
     return impl.solve(instance, params)

@@ -351,6 +351,11 @@ class SolverBase:
     name: ClassVar[str]
     description: ClassVar[str]
     options: ClassVar[Mapping[str, Option]] = {}
+    #: Whether :func:`~tasking_opt.solvers.solve` first runs the solver on
+    #: a tiny day shaped like the instance where the limit is finite, so
+    #: that its compiled kernels load before its clock starts: set by the
+    #: solvers whose plan depends on the time they had.
+    warm_up: ClassVar[bool] = False
 
     def available(self) -> bool:
         """Whether the solver's backend is installed (pure Python: yes)."""

@@ -154,6 +154,7 @@ class GraphSolver(SolverBase):
         "longest path in the reduced transition DAG; targets once per "
         "plan by the paper's visited check or a Lagrangian relaxation"
     )
+    warm_up = True  # its clock stops its iterations: compile before it
     options = {
         # a path's value is a sum of collect weights; a backup's worth
         # depends on the scenarios its target already has, which no edge

@@ -300,6 +300,7 @@ class MdpSolver(SolverBase):
         "MDP forward search (the paper's planner): depth-d look-ahead "
         "over collects within a horizon, success probability p"
     )
+    warm_up = True  # paced by its clock: compile before it starts
     options = {
         "depth": Option(int, 3, "search depth, 1..4",
                         check=lambda v: 1 <= v <= 4,
@@ -386,6 +387,7 @@ class MctsSolver(SolverBase):
         "MDP Monte Carlo tree search (UCT, sampled outcomes, greedy or "
         "random rollouts), one committed action at a time"
     )
+    warm_up = True  # paced by its clock: compile before it starts
     options = {
         "iterations": Option(int, 64, "simulations per decision",
                              check=lambda v: v >= 1,
