@@ -386,7 +386,9 @@ def fill_gaps(
     two, after the last) take the best-weighted collect that may follow the
     previous one and precede the next, then look again after it. Past
     ``deadline`` (a :func:`time.monotonic` value) the gaps left are kept
-    as they are (a pass over a 736,373-collect day takes about a second).
+    as they are, and so is the rest of the gap being filled (a pass over
+    a 736,373-collect day takes about a second where the plan's gaps are
+    short; filling a near-empty plan, minutes).
 
     Parameters
     ----------
@@ -428,6 +430,10 @@ def fill_gaps(
             out.extend(int(x) for x in seq[k:-1])
             break
         while True:
+            if deadline is not None and time.monotonic() >= deadline:
+                # each insertion scans the gap: a long one (a path of a
+                # few collects over a big day) holds thousands of them
+                break
             lo_t = -np.inf if prev < 0 else end[prev]
             hi_t = np.inf if nxt < 0 else start[nxt]
             lo = int(np.searchsorted(s_sorted, lo_t, side="left"))

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -99,6 +100,10 @@ MAX_ROUNDS = 8
 SUBGRADIENT_S_PER_COLLECT = 5e-5
 NG_S_PER_COLLECT = 1e-4
 BUILD_S_PER_COLLECT = 1e-4
+#: ... and the collect bounds of one set of multipliers (a forward and a
+#: backward pass: 22 s for the 736,373 collects of the benchmark fleet day
+#: on a loaded 2-core machine).
+VALUES_S_PER_COLLECT = 3e-5
 
 
 def collect_upper_bounds(
@@ -326,9 +331,24 @@ class _Fixing:
             return True
         return False
 
+    def stage_deadline(self, seconds: float) -> float | None:
+        """The :func:`time.monotonic` value ``seconds`` from now, capped
+        by the solve's deadline: a stage's gap fills stop at the end of
+        the time it was given, not at the end of the solve."""
+        end = time.monotonic() + max(seconds, 0.0)
+        return end if self.deadline is None else min(end, self.deadline)
+
     def set_multipliers(self, lam: NDArray[np.float64]) -> float:
-        """Use ``lam``; returns the Lagrangian bound they give."""
+        """Use ``lam``; returns the Lagrangian bound they give (``inf``
+        where the time left cannot pay for the collect bounds: the last
+        ones are kept, any multipliers' bounds being valid, or none is
+        fixed)."""
         self.lam = lam
+        n = self.instance.num_collects
+        if not self.fits(VALUES_S_PER_COLLECT, n, "collect bounds"):
+            if not hasattr(self, "ub"):
+                self.ub = np.full(n, np.inf)
+            return math.inf
         self.ub, bound = collect_upper_bounds(self.pv, self.w, self.tgt, lam)
         return bound
 
@@ -352,13 +372,12 @@ class _Fixing:
         if not self.fits(SUBGRADIENT_S_PER_COLLECT, n, "multipliers"):
             self.no_multipliers()
             return
+        budget = min(SUBGRADIENT_SHARE * self.limit, self.timer.remaining)
         mult = subgradient(
             self.pv, self.w, self.tgt, inst.num_targets, self.inc,
-            iterations=int(fx.iterations),
-            time_limit=min(SUBGRADIENT_SHARE * self.limit,
-                           self.timer.remaining), lam0=lam0,
+            iterations=int(fx.iterations), time_limit=budget, lam0=lam0,
             theta=1.0 if lam0 is None else 0.05, instance=inst,
-            deadline=self.deadline,
+            deadline=self.stage_deadline(budget),
         )
         self.its = mult.iterations
         self.take(mult.plan, mult.plan_value)
@@ -374,9 +393,10 @@ class _Fixing:
         if NG_SHARE > 0 and not self.fits(NG_S_PER_COLLECT, n, "ng"):
             return
         if NG_SHARE > 0:
+            budget = NG_SHARE * self.timer.remaining
             ngm = ng_subgradient(self.instance, self.pv, self.w, self.lam,
-                                 self.inc, NG_SHARE * self.timer.remaining,
-                                 deadline=self.deadline)
+                                 self.inc, budget,
+                                 deadline=self.stage_deadline(budget))
             self.its += ngm.iterations
             self.details.update(ng_bound=ngm.bound,
                                 ng_iterations=ngm.iterations,
@@ -513,11 +533,12 @@ class _Fixing:
         if not self.fits(SUBGRADIENT_S_PER_COLLECT,
                          self.instance.num_collects, "refine"):
             return
+        budget = 0.1 * self.timer.remaining
         more = subgradient(
             self.pv, self.w, self.tgt, self.instance.num_targets, self.inc,
-            iterations=max(20, self.its // 4),
-            time_limit=0.1 * self.timer.remaining, lam0=self.lam, theta=0.1,
-            instance=self.instance, deadline=self.deadline,
+            iterations=max(20, self.its // 4), time_limit=budget,
+            lam0=self.lam, theta=0.1, instance=self.instance,
+            deadline=self.stage_deadline(budget),
         )
         self.its += more.iterations
         self.take(more.plan, more.plan_value)
