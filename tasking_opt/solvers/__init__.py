@@ -65,11 +65,6 @@ _COMPILED: list[bool] = []  # whether the compiled code is loaded
 _WARMED: set[tuple[Any, ...]] = set()
 #: Targets of the tiny day a warm-up solves (:func:`_twin`).
 TWIN_TARGETS = 6
-#: Time limit of a warm-up's solve, s: finite, so that it takes the paced
-#: code paths of a solve under a limit, and long enough for numba to
-#: compile every kernel on an empty cache (about a minute on a loaded
-#: machine).
-TWIN_LIMIT_S = 3600.0
 
 log = logging.getLogger("tasking_opt")
 
@@ -128,9 +123,10 @@ def _load_compiled(instance: Instance, impl: Any = None,
         return
     _WARMED.add(key)
     try:
+        # without a limit: the paced code paths call the same kernels, and
+        # compiling them on an empty cache takes up to a minute
         impl.solve(_twin(instance), replace(
-            params, time_limit=TWIN_LIMIT_S, initial_plan=None,
-            verbose=False))
+            params, time_limit=math.inf, initial_plan=None, verbose=False))
     except Exception as exc:  # noqa: BLE001
         # the warm-up only moves compilation before the clock: a day it
         # cannot mimic compiles under the clock, as without it

@@ -301,14 +301,19 @@ class _Fixing:
         return True
 
     def fits(self, s_per_collect: float, collects: int,
-             stage: str) -> bool:
+             stage: str, stop: bool = True) -> bool:
         """Whether a stage that calls no clock fits in the time left
         (``s_per_collect`` x ``collects``, and half a second); if not,
-        the search stops there."""
+        the search stops there (``stop``), or goes on without the stage
+        (named in the details' ``skipped``)."""
         if not math.isfinite(self.opts.time_limit) or (
                 self.timer.remaining >= s_per_collect * collects + 0.5):
             return True
-        self.stopped = stage
+        if stop:
+            self.stopped = stage
+        else:
+            done = self.details.get("skipped")
+            self.details["skipped"] = f"{done}, {stage}" if done else stage
         return False
 
     def no_multipliers(self) -> None:
@@ -390,7 +395,10 @@ class _Fixing:
         the converged multipliers (a tighter bound and, repaired, better
         plans), or HiGHS's heuristics on the whole day."""
         n = self.instance.num_collects
-        if NG_SHARE > 0 and not self.fits(NG_S_PER_COLLECT, n, "ng"):
+        # without the ng bound the LNS rounds, which read the clock, can
+        # still use the time left
+        if NG_SHARE > 0 and not self.fits(NG_S_PER_COLLECT, n, "ng",
+                                          stop=False):
             return
         if NG_SHARE > 0:
             budget = NG_SHARE * self.timer.remaining
