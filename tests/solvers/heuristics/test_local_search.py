@@ -141,3 +141,21 @@ def test_gap_filling_past_its_deadline_keeps_the_plan():
     assert len(fill_gaps(inst, plan, w)) > len(plan)
     late = fill_gaps(inst, plan, w, deadline=time.monotonic() - 1.0)
     assert late.tolist() == plan.tolist()
+
+
+def test_fill_gaps_stops_inside_a_gap_at_the_deadline(monkeypatch):
+    # one gap over a whole day (an empty plan) held every insertion: the
+    # deadline was read only between gaps
+    import types
+
+    import tasking_opt.solvers.heuristics.local_search as ls
+    from tasking_opt.solvers.heuristics.local_search import fill_gaps
+
+    inst, _ = random_instance(40, horizon=6 * 3600.0, seed=1)
+    w = collect_weights(inst, "expected")
+    assert fill_gaps(inst, np.zeros(0, dtype=np.int64), w).size > 1
+    clock = iter([0.0] + [10.0] * 1000)  # past the deadline after one read
+    monkeypatch.setattr(ls, "time", types.SimpleNamespace(
+        monotonic=lambda: next(clock)))
+    out = fill_gaps(inst, np.zeros(0, dtype=np.int64), w, deadline=5.0)
+    assert out.size == 0

@@ -273,3 +273,63 @@ def test_fixing_options_object_reaches_the_search(busy_day):
     assert fx.bound >= opt - 1e-6
     assert float(collect_weights(inst, "expected")[fx.plan.collects].sum()
                  ) <= opt + 1e-6
+
+
+def test_ng_stage_without_time_goes_on_to_the_lns_rounds(busy_day,
+                                                           monkeypatch):
+    # an ng estimate past the time left: the stage is skipped, not the
+    # rest of the search (on the 4 x 5,000 fleet day the run stopped there
+    # with half its limit left)
+    import tasking_opt.solvers.milp.methods.fixing as fixing
+
+    monkeypatch.setattr(fixing, "NG_S_PER_COLLECT", 1e6)
+    inst, opt = busy_day
+    res = solve(inst, solver="milp-fixing", fix_collects=1, time_limit=8,
+                threads=1, gap=0.0)
+    assert res.details["skipped"] == "ng"
+    assert "ng_iterations" not in res.details
+    assert res.details.get("stopped_before") != "ng"
+    assert res.details["lns_rounds"] >= 1
+    assert opt - 1e-6 <= res.bound
+    assert res.objective <= opt + 1e-6
+
+
+def test_collect_bounds_without_time_fix_nothing(busy_day, monkeypatch):
+    # the collect bounds (a forward and a backward pass, 22 s on the fleet
+    # day) are not started with less time left: nothing is fixed, and the
+    # subgradient's bound stays valid
+    import tasking_opt.solvers.milp.methods.fixing as fixing
+
+    monkeypatch.setattr(fixing, "VALUES_S_PER_COLLECT", 1e6)
+    inst, opt = busy_day
+    res = solve(inst, solver="milp-fixing", time_limit=60, threads=1,
+                gap=0.0)
+    assert res.details["stopped_before"] == "collect bounds"
+    assert res.details["kept"] == inst.num_collects
+    assert res.bound is not None and res.bound >= opt - 1e-6
+    assert res.objective <= opt + 1e-6
+
+
+def test_first_multipliers_fill_gaps_until_their_share(busy_day,
+                                                         monkeypatch):
+    # the gap fills of the first subgradient steps stop at the stage's
+    # share of the limit, not at the end of the solve (on the fleet day
+    # the first step's fill ran for minutes)
+    import time
+
+    import tasking_opt.solvers.milp.methods.fixing as fixing
+
+    seen = []
+    real = fixing.subgradient
+
+    def spy(*args, **kwargs):
+        seen.append((kwargs["deadline"] - time.monotonic(),
+                     kwargs["time_limit"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fixing, "subgradient", spy)
+    inst, _ = busy_day
+    solve(inst, solver="milp-fixing", time_limit=600, threads=1, gap=0.0)
+    left, budget = seen[0]
+    assert budget <= fixing.SUBGRADIENT_SHARE * 600 + 1e-9
+    assert left <= budget + 1e-9
