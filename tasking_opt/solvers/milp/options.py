@@ -94,7 +94,8 @@ class HighsSettings:
     """What every HiGHS run of one solve shares.
 
     ``gap`` is HiGHS's ``mip_rel_gap``; ``presolve`` is ``"auto"`` (off on
-    big or dense models), ``"on"`` or ``"off"``.
+    big or dense models), ``"on"``, ``"off"`` or ``"noprobe"`` (on,
+    without probing: the onboard throughput bound's models).
     """
 
     gap: float = 1e-4
@@ -104,9 +105,10 @@ class HighsSettings:
     presolve: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.presolve not in ("auto", "on", "off"):
+        if self.presolve not in ("auto", "on", "off", "noprobe"):
             raise SolverError(
-                f"presolve must be auto, on or off, got {self.presolve!r}")
+                "presolve must be auto, on, off or noprobe, got "
+                f"{self.presolve!r}")
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~.backends.highs.solve_highs`."""

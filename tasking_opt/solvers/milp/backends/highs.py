@@ -323,6 +323,10 @@ def _mip_settings(h: Any, model: LinearModel, time_limit: float,
     h.setOptionValue("mip_detect_symmetry", False)
     nnz = model.matrix().nnz
     used = "on"
+    if presolve == "noprobe":
+        # presolve without its probing, which on the long chains of the
+        # onboard storage rows runs to the time limit and finds little
+        h.setOptionValue("presolve_rule_off", 32768)
     if presolve == "off" or (
         presolve == "auto" and (
             nnz > PRESOLVE_MAX_NONZEROS

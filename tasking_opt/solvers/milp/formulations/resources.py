@@ -119,6 +119,7 @@ class _Satellite:
     # storage events: kind (0 downlink, 1 collect), position in coll / dl
     ev_kind: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
     ev_pos: NDArray = field(default_factory=lambda: np.zeros(0, np.int64))
+    unit: float = 1.0            # bits per storage unit of the model
     charge: int = -1
     initial_charge: float = 0.0
     idle: float = 0.0            # the load outside activities and slews
@@ -162,15 +163,18 @@ class ResourceRows:
         idle and slewing powers, with no slewing windows: a relaxation
         (the model's load is never above the true one), whose bound holds
         for the resource problem where the conservative model's does not.
+    battery
+        Build the battery rows (False: leave them out, a relaxation).
     """
 
     def __init__(self, instance: Instance, ls: LocalStructure,
-                 relaxed: bool = False) -> None:
+                 relaxed: bool = False, battery: bool = True) -> None:
         assert instance.onboard is not None
         self.instance = instance
         self.onboard: Onboard = instance.onboard
         self.ls = ls
         self.relaxed = relaxed
+        self.with_battery = battery
         self.sats: list[_Satellite] = []
         self.num_downlinks = 0
         self.num_conflict_rows = 0
@@ -196,7 +200,8 @@ class ResourceRows:
                                    kind="stable")]
             dl = (np.flatnonzero(d.satellite == s).astype(np.int64)
                   if _stores(res) else np.zeros(0, np.int64))
-            if not _stores(res) and not res.models_power:
+            powered = res.models_power and self.with_battery
+            if not _stores(res) and not powered:
                 continue
             self.sats.append(_Satellite(s, res, coll, dl))
         for sat in self.sats:
@@ -206,7 +211,7 @@ class ResourceRows:
             self._conflicts(model, x0, sat)
             if _stores(sat.res):
                 self._storage(model, x0, sat)
-            if sat.res.models_power:
+            if sat.res.models_power and self.with_battery:
                 self._battery(model, x0, sat)
 
     def _acts(self, sat: _Satellite) -> tuple[NDArray, ...]:
@@ -285,8 +290,15 @@ class ResourceRows:
         c, d = self.instance.collects, self.onboard.downlinks
         g = self.ls.idx[sat.coll]
         nd = sat.dl.size
+        data = self._data(sat)
+        # storage in units of the largest collect's data, not in bits: the
+        # rows' coefficients near 1 (bits, 1e9 to 1e12, leave HiGHS badly
+        # scaled and its presolve slow)
+        sat.unit = float(data.max()) if data.size and data.max() > 0 \
+            else max(float(res.storage_capacity or 0.0), 1.0)
+        data = data / sat.unit
         vol = float(res.downlink_rate or 0.0) * (d.end[sat.dl]
-                                                 - d.start[sat.dl])
+                                                 - d.start[sat.dl]) / sat.unit
         sat.moved = model.add_columns(f"moved_s{sat.s}", nd, 0.0, vol)
         model.add_rows(f"moved_by_downlink_s{sat.s}", nd,
                        np.concatenate([np.arange(nd), np.arange(nd)]),
@@ -300,9 +312,8 @@ class ResourceRows:
         order = np.lexsort((pos, kind, when))  # a downlink first on a tie
         sat.ev_kind, sat.ev_pos = kind[order], pos[order]
         ne = order.size
-        cap = float(res.storage_capacity or 0.0)
+        cap = float(res.storage_capacity or 0.0) / sat.unit
         sat.level = model.add_columns(f"storage_s{sat.s}", ne, 0.0, cap)
-        data = self._data(sat)
         k = np.arange(ne)
         # level_k - level_{k-1} - data x_c + moved_d = 0 (level_{-1}: the
         # initial storage, on the right-hand side)
@@ -316,7 +327,7 @@ class ResourceRows:
                               act_val])
         rhs = np.zeros(ne)
         if ne:
-            rhs[0] = float(res.initial_storage)
+            rhs[0] = float(res.initial_storage) / sat.unit
         model.add_rows(f"storage_balance_s{sat.s}", ne, row, col, val, rhs,
                        rhs)
 
@@ -491,10 +502,10 @@ class ResourceRows:
     def _complete_storage(self, sat: _Satellite, v: NDArray,
                           x0: int) -> None:
         d = self.onboard.downlinks
-        vol = float(sat.res.downlink_rate or 0.0) * (d.end[sat.dl]
-                                                     - d.start[sat.dl])
-        data = self._data(sat)
-        stored = float(sat.res.initial_storage)
+        vol = float(sat.res.downlink_rate or 0.0) * (
+            d.end[sat.dl] - d.start[sat.dl]) / sat.unit
+        data = self._data(sat) / sat.unit
+        stored = float(sat.res.initial_storage) / sat.unit
         for k, (kind, pos) in enumerate(zip(sat.ev_kind, sat.ev_pos,
                                             strict=True)):
             if kind == 1:

@@ -25,6 +25,7 @@ its best collect, where it has none).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,8 +48,8 @@ from ..formulations.build import Built, build
 from ..formulations.resources import ResourceRows, plan_fits
 from ..options import AUTO_DIRECT_MAX, MilpOptions
 
-__all__ = ["AUTO_ONBOARD_MAX_ACTIVITIES", "flyable_start", "solve_onboard",
-           "unplanned_reason"]
+__all__ = ["AUTO_ONBOARD_MAX_ACTIVITIES", "THROUGHPUT_SHARE", "flyable_start",
+           "solve_onboard", "throughput_bound", "unplanned_reason"]
 
 
 #: ``method=auto`` plans onboard resources in the MILP up to this many
@@ -98,6 +99,48 @@ def unplanned_reason(opts: MilpOptions, method: str,
                     "collects without the resource rows (method=direct "
                     "builds them)")
     return None
+
+
+#: Share of the time limit the throughput bound takes where the MILP
+#: plans the collects without the resource rows (:func:`throughput_bound`)
+THROUGHPUT_SHARE = 0.35
+
+
+def throughput_bound(instance: Instance, opts: MilpOptions,
+                     time_limit: float) -> tuple[float | None, dict]:
+    """A bound of the resource problem from the storage and downlinks
+    alone: the MILP over the collects with one collect per target, the
+    downlinks with their conflicts (between slots and with collects) and
+    the exact storage balance (:class:`~..formulations.resources.
+    ResourceRows`), without the agility rows between collects and
+    without the battery. Every plan of the resource problem is a plan of
+    this one, so its MILP bound holds; where storage and downlinks limit
+    the day (a store that holds a quarter of the day's imaging) it lies
+    close to the optimum, far below the collect-only bound.
+
+    Returns the bound (None where the run gave none) and what to report
+    in ``details``.
+    """
+    from ...paths.restricted import local_structure
+    from ..formulations.model import LinearModel
+    from ..formulations.objective import set_objective
+    from ..formulations.pairwise import add_target_rows
+
+    ls = local_structure(instance, None, opts.max_per_target)
+    model = LinearModel()
+    x = model.add_columns("x", ls.size, 0.0, 1.0, integer=True)
+    add_target_rows(model, ls, x)
+    set_objective(model, instance, ls, opts.objective, opts.cvar_alpha,
+                  opts.risk_weight)
+    ResourceRows(instance, ls, relaxed=True, battery=False).build(model, x)
+    highs = replace(opts.highs, presolve="noprobe")
+    out = solve_model("highs", model, highs, max(time_limit, 0.01))
+    bound = out.bound if out.bound is not None and math.isfinite(
+        out.bound) else None
+    return bound, {"termination": out.termination.value,
+                   "bound": None if bound is None else round(bound, 6),
+                   "objective": None if out.objective is None
+                   else round(float(out.objective), 6)}
 
 
 def flyable_start(instance: Instance, plan: Plan) -> Plan:
