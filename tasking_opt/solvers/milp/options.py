@@ -201,7 +201,8 @@ class MilpOptions:
     :data:`AUTO_WINDOW_ENGINE`). The ``cpsat`` front end makes both
     ``"cpsat"``. ``max_per_target``, ``cvar_alpha`` and ``risk_weight``
     are the backup and risk settings; :attr:`robust` says whether the
-    day is one capture MILP (:mod:`.methods.robust`).
+    day goes to the capture MILPs (:mod:`.methods.robust`), and
+    :attr:`capture_split` whether they are one per conflict component.
     """
 
     formulation: str = "clique"
@@ -226,9 +227,19 @@ class MilpOptions:
     @property
     def robust(self) -> bool:
         """Backups or a risk objective: no weight per collect says what a
-        plan is worth, so the day is one capture MILP."""
+        plan is worth, so the day is solved by capture MILPs
+        (:mod:`.methods.robust`)."""
         return self.max_per_target > 1 or self.objective in (
             "cvar", "mean-risk")
+
+    @property
+    def capture_split(self) -> bool:
+        """The scenario mean with backups, on a front end that solves
+        components: one capture MILP per conflict component (the risk
+        objectives couple the components through the scenario totals)."""
+        return (self.max_per_target > 1
+                and self.objective in ("expected", "scenario")
+                and self.frontend in ("highs", "cpsat") and self.components)
 
     def __post_init__(self) -> None:
         if self.max_per_target > 1 and self.objective == "nominal":
@@ -269,7 +280,7 @@ class MilpOptions:
         robust = o.get("max_collects_per_target", 1) > 1 or o[
             "objective"] in ("cvar", "mean-risk")
         if robust:
-            # one capture MILP (methods.robust), whatever the method
+            # capture MILPs (methods.robust), whatever the method
             method = "direct"
         elif method == "auto":
             method = auto_method(frontend, num_collects)

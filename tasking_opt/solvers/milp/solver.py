@@ -61,6 +61,7 @@ from .methods.robust import (
     CAPTURE_BUILD_S_PER_COLLECT,
     robust_value,
     solve_robust,
+    solve_robust_components,
 )
 from .options import (
     AUTO_DIRECT_MAX,
@@ -101,6 +102,11 @@ ROBUST_FIRST_SHARE = 0.7
 #: (so the capture MILP is not started), the expected-reward start takes
 #: this share of the limit instead, and the backup insertion the rest.
 ROBUST_ALONE_SHARE = 0.8
+#: Where the scenario mean with backups splits into components, the
+#: expected-reward start takes this share of the limit (its component
+#: MILPs prove the small components' expected plans in seconds, and the
+#: capture MILPs of the components need the rest to add their backups).
+ROBUST_SPLIT_FIRST_SHARE = 0.5
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
@@ -201,6 +207,11 @@ def _run_method(
 ) -> tuple[Plan | None, Termination, SolutionStatus, float | None,
            dict[str, Any]]:
     """The chosen method's plan, termination, status, bound and details."""
+    if opts.robust and _by_capture_components(opts, split):
+        assert split is not None
+        plan, out = solve_robust_components(instance, opts, init, timer,
+                                            split)
+        return plan, out.termination, out.status, out.bound, out.details
     if opts.robust:
         plan, out = solve_robust(instance, opts, init, timer)
         return plan, out.termination, out.status, out.bound, out.details
@@ -214,6 +225,12 @@ def _run_method(
     return dec.plan, dec.termination, dec.status, dec.bound, dec.details
 
 
+def _by_capture_components(opts: MilpOptions, split: Split | None) -> bool:
+    """Whether the robust objective runs one capture MILP per conflict
+    component: the scenario mean with backups, on a day that splits."""
+    return opts.capture_split and split is not None and split.count > 1
+
+
 def _value(instance: Instance, opts: MilpOptions, plan: Plan) -> float:
     """The objective of ``plan``: its collects' weights, or for the
     robust objectives the scorer's scenario value."""
@@ -224,17 +241,22 @@ def _value(instance: Instance, opts: MilpOptions, plan: Plan) -> float:
 
 
 def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
-                    timer: Timer, details: dict[str, Any]) -> Plan | None:
+                    timer: Timer, details: dict[str, Any],
+                    split: Split | None = None) -> Plan | None:
     """The warm start of a robust objective: the expected-reward plan (one
     collect per target) by the usual method, within
     :data:`ROBUST_FIRST_SHARE` of the limit (:data:`ROBUST_ALONE_SHARE`
-    where the rest cannot pay for the capture model), or ``init`` where
-    that is worth more. It is feasible for every robust objective, equals the
-    scenario optimum without backups, and the whole-day capture MILP
-    improves it far more slowly than the components and the Lagrangian
-    bound find it."""
+    where the rest cannot pay for the capture model,
+    :data:`ROBUST_SPLIT_FIRST_SHARE` where the capture MILPs are one per
+    component of ``split``, which the expected-reward run reuses), or
+    ``init`` where that is worth more. It is feasible for every robust
+    objective, equals the scenario optimum without backups, and the
+    whole-day capture MILP improves it far more slowly than the
+    components and the Lagrangian bound find it."""
     share = ROBUST_FIRST_SHARE
-    if (1.0 - share) * opts.time_limit < (
+    if _by_capture_components(opts, split):
+        share = ROBUST_SPLIT_FIRST_SHARE
+    elif (1.0 - share) * opts.time_limit < (
             CAPTURE_BUILD_S_PER_COLLECT * instance.num_collects):
         share = ROBUST_ALONE_SHARE
     budget = min(share * opts.time_limit, timer.remaining)
@@ -242,7 +264,8 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
                   method=auto_method(opts.frontend, instance.num_collects),
                   time_limit=budget)
     clock = Timer(budget)
-    split = _split(instance, sub, clock)
+    if split is None or sub.method != "direct":
+        split = _split(instance, sub, clock)
     cold = split is not None and real_split(instance, split)
     start = init if init is not None else _warm_start(instance, sub, split,
                                                        cold, clock)
@@ -332,8 +355,9 @@ class MilpSolver(SolverBase):
             str, "expected", "nominal | expected | scenario (sample "
             "average over the planning scenarios) | cvar (mean of the "
             "worst cvar_alpha share) | mean-risk (mean + risk_weight x "
-            "CVaR); with backups or a risk objective the day is one "
-            "capture MILP (method direct)",
+            "CVaR); with backups the scenario mean is one capture MILP "
+            "per conflict component, a risk objective one over the day "
+            "(method direct)",
             choices=OBJECTIVES),
         "presolve": Option(
             str, "auto", "HiGHS presolve: auto (off above "
@@ -365,7 +389,8 @@ class MilpSolver(SolverBase):
         "components": Option(
             bool, True, "direct, highs front end: one MILP per component "
             "of the conflict graph between targets (exact: no collect of "
-            "one conflicts with a collect of another)"),
+            "one conflicts with a collect of another; with backups for "
+            "the scenario mean too, not for the risk objectives)"),
         "warm_start": Option(
             bool, True, "start from the best of greedy, the paper's "
             "graph plan and the repaired longest chain, polished by "
@@ -474,8 +499,10 @@ class MilpSolver(SolverBase):
         opts = self.milp_options(instance, params, plans_onboard=planned)
         if planned:
             return self._solve_onboard(instance, params, opts, timer)
-        split = None if opts.robust else _split(instance, opts, timer)
-        cold = split is not None and real_split(instance, split)
+        split = (_split(instance, opts, timer)
+                 if not opts.robust or opts.capture_split else None)
+        cold = (not opts.robust and split is not None
+                and real_split(instance, split))
         init = params.initial_plan
         details: dict[str, Any] = {
             "formulation": opts.formulation, "objective": opts.objective,
@@ -485,7 +512,8 @@ class MilpSolver(SolverBase):
             # make_result flies the plan (schedule_downlinks)
             details["resources"] = f"not in the MILP: {why}"
         if opts.robust and opts.warm_start:
-            init = _expected_start(instance, opts, init, timer, details)
+            init = _expected_start(instance, opts, init, timer, details,
+                                   split)
         elif init is None and opts.warm_start:
             init = _warm_start(instance, opts, split, cold, timer)
         if opts.export:

@@ -9,6 +9,13 @@ union of feasible plans of different components is feasible, and the
 optimum of the day is the sum of the components' optima. Every bound adds
 up the same way.
 
+With backups (several collects of one target, one per window) the
+scenario-mean objective splits the same way: a target's reward counts
+once per scenario, and every collect of a target is in the target's
+component, so the day's value is the sum of the components' values
+(:class:`CaptureValue`; the risk objectives couple the components through
+the scenario totals and do not split).
+
 Engine-made days split into a few big components, many lone targets and
 small groups, and the components' MILPs are proven much faster than one
 MILP over the whole day; days of uniformly random targets are often one
@@ -38,8 +45,9 @@ from ..formulations.conflicts import conflict_pairs
 from ..options import HighsSettings
 
 __all__ = [
-    "ComponentOutcome", "ComponentSettings", "Split", "solve_components",
-    "target_components", "unfit_targets",
+    "BATCH_COLLECTS", "CaptureValue", "ComponentOutcome",
+    "ComponentSettings", "LinearValue", "PartValue", "Split",
+    "solve_components", "target_components", "unfit_targets",
 ]
 
 #: Clique-model nonzeros per conflict pair, to size a model before
@@ -49,6 +57,10 @@ NONZEROS_PER_PAIR = 1.6
 #: the time of its last run (HiGHS starts again from its root: with less
 #: it ends where the last run did).
 RERUN_FACTOR = 2.0
+#: With backups, lone targets of several windows are modelled together,
+#: this many collects a model at most (their blocks are independent: one
+#: small MILP costs less than hundreds of tiny ones).
+BATCH_COLLECTS = 2_000
 
 
 class Split(NamedTuple):
@@ -116,6 +128,82 @@ def unfit_targets(
     return big[label]
 
 
+class PartValue:
+    """What the collects of one component are worth: a plan's value, each
+    collect's value alone, and a cap no plan of them exceeds."""
+
+    #: collects a plan may hold of one target (one per window)
+    max_per_target: int = 1
+
+    def value(self, collects: NDArray[np.int64]) -> float:
+        """The objective of the plan ``collects``."""
+        raise NotImplementedError
+
+    def alone(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        """``(len(idx),)`` the value of each collect as a plan alone."""
+        raise NotImplementedError
+
+    def cap(self, idx: NDArray[np.int64]) -> float:
+        """No plan of the collects ``idx`` is worth more."""
+        raise NotImplementedError
+
+
+class LinearValue(PartValue):
+    """A weight per collect (the objectives with one collect per target):
+    a plan is worth its collects' weights, a component at most every
+    target at its best collect."""
+
+    def __init__(self, weights: NDArray[np.float64],
+                 target: NDArray[np.int64], num_targets: int) -> None:
+        self.w = np.asarray(weights, dtype=np.float64)
+        self.target = target
+        self.num_targets = num_targets
+
+    def value(self, collects: NDArray[np.int64]) -> float:
+        return float(self.w[collects].sum())
+
+    def alone(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        return self.w[idx]
+
+    def cap(self, idx: NDArray[np.int64]) -> float:
+        best = np.zeros(self.num_targets)
+        np.maximum.at(best, self.target[idx], self.w[idx])
+        return float(best.sum())
+
+
+class CaptureValue(PartValue):
+    """The scenario mean with backups: a target earns its reward in each
+    planning scenario where one of its planned collects is feasible (the
+    scorer's expected reward); a component earns at most every target
+    captured wherever one of its collects is feasible."""
+
+    def __init__(self, instance: Instance, max_per_target: int) -> None:
+        self.instance = instance
+        self.max_per_target = max_per_target
+        self.target = instance.collects.target.astype(np.int64)
+        self.reward = np.asarray(instance.targets.reward, dtype=np.float64)
+
+    def _captured(self, collects: NDArray[np.int64]) -> float:
+        """Reward x share of scenarios captured, summed over the targets
+        of ``collects`` (any feasible collect of a target captures it)."""
+        c = np.asarray(collects, dtype=np.int64)
+        if c.size == 0:
+            return 0.0
+        ts, row = np.unique(self.target[c], return_inverse=True)
+        hit = np.zeros((ts.shape[0], self.instance.num_scenarios), bool)
+        np.logical_or.at(hit, row, self.instance.feasible[c])
+        return float(self.reward[ts] @ hit.mean(axis=1))
+
+    def value(self, collects: NDArray[np.int64]) -> float:
+        return self._captured(collects)
+
+    def alone(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        return self.reward[self.target[idx]] * self.instance.p[idx]
+
+    def cap(self, idx: NDArray[np.int64]) -> float:
+        return self._captured(idx)
+
+
 @dataclass
 class ComponentOutcome:
     """The union of the components' plans and their summed bound."""
@@ -149,7 +237,7 @@ class _Part:
     idx: NDArray[np.int64]  # its collects, sorted
     targets: int
     pairs: int  # conflict pairs inside it
-    trivial: float  # every target at its best collect
+    trivial: float  # its value's cap (every target at its best)
     plan: NDArray[np.int64]  # its part of the best plan
     value: float
     bound: float
@@ -201,6 +289,9 @@ class ComponentSettings:
         ``"highs"``, ``"cpsat"`` or ``"auto"`` (each component by its size
         and conflict density, :func:`~..backends.select.pick_engine`). A
         CP-SAT component runs alone with every thread as a search worker.
+    max_per_target
+        Collects a plan may hold of one target (backups above 1: the
+        capture model of ``objective``).
     """
 
     formulation: str
@@ -210,11 +301,12 @@ class ComponentSettings:
     cold_first: bool = True
     reserve: float = 0.0
     engine: str = "highs"
+    max_per_target: int = 1
 
 
 def _solve_part(
     part: _Part, instance: Instance, settings: ComponentSettings,
-    w: NDArray[np.float64], budget: float, warm: bool,
+    worth: PartValue, budget: float, warm: bool,
     threads: int | None,
 ) -> None:
     """One HiGHS run on ``part`` within ``budget`` s (updates it)."""
@@ -226,7 +318,8 @@ def _solve_part(
         return
     if part.built is None:
         part.built = build(instance, settings.formulation,
-                           settings.objective, part.idx)
+                           settings.objective, part.idx,
+                           max_per_target=settings.max_per_target)
     b = part.built
     nnz = int(b.model.matrix().nnz)
     budget -= time.monotonic() - t0
@@ -237,8 +330,9 @@ def _solve_part(
     # the first run starts cold: HiGHS's own feasibility jump and sub-MIP
     # do better from nothing than from the ejection search's plan, which
     # stays the floor
-    start = (b.warm_start(Plan.from_indices(part.plan,
-                                            instance.chain_start))
+    start = (b.warm_start(Plan.from_indices(
+                 part.plan, instance.chain_start,
+                 max_collects_per_target=settings.max_per_target))
              if part.plan.size and (part.seconds()
                                     or not settings.cold_first)
              else None)
@@ -250,8 +344,9 @@ def _solve_part(
     out = solve_model(engine, b.model, highs, max(budget, 0.01), start)
     if out.values is not None:
         got = b.plan(out.values).collects
-        if float(w[got].sum()) > part.value:
-            part.plan, part.value = got, float(w[got].sum())
+        value = worth.value(got)
+        if value > part.value:
+            part.plan, part.value = got, value
     if out.bound is not None and math.isfinite(out.bound) and (
             out.bound >= part.value - 1e-9 * max(1.0, abs(part.value))):
         # a bound below a plan the part holds is no bound (HiGHS's dual
@@ -276,38 +371,71 @@ def _solve_part(
 
 
 def _parts(
-    instance: Instance, split: Split, w: NDArray[np.float64],
+    instance: Instance, split: Split, worth: PartValue,
     init: Plan | None,
 ) -> tuple[list[_Part], list[int], int]:
     """The components of several targets (smallest first, each with its
     part of ``init``), the best collect of each lone target, and the
-    number of components."""
+    number of components.
+
+    With backups a lone target of several windows may take one collect
+    in each: those targets are modelled together, in batches of at most
+    :data:`BATCH_COLLECTS` collects, after the components."""
     tgt = instance.collects.target.astype(np.int64)
     order, ptr, comps = _component_order(split.label, tgt, split.count)
     in_init = np.zeros(instance.num_collects, dtype=bool)
     if init is not None:
         in_init[np.asarray(init.collects, dtype=np.int64)] = True
-    best_w = np.zeros(instance.num_targets)
-    np.maximum.at(best_w, tgt, w)
+    win = instance.collects.window
     lone: list[int] = []
     parts: list[_Part] = []
+    batch: list[NDArray[np.int64]] = []
+
+    def add(idx: NDArray[np.int64], pairs: int) -> None:
+        mine = idx[in_init[idx]]
+        cap = worth.cap(idx)
+        parts.append(_Part(idx, int(np.unique(tgt[idx]).shape[0]), pairs,
+                           cap, mine, worth.value(mine), cap))
+
     for k in comps:
         idx = np.sort(order[ptr[k]:ptr[k + 1]])
-        ts = np.unique(tgt[idx])
-        if ts.shape[0] == 1:
-            best = int(idx[np.argmax(w[idx])])
-            if w[best] > 0:
-                lone.append(best)
+        if tgt[idx[0]] == tgt[idx[-1]]:  # one target
+            if worth.max_per_target > 1 and win[idx[0]] != win[idx[-1]]:
+                batch.append(idx)
+                continue
+            alone = worth.alone(idx)
+            if alone.max() > 0:
+                lone.append(int(idx[np.argmax(alone)]))
             continue
-        mine = idx[in_init[idx]]
-        trivial = float(best_w[ts].sum())
-        parts.append(_Part(idx, int(ts.shape[0]), int(split.pairs[k]),
-                           trivial, mine, float(w[mine].sum()), trivial))
+        add(idx, int(split.pairs[k]))
+    for group in _batches(batch):
+        add(group, 0)
+    parts.sort(key=lambda p: p.idx.shape[0])  # smallest first (stable)
     for p in parts:
         # a part at its trivial bound needs no model
         p.optimal = p.final = (
             p.value >= p.trivial - 1e-9 * max(1.0, p.trivial))
     return parts, lone, len(comps)
+
+
+def _batches(
+    pieces: list[NDArray[np.int64]],
+) -> list[NDArray[np.int64]]:
+    """``pieces`` (sorted collect indices each) joined in order into
+    groups of at most :data:`BATCH_COLLECTS` collects (a bigger piece
+    alone), each sorted."""
+    out: list[NDArray[np.int64]] = []
+    cur: list[NDArray[np.int64]] = []
+    size = 0
+    for idx in pieces:
+        if cur and size + idx.shape[0] > BATCH_COLLECTS:
+            out.append(np.sort(np.concatenate(cur)))
+            cur, size = [], 0
+        cur.append(idx)
+        size += idx.shape[0]
+    if cur:
+        out.append(np.sort(np.concatenate(cur)))
+    return out
 
 
 @dataclass
@@ -316,7 +444,7 @@ class _Runner:
 
     instance: Instance
     parts: list[_Part]
-    w: NDArray[np.float64]
+    worth: PartValue
     settings: ComponentSettings
     timer: Timer
     warm: bool  # a warm start: parts that do not fit keep theirs
@@ -340,7 +468,7 @@ class _Runner:
         if last and budget < RERUN_FACTOR * last[-1]:
             p.final = True
             return False
-        _solve_part(p, self.instance, self.settings, self.w, budget,
+        _solve_part(p, self.instance, self.settings, self.worth, budget,
                     self.warm, threads)
         return p.runs[-1]["termination"] != "skipped"
 
@@ -400,7 +528,8 @@ class _Runner:
 
 
 def solve_components(
-    instance: Instance, split: Split, weights: NDArray[np.float64],
+    instance: Instance, split: Split,
+    weights: NDArray[np.float64] | PartValue,
     init: Plan | None, settings: ComponentSettings, timer: Timer,
 ) -> ComponentOutcome:
     """One MILP per component with more than one target.
@@ -421,7 +550,9 @@ def solve_components(
     split
         :func:`target_components`.
     weights
-        ``(num_collects,)`` objective weight of each collect.
+        ``(num_collects,)`` objective weight of each collect, or what
+        the components' plans are worth (:class:`CaptureValue` with
+        backups).
     init
         Warm-start plan of the whole day (or None).
     settings
@@ -435,23 +566,28 @@ def solve_components(
         Optimal when every component is; the bound is the sum of the
         components' bounds.
     """
-    w = np.asarray(weights, dtype=np.float64)
-    parts, lone, count = _parts(instance, split, w, init)
+    worth = (weights if isinstance(weights, PartValue)
+             else LinearValue(weights, instance.collects.target.astype(
+                 np.int64), instance.num_targets))
+    parts, lone, count = _parts(instance, split, worth, init)
     from_warm = sum(p.optimal for p in parts)
-    _Runner(instance, parts, w, settings, timer, init is not None).run_all()
-    return _outcome(instance, parts, lone, w, count, from_warm)
+    _Runner(instance, parts, worth, settings, timer,
+            init is not None).run_all()
+    return _outcome(instance, parts, lone, worth, count, from_warm)
 
 
 def _outcome(
     instance: Instance, parts: list[_Part], lone: list[int],
-    w: NDArray[np.float64], count: int, from_warm: int,
+    worth: PartValue, count: int, from_warm: int,
 ) -> ComponentOutcome:
     """The union of the parts' plans, their summed bound, and details."""
     tgt = instance.collects.target.astype(np.int64)
-    chosen = [np.asarray(lone, dtype=np.int64)] + [p.plan for p in parts]
-    plan = Plan.from_indices(np.concatenate(chosen), instance.chain_start)
+    lone_idx = np.asarray(lone, dtype=np.int64)
+    chosen = [lone_idx] + [p.plan for p in parts]
+    plan = Plan.from_indices(np.concatenate(chosen), instance.chain_start,
+                             max_collects_per_target=worth.max_per_target)
     all_optimal = all(p.optimal for p in parts)
-    bound = float(w[lone].sum()) + sum(p.bound for p in parts)
+    bound = float(worth.alone(lone_idx).sum()) + sum(p.bound for p in parts)
     within_gap = all(p.optimal or p.within_gap for p in parts)
     term = (Termination.OPTIMAL if all_optimal
             else Termination.GAP if within_gap

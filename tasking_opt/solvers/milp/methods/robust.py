@@ -1,13 +1,16 @@
-"""The robust objectives: one capture MILP over the day.
+"""The robust objectives: capture MILPs, by component or over the day.
 
 With backup collects (``max_collects_per_target > 1``) a target's reward
 counts once per scenario, and ``cvar`` and ``mean-risk`` couple every target
 through the scenario totals: no weight per collect says what a plan is
-worth, so neither the Lagrangian bound nor the split into conflict
-components (for CVaR) applies. The day is one model
-(:mod:`..formulations.objective`, the capture model) solved from the warm
-start, and the bound reported is the least of the backend's and the
-everything-captured one.
+worth, so the Lagrangian bound does not apply. The scenario mean (and
+``expected`` with backups, the same objective) is still a sum over
+targets, so it splits into the conflict components exactly
+(:func:`solve_robust_components`: one capture MILP per component, the
+bound the sum of theirs). The risk objectives are one model over the day
+(:func:`solve_robust`; :mod:`..formulations.objective`, the capture model)
+solved from the warm start, and the bound reported is the least of the
+backend's and the everything-captured one.
 
 The model's build and the engine's set-up (loading the model, HiGHS's
 clique table, CP-SAT's translation) call no clock: each is started only
@@ -26,14 +29,21 @@ from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
 from ...heuristics.backups import objective_values
-from ..backends.highs import HighsOutcome
+from ..backends.highs import FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
 from ..backends.select import solve_model
 from ..formulations.build import build
 from ..options import MilpOptions
+from .components import (
+    CaptureValue,
+    ComponentSettings,
+    Split,
+    solve_components,
+)
+from .direct import ROOT_S_PER_NONZERO
 
 __all__ = [
     "CAPTURE_BUILD_S_PER_COLLECT", "SETUP_S_PER_NONZERO", "capture_bound",
-    "robust_value", "solve_robust",
+    "robust_value", "solve_robust", "solve_robust_components",
 ]
 
 #: Seconds per collect the capture model's build takes (K = 100 linearised
@@ -139,6 +149,53 @@ def solve_robust(
             # the plan kept (the warm start) meets the bound: proven
             out.termination = Termination.OPTIMAL
             out.status = SolutionStatus.OPTIMAL
+    return plan, out
+
+
+def solve_robust_components(
+    instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
+    split: Split,
+) -> tuple[Plan | None, HighsOutcome]:
+    """The scenario mean with backups, one capture MILP per conflict
+    component (:func:`~.components.solve_components`).
+
+    Every component's MILP starts from its part of ``init`` (the
+    expected-reward plan with its backups: the capture MILP improves a
+    start, it is slow to find one); the time is shared as for
+    ``expected``. The bound is the sum of the components' bounds, each at
+    most its targets all captured wherever one of their collects is
+    feasible.
+
+    Returns
+    -------
+    plan, outcome
+        The plan (never worth less than ``init``) and the run's
+        termination, bound and details.
+    """
+    settings = ComponentSettings(
+        opts.formulation, opts.objective, opts.highs,
+        ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
+        cold_first=False, engine=opts.engine,
+        max_per_target=opts.max_per_target)
+    co = solve_components(instance, split,
+                          CaptureValue(instance, opts.max_per_target),
+                          init, settings, timer)
+    plan = co.plan
+    out = HighsOutcome(co.termination, co.status, None, None,
+                       min(co.bound, capture_bound(instance, opts)),
+                       timer.elapsed, co.details)
+    if init is not None and robust_value(instance, plan, opts) < \
+            robust_value(instance, init, opts) - 1e-9:
+        out.details["backend_plan"] = "worse than the warm start (kept)"
+        plan = init
+        if out.termination == Termination.OPTIMAL:
+            out.termination = Termination.UNKNOWN
+        out.status = SolutionStatus.FEASIBLE
+    out.objective = robust_value(instance, plan, opts)
+    if out.termination != Termination.OPTIMAL and \
+            out.objective >= out.bound - 1e-9 * max(1.0, abs(out.bound)):
+        out.termination = Termination.OPTIMAL
+        out.status = SolutionStatus.OPTIMAL
     return plan, out
 
 
