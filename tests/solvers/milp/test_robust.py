@@ -125,3 +125,130 @@ def test_plan_with_backups_records_its_allowance():
                 max_collects_per_target=3, threads=1)
     assert res.plan.max_collects_per_target == 3
     assert Plan(res.plan.collects).max_collects_per_target == 1
+
+
+# -- the scenario mean with backups, one capture MILP per component ----------
+
+def _split_day(k: int, horizon: float, seed: int):
+    """A tiny synthetic day that splits into conflict components, with
+    lone targets of two or more windows (brute force in seconds)."""
+    from tasking_opt.engine.synthetic import random_instance
+
+    return random_instance(k, horizon=horizon, seed=seed,
+                           window_duration=(30, 80), timing_sigma=(5, 30),
+                           collect_step=15.0)[0]
+
+
+#: tiny days that split (the synthetic ones hold lone targets of several
+#: windows, the batched models); the 28-collect day's brute force takes
+#: half a minute, so it runs with -m slow
+SPLIT_DAYS = {
+    "one_target_two_windows": lambda: instance("one_target_two_windows"),
+    "rand4s0": lambda: instance("rand4s0"),
+    "tiny_random_1": lambda: instance("tiny_random_1"),
+    "k4h1800s3": lambda: _split_day(4, 1800.0, 3),
+    "k5h1800s2": lambda: _split_day(5, 1800.0, 2),
+}
+SLOW_SPLIT_DAYS = {"k5h1800s2"}
+
+
+def _by_components(res) -> bool:
+    return res.details.get("bound_source") == "components" or (
+        "component_runs" in res.details)
+
+
+def _check_plan(inst, res, m):
+    from tasking_opt.evaluate import is_feasible, score
+
+    assert is_feasible(res.plan, inst).ok
+    assert res.plan.max_collects_per_target == m
+    value = score(Plan(res.plan.collects, max_collects_per_target=m),
+                  inst).expected
+    assert value == pytest.approx(res.objective, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=[pytest.mark.slow] if n in SLOW_SPLIT_DAYS
+                 else []) for n in sorted(SPLIT_DAYS)])
+@pytest.mark.parametrize("warm", [False, True])
+def test_scenario_components_reach_the_brute_force_optimum(name, warm):
+    inst = SPLIT_DAYS[name]()
+    res = solve(inst, solver="milp", objective="scenario",
+                max_collects_per_target=2, threads=1, warm_start=warm)
+    assert _by_components(res)
+    best = brute_force_optimum(inst, "scenario", 2)
+    _check_plan(inst, res, 2)
+    assert res.objective == pytest.approx(best, abs=1e-9)
+    assert res.termination.value == "optimal"
+    assert res.bound >= best - 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("objective,m", [("scenario", 2), ("expected", 2),
+                                         ("scenario", 3)])
+def test_scenario_components_equal_the_whole_day_capture_milp(seed,
+                                                              objective, m):
+    from tasking_opt.engine.synthetic import random_instance
+
+    inst = random_instance(30, horizon=4 * 3600.0, seed=seed)[0]
+    kw = {"solver": "milp", "objective": objective, "threads": 1,
+          "max_collects_per_target": m}
+    split = solve(inst, **kw)
+    whole = solve(inst, components=False, **kw)
+    assert _by_components(split) and not _by_components(whole)
+    assert split.termination.value == whole.termination.value == "optimal"
+    assert split.objective == pytest.approx(whole.objective, abs=1e-6)
+    _check_plan(inst, split, m)
+    assert split.bound >= whole.objective - 1e-6
+
+
+def test_a_cut_component_bound_stays_above_the_optimum():
+    # components cut by a 2 s limit keep bounds of their own: their sum
+    # never falls below the proven whole-day optimum, nor the plan's value
+    from tasking_opt.engine.synthetic import random_instance
+
+    inst = random_instance(120, horizon=6 * 3600.0, seed=4)[0]
+    kw = {"solver": "milp", "objective": "scenario", "threads": 1,
+          "max_collects_per_target": 2}
+    best = solve(inst, components=False, **kw)
+    assert best.termination.value == "optimal"
+    for limit, warm in ((2.0, True), (2.0, False), (None, True)):
+        res = solve(inst, time_limit=limit, warm_start=warm, **kw)
+        assert _by_components(res)
+        _check_plan(inst, res, 2)
+        assert res.bound >= best.objective - 1e-6
+        assert res.bound >= res.objective - 1e-9
+        assert res.objective <= best.objective + 1e-6
+
+
+@pytest.mark.parametrize("objective", ["cvar", "mean-risk"])
+def test_the_risk_objectives_stay_one_capture_milp(objective):
+    inst = instance("one_target_two_windows")  # two components
+    res = solve(inst, solver="milp", objective=objective,
+                max_collects_per_target=2, threads=1)
+    assert not _by_components(res)
+    assert res.objective == pytest.approx(
+        brute_force_optimum(inst, objective, 2), abs=1e-6)
+
+
+def test_capture_value_is_the_scorers_expected_reward():
+    from tasking_opt.evaluate import score
+    from tasking_opt.solvers.milp.methods.components import CaptureValue
+    from tasking_opt.solvers.milp.methods.robust import capture_bound
+    from tasking_opt.solvers.milp.options import MilpOptions
+
+    inst = instance("random8")
+    worth = CaptureValue(inst, 3)
+    rng = np.random.default_rng(0)
+    every = np.arange(inst.num_collects)
+    for _ in range(20):
+        c = np.sort(rng.choice(every, size=12, replace=False))
+        # the scorer counts a target once per scenario: duplicates of a
+        # target and its windows do not matter to the value
+        want = score(Plan(c, max_collects_per_target=12), inst).expected
+        assert worth.value(c) == pytest.approx(want, abs=1e-9)
+        assert worth.cap(c) >= worth.value(c[:5]) - 1e-12
+    opts = MilpOptions(objective="scenario", max_per_target=3)
+    assert worth.cap(every) == pytest.approx(capture_bound(inst, opts))
+    assert np.allclose(worth.alone(every),
+                       inst.collect_reward * inst.p)
