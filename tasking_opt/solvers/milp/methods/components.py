@@ -399,8 +399,8 @@ def _parts(
 
     for k in comps:
         idx = np.sort(order[ptr[k]:ptr[k + 1]])
-        if tgt[idx[0]] == tgt[idx[-1]]:  # one target
-            if worth.max_per_target > 1 and win[idx[0]] != win[idx[-1]]:
+        if (tgt[idx] == tgt[idx[0]]).all():  # one target
+            if worth.max_per_target > 1 and (win[idx] != win[idx[0]]).any():
                 batch.append(idx)
                 continue
             alone = worth.alone(idx)
