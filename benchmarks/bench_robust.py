@@ -45,6 +45,13 @@ CONFIGS: dict[str, tuple[str, dict[str, Any], float]] = {
                  "max_collects_per_target": 2}, 120.0),
     "mdp d=3 scenario memory": (
         "mdp", {"depth": 3, "max_collects_per_target": 2}, 60.0),
+    # the study's robust rows as `tasking-opt reproduce paper` runs them
+    # (its SolverSettings, 60 s; run with --threads 1 as the study does)
+    "study milp strong, expected, K=100": (
+        "milp", {"formulation": "strong", "objective": "expected"}, 60.0),
+    "study milp scenario + backups, K=100": (
+        "milp", {"formulation": "strong", "objective": "scenario",
+                 "max_collects_per_target": 2}, 60.0),
 }
 
 
@@ -109,7 +116,10 @@ def main() -> None:
             "realised_mean": round(s.realised_mean, 2),
             "realised_sd": round(s.realised_sd, 2),
             "realised_cvar10": round(s.realised_cvar, 2),
+            "planning_mean": round(s.expected, 3),
             "collects": len(res.plan),
+            "capture_components": "component_runs" in res.details
+            and opts.get("max_collects_per_target", 1) > 1,
         }
         rec["rows"].append(row)
         gap = "-" if row["gap_pct"] is None else f"{row['gap_pct']:.3f} %"

@@ -62,6 +62,7 @@ from .methods.robust import (
     robust_value,
     solve_robust,
     solve_robust_components,
+    split_start_share,
 )
 from .options import (
     AUTO_DIRECT_MAX,
@@ -102,11 +103,6 @@ ROBUST_FIRST_SHARE = 0.7
 #: (so the capture MILP is not started), the expected-reward start takes
 #: this share of the limit instead, and the backup insertion the rest.
 ROBUST_ALONE_SHARE = 0.8
-#: Where the scenario mean with backups splits into components, the
-#: expected-reward start takes this share of the limit (its component
-#: MILPs prove the small components' expected plans in seconds, and the
-#: capture MILPs of the components need the rest to add their backups).
-ROBUST_SPLIT_FIRST_SHARE = 0.5
 #: Seconds per collect that the conflict components (every conflicting
 #: pair) and the paper's graph (its label matrices) take at the least;
 #: neither calls a clock, so with less time left they are left out.
@@ -247,15 +243,17 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
     collect per target) by the usual method, within
     :data:`ROBUST_FIRST_SHARE` of the limit (:data:`ROBUST_ALONE_SHARE`
     where the rest cannot pay for the capture model,
-    :data:`ROBUST_SPLIT_FIRST_SHARE` where the capture MILPs are one per
-    component of ``split``, which the expected-reward run reuses), or
+    :func:`~.methods.robust.split_start_share` where the capture MILPs
+    are one per component of ``split``, which the expected-reward run
+    reuses), or
     ``init`` where that is worth more. It is feasible for every robust
     objective, equals the scenario optimum without backups, and the
     whole-day capture MILP improves it far more slowly than the
     components and the Lagrangian bound find it."""
     share = ROBUST_FIRST_SHARE
     if _by_capture_components(opts, split):
-        share = ROBUST_SPLIT_FIRST_SHARE
+        assert split is not None
+        share = split_start_share(instance, split, opts.time_limit)
     elif (1.0 - share) * opts.time_limit < (
             CAPTURE_BUILD_S_PER_COLLECT * instance.num_collects):
         share = ROBUST_ALONE_SHARE

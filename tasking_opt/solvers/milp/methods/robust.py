@@ -34,6 +34,7 @@ from ..backends.select import solve_model
 from ..formulations.build import build
 from ..options import MilpOptions
 from .components import (
+    NONZEROS_PER_PAIR,
     CaptureValue,
     ComponentSettings,
     Split,
@@ -42,8 +43,9 @@ from .components import (
 from .direct import ROOT_S_PER_NONZERO
 
 __all__ = [
-    "CAPTURE_BUILD_S_PER_COLLECT", "SETUP_S_PER_NONZERO", "capture_bound",
-    "robust_value", "solve_robust", "solve_robust_components",
+    "CAPTURE_BUILD_S_PER_COLLECT", "SETUP_S_PER_NONZERO",
+    "SPLIT_START_SHARES", "capture_bound", "robust_value", "solve_robust",
+    "solve_robust_components", "split_start_share",
 ]
 
 #: Seconds per collect the capture model's build takes (K = 100 linearised
@@ -57,6 +59,15 @@ CAPTURE_BUILD_S_PER_COLLECT = 1.6e-4
 #: Python (8e-7 s per nonzero), cvxpy canonicalises it.
 SETUP_S_PER_NONZERO = {"highs": 5e-7, "cpsat": 1e-6, "pyomo": 2e-6,
                        "cvxpy": 2e-6}
+#: Least and most share of the limit for the expected-reward start where
+#: the capture MILPs are one per component (:func:`split_start_share`).
+SPLIT_START_SHARES = (0.5, 0.9)
+#: The component capture MILPs that fit get this many times their root's
+#: estimated need (their proofs take longer than the root).
+SPLIT_NEED_FACTOR = 3.0
+#: Seconds per nonzero a component's capture MILP needs for its root (the
+#: components method's rule for starting a component).
+_ROOT_S = ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO
 
 
 def robust_value(instance: Instance, plan: Plan, opts: MilpOptions) -> float:
@@ -150,6 +161,39 @@ def solve_robust(
             out.termination = Termination.OPTIMAL
             out.status = SolutionStatus.OPTIMAL
     return plan, out
+
+
+def split_start_share(instance: Instance, split: Split,
+                      time_limit: float) -> float:
+    """Share of ``time_limit`` for the expected-reward start where the
+    scenario mean with backups runs one capture MILP per component.
+
+    A component whose capture MILP needs more than the most the capture
+    stage may get (``1 - SPLIT_START_SHARES[0]`` of the limit) for
+    :data:`SPLIT_NEED_FACTOR` x its root keeps its part of the start:
+    more time for the start is all it can use. The capture stage keeps
+    that much for the others, the start the rest, within
+    :data:`SPLIT_START_SHARES`.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> from tasking_opt.solvers.milp.methods.components import (
+    ...     target_components)
+    >>> day = chain_instance(3)
+    >>> split_start_share(day, target_components(day), 60.0)
+    0.9
+    """
+    low, high = SPLIT_START_SHARES
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        return high
+    collects = np.bincount(split.label[instance.collects.target],
+                           minlength=split.count)
+    need = SPLIT_NEED_FACTOR * _ROOT_S * (
+        NONZEROS_PER_PAIR * split.pairs + collects)
+    fits = need <= (1.0 - low) * time_limit
+    share = 1.0 - float(need[fits].sum()) / time_limit
+    return float(min(max(share, low), high))
 
 
 def solve_robust_components(
