@@ -252,3 +252,39 @@ def test_capture_value_is_the_scorers_expected_reward():
     assert worth.cap(every) == pytest.approx(capture_bound(inst, opts))
     assert np.allclose(worth.alone(every),
                        inst.collect_reward * inst.p)
+
+
+def test_split_start_share_leaves_the_capture_stage_what_fits():
+    from tasking_opt.solvers.milp.methods.components import (
+        NONZEROS_PER_PAIR,
+        Split,
+    )
+    from tasking_opt.solvers.milp.methods.robust import (
+        _ROOT_S,
+        SPLIT_NEED_FACTOR,
+        SPLIT_START_SHARES,
+        split_start_share,
+    )
+
+    inst = instance("chain5")  # five lone targets, one collect each
+    label = np.arange(5, dtype=np.int64)
+
+    def share(pairs, limit=100.0):
+        return split_start_share(inst, Split(5, label, np.asarray(
+            pairs, dtype=np.int64)), limit)
+
+    def pairs_for(seconds):
+        # conflict pairs of a component needing ``seconds`` (one collect)
+        return int((seconds / (SPLIT_NEED_FACTOR * _ROOT_S) - 1)
+                   / NONZEROS_PER_PAIR)
+
+    low, high = SPLIT_START_SHARES
+    assert share([0] * 5) == high
+    # one component needing 20 s of a 100 s limit: the start gets the rest
+    assert share([pairs_for(20.0), 0, 0, 0, 0]) == pytest.approx(0.8,
+                                                                 abs=1e-3)
+    # one too big for the capture stage: it keeps its start, which gets all
+    assert share([pairs_for(80.0), 0, 0, 0, 0]) == high
+    # many that fit: never below the least share
+    assert share([pairs_for(20.0)] * 5) == low
+    assert share([0] * 5, limit=float("inf")) == high
