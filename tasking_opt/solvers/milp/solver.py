@@ -245,10 +245,9 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
     where the rest cannot pay for the capture model,
     :func:`~.methods.robust.split_start_share` where the capture MILPs
     are one per component of ``split``, which the expected-reward run
-    reuses), or
-    ``init`` where that is worth more. It is feasible for every robust
-    objective, equals the scenario optimum without backups, and the
-    whole-day capture MILP improves it far more slowly than the
+    reuses), or ``init`` where that is worth more. It is feasible for
+    every robust objective, equals the scenario optimum without backups,
+    and the whole-day capture MILP improves it far more slowly than the
     components and the Lagrangian bound find it."""
     share = ROBUST_FIRST_SHARE
     if _by_capture_components(opts, split):

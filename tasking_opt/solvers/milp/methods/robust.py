@@ -217,8 +217,7 @@ def solve_robust_components(
         termination, bound and details.
     """
     settings = ComponentSettings(
-        opts.formulation, opts.objective, opts.highs,
-        ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO,
+        opts.formulation, opts.objective, opts.highs, _ROOT_S,
         cold_first=False, engine=opts.engine,
         max_per_target=opts.max_per_target)
     co = solve_components(instance, split,
