@@ -58,8 +58,8 @@ NONZEROS_PER_PAIR = 1.6
 #: it ends where the last run did).
 RERUN_FACTOR = 2.0
 #: With backups, lone targets of several windows are modelled together,
-#: this many collects a model at most (their blocks are independent: one
-#: small MILP costs less than hundreds of tiny ones).
+#: this many collects a model at most (their blocks are independent, and
+#: one model saves a build and a HiGHS start per target).
 BATCH_COLLECTS = 2_000
 
 
