@@ -139,9 +139,9 @@ def _split_day(k: int, horizon: float, seed: int):
                            collect_step=15.0)[0]
 
 
-#: tiny days that split (the synthetic ones hold lone targets of several
-#: windows, the batched models); the 28-collect day's brute force takes
-#: half a minute, so it runs with -m slow
+#: tiny days that split (one_target_two_windows and the synthetic ones
+#: hold lone targets of several windows, the batched models); the
+#: synthetic days' brute forces take 10-30 s, so they run with -m slow
 SPLIT_DAYS = {
     "one_target_two_windows": lambda: instance("one_target_two_windows"),
     "rand4s0": lambda: instance("rand4s0"),
@@ -149,7 +149,7 @@ SPLIT_DAYS = {
     "k4h1800s3": lambda: _split_day(4, 1800.0, 3),
     "k5h1800s2": lambda: _split_day(5, 1800.0, 2),
 }
-SLOW_SPLIT_DAYS = {"k5h1800s2"}
+SLOW_SPLIT_DAYS = {"k4h1800s3", "k5h1800s2"}
 
 
 def _by_components(res) -> bool:
@@ -183,9 +183,12 @@ def test_scenario_components_reach_the_brute_force_optimum(name, warm):
     assert res.bound >= best - 1e-9
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("objective,m", [("scenario", 2), ("expected", 2),
-                                         ("scenario", 3)])
+@pytest.mark.parametrize("seed,objective,m", [
+    (0, "scenario", 2), (1, "scenario", 2), (2, "expected", 2),
+    (0, "scenario", 3),
+    *(pytest.param(s, o, m, marks=pytest.mark.slow) for s, o, m in (
+        (2, "scenario", 2), (0, "expected", 2), (1, "expected", 2),
+        (1, "scenario", 3), (2, "scenario", 3)))])
 def test_scenario_components_equal_the_whole_day_capture_milp(seed,
                                                               objective, m):
     from tasking_opt.engine.synthetic import random_instance
@@ -202,9 +205,10 @@ def test_scenario_components_equal_the_whole_day_capture_milp(seed,
     assert split.bound >= whole.objective - 1e-6
 
 
-def test_a_cut_component_bound_stays_above_the_optimum():
-    # components cut by a 2 s limit keep bounds of their own: their sum
-    # never falls below the proven whole-day optimum, nor the plan's value
+def test_component_bounds_stay_above_the_optimum_at_any_limit():
+    # with a limit the components keep bounds of their own (or their
+    # everything-captured caps where they did not run): their sum never
+    # falls below the proven whole-day optimum, nor the plan's value
     from tasking_opt.engine.synthetic import random_instance
 
     inst = random_instance(120, horizon=6 * 3600.0, seed=4)[0]
@@ -212,7 +216,7 @@ def test_a_cut_component_bound_stays_above_the_optimum():
           "max_collects_per_target": 2}
     best = solve(inst, components=False, **kw)
     assert best.termination.value == "optimal"
-    for limit, warm in ((2.0, True), (2.0, False), (None, True)):
+    for limit, warm in ((2.0, True), (4.0, False), (None, True)):
         res = solve(inst, time_limit=limit, warm_start=warm, **kw)
         assert _by_components(res)
         _check_plan(inst, res, 2)
@@ -259,8 +263,10 @@ def test_split_start_share_leaves_the_capture_stage_what_fits():
         NONZEROS_PER_PAIR,
         Split,
     )
+    from tasking_opt.solvers.milp.backends.highs import EXIT_S
     from tasking_opt.solvers.milp.methods.robust import (
         _ROOT_S,
+        SPLIT_EXIT_RESERVE,
         SPLIT_NEED_FACTOR,
         SPLIT_START_SHARES,
         split_start_share,
@@ -279,10 +285,13 @@ def test_split_start_share_leaves_the_capture_stage_what_fits():
                    / NONZEROS_PER_PAIR)
 
     low, high = SPLIT_START_SHARES
+    reserve = SPLIT_EXIT_RESERVE * EXIT_S
     assert share([0] * 5) == high
     # one component needing 20 s of a 100 s limit: the start gets the rest
-    assert share([pairs_for(20.0), 0, 0, 0, 0]) == pytest.approx(0.8,
-                                                                 abs=1e-3)
+    assert share([pairs_for(20.0), 0, 0, 0, 0]) == pytest.approx(
+        0.8 - reserve / 100.0, abs=1e-3)
+    # a short limit keeps the capture stage its exit reserve
+    assert share([0] * 5, limit=2 * reserve) == low
     # one too big for the capture stage: it keeps its start, which gets all
     assert share([pairs_for(80.0), 0, 0, 0, 0]) == high
     # many that fit: never below the least share

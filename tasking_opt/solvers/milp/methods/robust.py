@@ -29,7 +29,11 @@ from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
 from ...heuristics.backups import objective_values
-from ..backends.highs import FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
+from ..backends.highs import (
+    EXIT_S,
+    FEASIBILITY_JUMP_S_PER_NONZERO,
+    HighsOutcome,
+)
 from ..backends.select import solve_model
 from ..formulations.build import build
 from ..options import MilpOptions
@@ -65,6 +69,9 @@ SPLIT_START_SHARES = (0.5, 0.9)
 #: The component capture MILPs that fit get this many times their root's
 #: estimated need (their proofs take longer than the root).
 SPLIT_NEED_FACTOR = 3.0
+#: The capture stage keeps at least this many times the seconds a HiGHS
+#: run may take to hand back its answer.
+SPLIT_EXIT_RESERVE = 3.0
 #: Seconds per nonzero a component's capture MILP needs for its root (the
 #: components method's rule for starting a component).
 _ROOT_S = ROOT_S_PER_NONZERO + FEASIBILITY_JUMP_S_PER_NONZERO
@@ -172,7 +179,9 @@ def split_start_share(instance: Instance, split: Split,
     stage may get (``1 - SPLIT_START_SHARES[0]`` of the limit) for
     :data:`SPLIT_NEED_FACTOR` x its root keeps its part of the start:
     more time for the start is all it can use. The capture stage keeps
-    that much for the others, the start the rest, within
+    that much for the others and :data:`SPLIT_EXIT_RESERVE` x
+    :data:`~..backends.highs.EXIT_S` (the components run only with more
+    than twice that left), the start the rest, within
     :data:`SPLIT_START_SHARES`.
 
     Examples
@@ -192,7 +201,8 @@ def split_start_share(instance: Instance, split: Split,
     need = SPLIT_NEED_FACTOR * _ROOT_S * (
         NONZEROS_PER_PAIR * split.pairs + collects)
     fits = need <= (1.0 - low) * time_limit
-    share = 1.0 - float(need[fits].sum()) / time_limit
+    share = 1.0 - (float(need[fits].sum())
+                   + SPLIT_EXIT_RESERVE * EXIT_S) / time_limit
     return float(min(max(share, low), high))
 
 
