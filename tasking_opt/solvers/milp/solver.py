@@ -32,6 +32,7 @@ from ..base import (
     collect_weights,
     make_result,
     register,
+    trivial_bound,
 )
 from ..heuristics.backups import insert_backups
 from ..heuristics.warm_start import heuristic_plan
@@ -56,7 +57,14 @@ from .methods.direct import (
 )
 from .methods.fixing import solve_lagrangian_fixing
 from .methods.lns import solve_decomposed
-from .methods.onboard import flyable_start, solve_onboard, unplanned_reason
+from .methods.onboard import (
+    THROUGHPUT_SHARE,
+    flyable_start,
+    searched_plan,
+    solve_onboard,
+    throughput_bound,
+    unplanned_reason,
+)
 from .methods.robust import (
     CAPTURE_BUILD_S_PER_COLLECT,
     robust_value,
@@ -508,6 +516,14 @@ class MilpSolver(SolverBase):
         if why is not None:
             # make_result flies the plan (schedule_downlinks)
             details["resources"] = f"not in the MILP: {why}"
+            if self._asked(params)["method"] == "auto" and \
+                    opts.frontend == "highs" and not opts.robust:
+                # the day's bound from its storage and downlinks, far
+                # below the collect-only one where they limit the day
+                through, details["throughput_bound"] = throughput_bound(
+                    instance, opts, THROUGHPUT_SHARE * timer.remaining)
+                return self._searched(instance, params, opts, timer,
+                                      through, details)
         if opts.robust and opts.warm_start:
             init = _expected_start(instance, opts, init, timer, details,
                                    split)
@@ -532,6 +548,32 @@ class MilpSolver(SolverBase):
             objective_kind=opts.objective, termination=term, status=status,
             bound=bound, runtime=timer.elapsed, params=params,
             solver_version=_version(details), details=details,
+        )
+
+    def _searched(self, instance: Instance, params: SolveParams,
+                  opts: MilpOptions, timer: Timer, through: float | None,
+                  details: dict[str, Any]) -> Result:
+        """A day whose resource rows are too big for one model: the
+        plan of the resource-aware search in the time left (its
+        collects and downlinks keep every rule), the bound the least of
+        the throughput bound and the trivial one."""
+        plan = searched_plan(instance, 0.9 * timer.remaining)
+        details["plan_source"] = "resource search (mdp)"
+        bound = trivial_bound(instance, opts.objective)
+        details["bound_source"] = "targets"
+        if through is not None and through < bound:
+            bound, details["bound_source"] = through, "throughput"
+        bound = _checked_bound(instance, opts, plan, bound)
+        details["downlinks"] = {"scheduled": int(plan.downlinks.size),
+                                "collects_dropped": 0}
+        return make_result(
+            self.name, instance, plan,
+            objective_kind=opts.objective,
+            termination=Termination.HEURISTIC,
+            status=SolutionStatus.FEASIBLE, bound=bound,
+            runtime=timer.elapsed, params=params,
+            solver_version=_version(details), details=details,
+            resources_planned=True,
         )
 
     def _solve_onboard(self, instance: Instance, params: SolveParams,

@@ -417,18 +417,43 @@ def test_without_onboard_the_model_has_no_resource_rows():
 
 def test_auto_flies_the_plan_of_a_day_too_dense_for_the_resource_rows(
         monkeypatch):
-    """Above the activity cap, method auto plans the collects and flies
-    the plan (the slewing windows grow with the square of the density);
-    method direct still builds the resource rows."""
+    """Above the activity cap, method auto takes the plan of the
+    resource search and the throughput bound (the slewing windows grow
+    with the square of the density); method direct still builds the
+    resource rows."""
     from tasking_opt.solvers.milp.methods import onboard
 
     inst = onboard_day(STORAGE, seed=0, targets=3)
     best, _ = brute_force(inst)
     monkeypatch.setattr(onboard, "AUTO_ONBOARD_MAX_ACTIVITIES", 2)
-    r = solve(inst, solver="milp", seed=0)
+    r = solve(inst, solver="milp", seed=0, time_limit=30)
     assert "activities on one satellite" in r.details["resources"]
-    assert is_feasible(r.plan, inst)
+    assert r.details["plan_source"].startswith("resource search")
+    assert is_feasible(r.plan, inst).ok
     assert r.objective <= best + 1e-7
+    assert r.bound is not None and r.bound >= best - 1e-7
     d = solve(inst, solver="milp", method="direct", seed=0)
     assert isinstance(d.details["resources"], dict)  # its rows
     assert d.objective == pytest.approx(best)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_throughput_bound_holds_and_sees_the_storage(seed):
+    from tasking_opt.solvers.base import trivial_bound
+    from tasking_opt.solvers.milp.methods.onboard import (
+        searched_plan,
+        throughput_bound,
+    )
+    from tasking_opt.solvers.milp.options import MilpOptions
+
+    inst = onboard_day(STORAGE, seed=seed, targets=5)
+    best, _ = brute_force(inst)
+    bound, info = throughput_bound(inst, MilpOptions(), 30.0)
+    assert info["termination"] == "optimal"
+    assert bound >= best - 1e-7
+    if seed == 0:
+        # the storage decides (it holds two collects, a slot moves one):
+        # far below every target at its best collect
+        assert bound < trivial_bound(inst, "expected") - 0.5
+    plan = searched_plan(inst, 10.0)
+    assert is_feasible(plan, inst).ok and _value(inst, plan) <= best + 1e-7

@@ -49,7 +49,8 @@ from ..formulations.resources import ResourceRows, plan_fits
 from ..options import AUTO_DIRECT_MAX, MilpOptions
 
 __all__ = ["AUTO_ONBOARD_MAX_ACTIVITIES", "THROUGHPUT_SHARE", "flyable_start",
-           "solve_onboard", "throughput_bound", "unplanned_reason"]
+           "searched_plan", "solve_onboard", "throughput_bound",
+           "unplanned_reason"]
 
 
 #: ``method=auto`` plans onboard resources in the MILP up to this many
@@ -141,6 +142,25 @@ def throughput_bound(instance: Instance, opts: MilpOptions,
                    "bound": None if bound is None else round(bound, 6),
                    "objective": None if out.objective is None
                    else round(float(out.objective), 6)}
+
+
+def searched_plan(instance: Instance, time_limit: float) -> Plan:
+    """The plan of the resource-aware forward search (the ``mdp``
+    solver's, :mod:`tasking_opt.solvers.mdp.resource_search`, its
+    defaults: depth 3, look-ahead 120 s, shadow downlink value) paced
+    within ``time_limit``: collects and downlinks that keep every rule.
+    The MILP takes it as its plan on days whose resource rows are too
+    big for one model, where a plan of collects made flyable loses
+    what the storage cannot hold."""
+    from ...mdp.resource_search import ResourceForward
+    from ...mdp.resources import ResourceModel
+    from ...heuristics.fleet_order import chain_ordered
+
+    rm = ResourceModel(instance, 120.0)
+    root = ResourceForward(rm, 3, 0.95, False, 0).plan(
+        Timer(max(time_limit, 0.01)), True)
+    return Plan(chain_ordered(instance, root.collects()),
+                downlinks=root.downlinks())
 
 
 def flyable_start(instance: Instance, plan: Plan) -> Plan:
