@@ -70,8 +70,10 @@ def unplanned_reason(opts: MilpOptions, method: str,
     continuous), a capture model, or ``method=auto`` on a day above
     :data:`~..options.AUTO_DIRECT_MAX` collects or
     :data:`AUTO_ONBOARD_MAX_ACTIVITIES` activities on one satellite (one
-    model over the day would not build or solve). The solver then plans
-    the collects as without resources and ``make_result`` flies the plan
+    model over the day would not build or solve). There ``method=auto``
+    takes :func:`throughput_bound` and :func:`searched_plan`; the other
+    options plan the collects as without resources and ``make_result``
+    flies the plan
     (:func:`~tasking_opt.solvers.downlinks.schedule_downlinks`).
 
     ``method`` is the method as asked.
