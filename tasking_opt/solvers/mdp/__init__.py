@@ -83,10 +83,11 @@ def _common_options() -> dict[str, Option]:
                               "order across the satellites) | chain "
                               "(satellite 0's day first)",
                               choices=FLEET_ORDERS),
-        "downlink_value": Option(str, "shadow", "with onboard resources: "
-                                 "worth of a downlink, shadow (a price per "
-                                 "bit freed, by how full the storage is) "
-                                 "| zero", choices=DOWNLINK_VALUES),
+        "downlink_value": Option(str, "price", "with onboard resources: "
+                                 "worth of a downlink, price (a price per "
+                                 "bit freed) | shadow (that price by how "
+                                 "full the storage is) | zero",
+                                 choices=DOWNLINK_VALUES),
     }
 
 

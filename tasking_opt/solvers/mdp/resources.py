@@ -30,11 +30,13 @@ gaps without resources).
 
 With reward counted at collection a downlink earns nothing by itself; it
 is worth the space it frees. :meth:`ResourceModel.downlink_value` prices
-it by a shadow price per bit: the satellite's mean ``p x reward`` per bit
-of its collects, times the share of the storage that is full before the
-downlink, times the bits it moves -- near zero when the storage is
-roomy, about one average collect per collect's worth of bits when it is
-full.
+it by a price per bit: the satellite's mean ``p x reward`` per bit of its
+collects, times the bits it moves (``"price"``, the default: about one
+average collect per collect's worth of bits, as much early in the day as
+late, since a store emptied at one contact takes the images of the next
+revolution), or that times the share of the storage that is full before
+the downlink (``"shadow"``: near zero while the storage is roomy), or
+nothing (``"zero"``).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ __all__ = ["DOWNLINK_VALUES", "Aboard", "ResourceModel"]
 
 #: Rules for the worth of a downlink under reward at collection:
 #: ``shadow`` (a shadow price per bit, see the module notes) or ``zero``.
-DOWNLINK_VALUES = ("shadow", "zero")
+DOWNLINK_VALUES = ("price", "shadow", "zero")
 
 _SCAN = 2048  # activities examined per block when skipping ahead
 
@@ -118,7 +120,7 @@ class ResourceModel:
     """
 
     def __init__(self, instance: Instance, horizon: float,
-                 downlink_value: str = "shadow",
+                 downlink_value: str = "price",
                  probability: str = "planning") -> None:
         ob = instance.onboard
         if ob is None:
@@ -126,6 +128,7 @@ class ResourceModel:
                              "resources (instance.onboard is None)")
         if downlink_value not in DOWNLINK_VALUES:
             raise ValueError(f"unknown downlink value {downlink_value!r}")
+        self.value_rule = downlink_value
         self.instance = instance
         self.horizon = float(horizon)
         self.day_end = float(instance.meta.horizon)
@@ -179,7 +182,7 @@ class ResourceModel:
                     d.end[js] - d.start[js])
                 acts.append(n + js)
                 pos = self.data[cs] > 0
-                if pos.any() and downlink_value == "shadow":
+                if pos.any() and downlink_value != "zero":
                     self.shadow[s] = float(np.mean(self.pv[cs[pos]]
                                                    / self.data[cs[pos]]))
             a = np.concatenate(acts).astype(np.int64)
@@ -203,13 +206,15 @@ class ResourceModel:
 
     def downlink_value(self, s: int, state: Aboard, a: int) -> float:
         """Worth of downlink ``a`` from ``state`` under reward at
-        collection: the shadow price per bit, times the share of the
-        storage full, times the bits moved (module notes)."""
+        collection: the price per bit times the bits moved, for
+        ``"shadow"`` times the share of the storage full too (module
+        notes)."""
         cap = self.res[s].storage_capacity
         if not cap or self.shadow[s] == 0.0:
             return 0.0
         moved = min(state.stored, float(self.volume[a]))
-        return float(self.shadow[s] * moved * state.stored / cap)
+        share = 1.0 if self.value_rule == "price" else state.stored / cap
+        return float(self.shadow[s] * moved * share)
 
     # -- transitions --------------------------------------------------------
     def _reachable(self, s: int, state: Aboard, acts: NDArray[np.int64]

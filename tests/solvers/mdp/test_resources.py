@@ -18,6 +18,7 @@ from tasking_opt.solvers import solve
 from tasking_opt.solvers.downlinks import schedule_downlinks
 from tasking_opt.solvers.mdp import ResourceForward, ResourceModel
 from tasking_opt.solvers.mdp.resource_search import ResourceRoot
+from tasking_opt.solvers.mdp.resources import Aboard
 
 from ...helpers import ONBOARD_RESOURCES, onboard_instance, tiny_onboard_instance
 
@@ -196,3 +197,21 @@ def test_a_binding_time_limit_still_covers_the_day_feasibly(solver):
     assert r.details["fallback_steps"] > 0
     assert is_feasible(r.plan, inst), is_feasible(r.plan, inst).reason
     assert r.plan.downlinks.size > 0
+
+
+def test_a_downlink_is_priced_by_the_bits_it_frees():
+    inst = tiny_onboard_instance()  # 2.5 Gbit store, 1 Gbit collects
+    price = ResourceModel(inst, horizon=1000.0)
+    shadow = ResourceModel(inst, horizon=1000.0, downlink_value="shadow")
+    zero = ResourceModel(inst, horizon=1000.0, downlink_value="zero")
+    d0 = inst.num_collects  # downlink 0 moves 2 Gbit in its 20 s
+    one = Aboard(0, 20.0, 1e9, 1000.0)
+    two = Aboard(0, 20.0, 2e9, 1000.0)
+    # price: per bit moved, however full the store
+    assert price.downlink_value(0, one, d0) == pytest.approx(
+        0.5 * price.downlink_value(0, two, d0))
+    assert price.downlink_value(0, one, d0) > 0.0
+    # shadow: that price times the share of the store that is full
+    assert shadow.downlink_value(0, one, d0) == pytest.approx(
+        price.downlink_value(0, one, d0) * 1e9 / 2.5e9)
+    assert zero.downlink_value(0, two, d0) == 0.0

@@ -149,7 +149,7 @@ def throughput_bound(instance: Instance, opts: MilpOptions,
 def searched_plan(instance: Instance, time_limit: float) -> Plan:
     """The plan of the resource-aware forward search (the ``mdp``
     solver's, :mod:`tasking_opt.solvers.mdp.resource_search`, its
-    defaults: depth 3, look-ahead 120 s, shadow downlink value) paced
+    defaults: depth 3, look-ahead 120 s, downlink value ``price``) paced
     within ``time_limit``: collects and downlinks that keep every rule.
     The MILP takes it as its plan on days whose resource rows are too
     big for one model, where a plan of collects made flyable loses
