@@ -58,6 +58,7 @@ from .methods.direct import (
 from .methods.fixing import solve_lagrangian_fixing
 from .methods.lns import solve_decomposed
 from .methods.onboard import (
+    THROUGHPUT_MAX_COLLECTS,
     THROUGHPUT_SHARE,
     flyable_start,
     searched_plan,
@@ -520,8 +521,14 @@ class MilpSolver(SolverBase):
                     opts.frontend == "highs" and not opts.robust:
                 # the day's bound from its storage and downlinks, far
                 # below the collect-only one where they limit the day
-                through, details["throughput_bound"] = throughput_bound(
-                    instance, opts, THROUGHPUT_SHARE * timer.remaining)
+                through = None
+                if instance.num_collects <= THROUGHPUT_MAX_COLLECTS:
+                    through, details["throughput_bound"] = throughput_bound(
+                        instance, opts, THROUGHPUT_SHARE * timer.remaining)
+                else:
+                    details["throughput_bound"] = (
+                        f"skipped: {instance.num_collects:,} collects, above "
+                        f"{THROUGHPUT_MAX_COLLECTS:,}")
                 return self._searched(instance, params, opts, timer,
                                       through, details)
         if opts.robust and opts.warm_start:

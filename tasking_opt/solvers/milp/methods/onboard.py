@@ -48,7 +48,8 @@ from ..formulations.build import Built, build
 from ..formulations.resources import ResourceRows, plan_fits
 from ..options import AUTO_DIRECT_MAX, MilpOptions
 
-__all__ = ["AUTO_ONBOARD_MAX_ACTIVITIES", "THROUGHPUT_SHARE", "flyable_start",
+__all__ = ["AUTO_ONBOARD_MAX_ACTIVITIES", "THROUGHPUT_MAX_COLLECTS",
+           "THROUGHPUT_SHARE", "flyable_start",
            "searched_plan", "solve_onboard", "throughput_bound",
            "unplanned_reason"]
 
@@ -107,6 +108,10 @@ def unplanned_reason(opts: MilpOptions, method: str,
 #: Share of the time limit the throughput bound takes where the MILP
 #: plans the collects without the resource rows (:func:`throughput_bound`)
 THROUGHPUT_SHARE = 0.35
+#: ... on days of at most this many collects: on the 736,373-collect day
+#: of ``models/resources-fleet.toml`` its model takes 50 s to build and
+#: HiGHS gives no bound in 100 s more (66,155 collects: 2 s and 40 s)
+THROUGHPUT_MAX_COLLECTS = 200_000
 
 
 def throughput_bound(instance: Instance, opts: MilpOptions,
