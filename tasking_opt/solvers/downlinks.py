@@ -99,17 +99,7 @@ class Battery:
         where the need at a piece's end can be met at all, a charge
         capped on the way ends the piece at the capacity, above it.
         """
-        key = (float(horizon), float(idle))
-        table = self._reserve.get(key)
-        if table is None:
-            table = self._reserve_table(*key)
-            self._reserve[key] = table
-        knots, need = table
-        if t >= horizon:
-            return self.minimum
-        i = int(np.searchsorted(knots, t, side="right"))  # piece [i-1, i]
-        power = self._power_at(0.5 * (knots[i - 1] + knots[i]), idle)
-        return max(self.minimum, float(need[i]) - power * (knots[i] - t))
+        return float(self.reserves(np.array([t]), horizon, idle)[0])
 
     def advance_many(self, charge: NDArray, t0: NDArray, t1: NDArray,
                      load: NDArray | float
@@ -165,11 +155,9 @@ class Battery:
                  ) -> NDArray[np.float64]:
         """:meth:`reserve` at each of ``t`` (sorted or not)."""
         key = (float(horizon), float(idle))
-        table = self._reserve.get(key)
-        if table is None:
-            table = self._reserve_table(*key)
-            self._reserve[key] = table
-        knots, need = table
+        if key not in self._reserve:
+            self._reserve[key] = self._reserve_table(*key)
+        knots, need = self._reserve[key]
         t = np.asarray(t, dtype=np.float64)
         i = np.clip(np.searchsorted(knots, t, side="right"), 1,
                     knots.size - 1)
