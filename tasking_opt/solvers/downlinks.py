@@ -161,31 +161,30 @@ class Battery:
         t = np.asarray(t, dtype=np.float64)
         i = np.clip(np.searchsorted(knots, t, side="right"), 1,
                     knots.size - 1)
-        mid = 0.5 * (knots[i - 1] + knots[i])
-        k = np.searchsorted(self.start, mid, side="right") - 1
-        dark = (k >= 0) & (mid < self.end[np.maximum(k, 0)]) \
-            if self.start.size else np.zeros(mid.size, bool)
-        power = np.where(dark, 0.0, self.solar) - idle
+        power = self._net_power(0.5 * (knots[i - 1] + knots[i]), idle)
         with np.errstate(invalid="ignore"):
             out = np.maximum(self.minimum, need[i] - power * (knots[i] - t))
         return np.where(t >= horizon, self.minimum, out)
 
-    def _power_at(self, t: float, idle: float) -> float:
-        k = int(np.searchsorted(self.start, t, side="right")) - 1
-        dark = k >= 0 and t < self.end[k]
-        return (0.0 if dark else self.solar) - idle
+    def _net_power(self, t: NDArray, idle: float) -> NDArray[np.float64]:
+        """Solar power (nothing in an eclipse) less ``idle`` at each of
+        the instants ``t``."""
+        k = np.searchsorted(self.start, t, side="right") - 1
+        dark = (k >= 0) & (t < self.end[np.maximum(k, 0)]) \
+            if self.start.size else np.zeros(np.shape(t), bool)
+        return np.where(dark, 0.0, self.solar) - idle
 
     def _reserve_table(self, horizon: float, idle: float
                        ) -> tuple[NDArray, NDArray]:
         edges = np.concatenate([self.start, self.end])
         knots = np.unique(np.concatenate(
             [[0.0, horizon], edges[(edges > 0.0) & (edges < horizon)]]))
+        gain = self._net_power(0.5 * (knots[:-1] + knots[1:]), idle) \
+            * np.diff(knots)
         need = np.empty(knots.size)
         need[-1] = self.minimum
         for i in range(knots.size - 2, -1, -1):
-            p = self._power_at(0.5 * (knots[i] + knots[i + 1]), idle)
-            need[i] = max(self.minimum,
-                          need[i + 1] - p * (knots[i + 1] - knots[i]))
+            need[i] = max(self.minimum, need[i + 1] - gain[i])
             if need[i] > self.capacity:
                 # no charge meets it: the battery holds no more
                 need[i] = np.inf
@@ -199,11 +198,7 @@ class Battery:
         edges = np.concatenate([self.start, self.end])
         knots = np.unique(np.concatenate(
             [[t0, max(t0, horizon)], edges[(edges > t0) & (edges < horizon)]]))
-        mid = 0.5 * (knots[:-1] + knots[1:])
-        k = np.searchsorted(self.start, mid, side="right") - 1
-        dark = (k >= 0) & (mid < self.end[np.maximum(k, 0)]) \
-            if self.start.size else np.zeros(mid.size, bool)
-        power = np.where(dark, 0.0, self.solar) - idle
+        power = self._net_power(0.5 * (knots[:-1] + knots[1:]), idle)
         run = charge + np.concatenate([[0.0],
                                        np.cumsum(power * np.diff(knots))])
         # capped at the capacity: the walk reflected at it
@@ -214,23 +209,17 @@ class Battery:
 
     def follow(self, res: Resources, charge: float, t_end: float | None,
                slew_s: float, start: float, end: float, load: float,
-               horizon: float, walk: IdleWalk | None = None
-               ) -> float | None:
+               horizon: float) -> float | None:
         """Charge at ``end`` after an activity over ``[start, end]`` with
         ``load`` W, from ``charge`` at ``t_end`` (the previous activity's
         end; None: no activity yet, ``charge`` at 0): idle, then the slew
         of ``slew_s`` s just before ``start``, then the activity. None
         where the charge falls below the minimum on the way, or would
         idling from ``end`` to ``horizon`` (the reserve that keeps every
-        later choice open). ``walk``: :meth:`idle_walk` from ``charge`` at
-        ``t_end`` (at 0 when None), to test many activities from one
-        state without walking the idle time again."""
+        later choice open)."""
         turn = start if t_end is None else start - slew_s
-        if walk is not None:
-            q, lo = walk.at(turn)
-        else:
-            q, lo = self.advance(charge, 0.0 if t_end is None else t_end,
-                                 turn, res.idle_power)
+        q, lo = self.advance(charge, 0.0 if t_end is None else t_end, turn,
+                             res.idle_power)
         if t_end is not None:
             q, lo2 = self.advance(q, turn, start, res.slewing_power)
             lo = min(lo, lo2)
@@ -251,18 +240,6 @@ class IdleWalk:
         self.knots, self.value, self.low = knots, value, low
         self.power, self.capacity = power, capacity
 
-    def at(self, t: float) -> tuple[float, float]:
-        """Charge at ``t`` and the lowest charge up to it (as
-        :meth:`Battery.advance`); ``t`` before the walk's start: its
-        start."""
-        k = self.knots
-        if t <= k[0]:
-            return float(self.value[0]), float(self.value[0])
-        i = min(int(np.searchsorted(k, t, side="right")) - 1, k.size - 2)
-        q = min(self.capacity,
-                float(self.value[i] + self.power[i] * (t - k[i])))
-        return q, min(float(self.low[i]), q)
-
     def _piece(self, t: NDArray) -> tuple[NDArray, NDArray]:
         k = self.knots
         t = np.maximum(np.asarray(t, dtype=np.float64), k[0])
@@ -270,7 +247,8 @@ class IdleWalk:
                           max(k.size - 2, 0))
 
     def charges(self, t: NDArray) -> NDArray[np.float64]:
-        """Charge at each of ``t`` (the first value of :meth:`at`)."""
+        """Charge at each of ``t`` (as :meth:`Battery.advance` from the
+        walk's start; ``t`` before it: its start)."""
         t, i = self._piece(t)
         if self.power.size == 0:
             return np.full(t.size, float(self.value[0]))
@@ -279,7 +257,7 @@ class IdleWalk:
 
     def lows(self, t: NDArray) -> NDArray[np.float64]:
         """Lowest charge up to each of ``t`` (the second value of
-        :meth:`at`)."""
+        :meth:`Battery.advance`)."""
         _, i = self._piece(t)
         return np.minimum(self.low[i], self.charges(t))
 
