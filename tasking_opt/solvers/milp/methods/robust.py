@@ -161,12 +161,7 @@ def solve_robust(
     else:
         out.details["bound_source"] = frontend
     if plan is not None:
-        out.objective = robust_value(instance, plan, opts)
-        if out.termination != Termination.OPTIMAL and \
-                out.objective >= out.bound - 1e-9 * max(1.0, abs(out.bound)):
-            # the plan kept (the warm start) meets the bound: proven
-            out.termination = Termination.OPTIMAL
-            out.status = SolutionStatus.OPTIMAL
+        _value_against_bound(instance, plan, opts, out)
     return plan, out
 
 
@@ -244,11 +239,7 @@ def solve_robust_components(
         if out.termination == Termination.OPTIMAL:
             out.termination = Termination.UNKNOWN
         out.status = SolutionStatus.FEASIBLE
-    out.objective = robust_value(instance, plan, opts)
-    if out.termination != Termination.OPTIMAL and \
-            out.objective >= out.bound - 1e-9 * max(1.0, abs(out.bound)):
-        out.termination = Termination.OPTIMAL
-        out.status = SolutionStatus.OPTIMAL
+    _value_against_bound(instance, plan, opts, out)
     return plan, out
 
 
@@ -268,3 +259,15 @@ def _kept(instance: Instance, opts: MilpOptions, init: Plan, timer: Timer,
         out.termination = Termination.OPTIMAL
         out.status = SolutionStatus.OPTIMAL
     return init, out
+
+
+def _value_against_bound(instance: Instance, plan: Plan, opts: MilpOptions,
+                         out: HighsOutcome) -> None:
+    """Set ``out.objective`` to ``plan``'s robust value, and call the run
+    optimal where that meets the bound (the plan kept, a warm start,
+    may meet it without the MILP proving it)."""
+    out.objective = robust_value(instance, plan, opts)
+    if out.termination != Termination.OPTIMAL and \
+            out.objective >= out.bound - 1e-9 * max(1.0, abs(out.bound)):
+        out.termination = Termination.OPTIMAL
+        out.status = SolutionStatus.OPTIMAL
