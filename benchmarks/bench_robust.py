@@ -52,6 +52,13 @@ CONFIGS: dict[str, tuple[str, dict[str, Any], float]] = {
     "study milp scenario + backups, K=100": (
         "milp", {"formulation": "strong", "objective": "scenario",
                  "max_collects_per_target": 2}, 60.0),
+    "study milp CVaR10 + backups, K=100": (
+        "milp", {"formulation": "strong", "objective": "cvar",
+                 "cvar_alpha": 0.1, "max_collects_per_target": 2}, 60.0),
+    "study milp mean-risk lambda=1 + backups, K=100": (
+        "milp", {"formulation": "strong", "objective": "mean-risk",
+                 "cvar_alpha": 0.1, "risk_weight": 1.0,
+                 "max_collects_per_target": 2}, 60.0),
 }
 
 
@@ -117,6 +124,8 @@ def main() -> None:
             "realised_sd": round(s.realised_sd, 2),
             "realised_cvar10": round(s.realised_cvar, 2),
             "planning_mean": round(s.expected, 3),
+            "bound_source": res.details.get("bound_source"),
+            "rounds": res.details.get("rounds"),
             "collects": len(res.plan),
             "capture_components": "component_runs" in res.details
             and opts.get("max_collects_per_target", 1) > 1,

@@ -203,8 +203,10 @@ class MilpOptions:
     :data:`AUTO_WINDOW_ENGINE`). The ``cpsat`` front end makes both
     ``"cpsat"``. ``max_per_target``, ``cvar_alpha`` and ``risk_weight``
     are the backup and risk settings; :attr:`robust` says whether the
-    day goes to the capture MILPs (:mod:`.methods.robust`), and
-    :attr:`capture_split` whether they are one per conflict component.
+    day goes to the capture MILPs (:mod:`.methods.robust`),
+    :attr:`capture_split` whether they are one per conflict component, and
+    :attr:`risk_split` whether a risk objective runs by scenario subsets
+    (:mod:`.methods.risk`).
     """
 
     formulation: str = "clique"
@@ -237,10 +239,18 @@ class MilpOptions:
     @property
     def capture_split(self) -> bool:
         """The scenario mean with backups, on a front end that solves
-        components: one capture MILP per conflict component (the risk
-        objectives couple the components through the scenario totals)."""
+        components: one capture MILP per conflict component."""
         return (self.max_per_target > 1
                 and self.objective in ("expected", "scenario")
+                and self.frontend in ("highs", "cpsat") and self.components)
+
+    @property
+    def risk_split(self) -> bool:
+        """A risk objective on a front end that solves components: rounds
+        of scenario subsets, one capture MILP per conflict component each
+        (:mod:`.methods.risk`; the risk objectives couple the components
+        only through the scenario totals)."""
+        return (self.objective in ("cvar", "mean-risk")
                 and self.frontend in ("highs", "cpsat") and self.components)
 
     def __post_init__(self) -> None:

@@ -40,6 +40,7 @@ from .backends.cpsat import cpsat_available, cpsat_version
 from .backends.highs import (
     PRESOLVE_MAX_NONZEROS,
     PRESOLVE_MAX_NONZEROS_PER_COLUMN,
+    HighsOutcome,
     highs_version,
     write_model,
 )
@@ -65,6 +66,11 @@ from .methods.onboard import (
     solve_onboard,
     throughput_bound,
     unplanned_reason,
+)
+from .methods.risk import (
+    RISK_START_SHARE,
+    DaySolver,
+    solve_risk_components,
 )
 from .methods.robust import (
     CAPTURE_BUILD_S_PER_COLLECT,
@@ -214,8 +220,13 @@ def _run_method(
     """The chosen method's plan, termination, status, bound and details."""
     if opts.robust and _by_capture_components(opts, split):
         assert split is not None
-        plan, out = solve_robust_components(instance, opts, init, timer,
-                                            split)
+        if opts.risk_split:
+            plan, out = solve_risk_components(
+                instance, opts, init, timer, split,
+                _scenario_round(opts, split))
+        else:
+            plan, out = solve_robust_components(instance, opts, init, timer,
+                                                split)
         return plan, out.termination, out.status, out.bound, out.details
     if opts.robust:
         plan, out = solve_robust(instance, opts, init, timer)
@@ -230,10 +241,28 @@ def _run_method(
     return dec.plan, dec.termination, dec.status, dec.bound, dec.details
 
 
+def _scenario_round(opts: MilpOptions, split: Split) -> DaySolver:
+    """A round of the risk objectives' scenario subsets: its day's
+    expected-reward start (the round's weights in ``p``) with backups,
+    then one capture MILP per component, all within the round's clock."""
+    sub = replace(opts, objective=("scenario" if opts.max_per_target > 1
+                                   else "expected"))
+
+    def run(day: Instance, init: Plan,
+            timer: Timer) -> tuple[Plan, HighsOutcome]:
+        round_opts = replace(sub, time_limit=max(timer.remaining, 0.0))
+        start = _expected_start(day, round_opts, init, timer, {}, split)
+        return solve_robust_components(day, round_opts, start, timer, split)
+
+    return run
+
+
 def _by_capture_components(opts: MilpOptions, split: Split | None) -> bool:
     """Whether the robust objective runs one capture MILP per conflict
-    component: the scenario mean with backups, on a day that splits."""
-    return opts.capture_split and split is not None and split.count > 1
+    component: the scenario mean with backups, or the risk objectives by
+    scenario subsets, on a day that splits."""
+    return ((opts.capture_split or opts.risk_split) and split is not None
+            and split.count > 1)
 
 
 def _value(instance: Instance, opts: MilpOptions, plan: Plan) -> float:
@@ -253,13 +282,16 @@ def _expected_start(instance: Instance, opts: MilpOptions, init: Plan | None,
     :data:`ROBUST_FIRST_SHARE` of the limit (:data:`ROBUST_ALONE_SHARE`
     where the rest cannot pay for the capture model,
     :func:`~.methods.robust.split_start_share` where the capture MILPs
-    are one per component of ``split``, which the expected-reward run
-    reuses), or ``init`` where that is worth more. It is feasible for
+    of the scenario mean are one per component of ``split``, which the
+    expected-reward run reuses, :data:`~.methods.risk.RISK_START_SHARE`
+    where the risk objectives run by scenario subsets), or ``init`` where that is worth more. It is feasible for
     every robust objective, equals the scenario optimum without backups,
     and the whole-day capture MILP improves it far more slowly than the
     components and the Lagrangian bound find it."""
     share = ROBUST_FIRST_SHARE
-    if _by_capture_components(opts, split):
+    if _by_capture_components(opts, split) and opts.risk_split:
+        share = RISK_START_SHARE
+    elif _by_capture_components(opts, split):
         assert split is not None
         share = split_start_share(instance, split, opts.time_limit)
     elif (1.0 - share) * opts.time_limit < (
@@ -505,8 +537,8 @@ class MilpSolver(SolverBase):
         opts = self.milp_options(instance, params, plans_onboard=planned)
         if planned:
             return self._solve_onboard(instance, params, opts, timer)
-        split = (_split(instance, opts, timer)
-                 if not opts.robust or opts.capture_split else None)
+        split = (_split(instance, opts, timer) if not opts.robust
+                 or opts.capture_split or opts.risk_split else None)
         cold = (not opts.robust and split is not None
                 and real_split(instance, split))
         init = params.initial_plan

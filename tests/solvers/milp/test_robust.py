@@ -226,13 +226,19 @@ def test_component_bounds_stay_above_the_optimum_at_any_limit():
 
 
 @pytest.mark.parametrize("objective", ["cvar", "mean-risk"])
-def test_the_risk_objectives_stay_one_capture_milp(objective):
+def test_the_risk_objectives_split_only_by_scenario_subsets(objective):
+    # the risk objectives never run the scenario mean's components alone
+    # (they couple the components): by scenario subsets where the day
+    # splits, else one whole-day capture MILP, both at the optimum
     inst = instance("one_target_two_windows")  # two components
-    res = solve(inst, solver="milp", objective=objective,
-                max_collects_per_target=2, threads=1)
-    assert not _by_components(res)
-    assert res.objective == pytest.approx(
-        brute_force_optimum(inst, objective, 2), abs=1e-6)
+    best = brute_force_optimum(inst, objective, 2)
+    for components in (True, False):
+        res = solve(inst, solver="milp", objective=objective,
+                    max_collects_per_target=2, threads=1,
+                    components=components)
+        assert ("rounds" in res.details) == components
+        assert not _by_components(res)
+        assert res.objective == pytest.approx(best, abs=1e-6)
 
 
 def test_capture_value_is_the_scorers_expected_reward():
