@@ -49,10 +49,18 @@ from ..base import (
 )
 from ..downlinks import schedule_downlinks
 from ..heuristics.greedy import at_least_greedy, greedy_plan
+from ..paths.colgen import column_generation, exact_blocks
 from ..paths.paper import paper_longest_path, paper_path_in_time
 from ..paths.values import PATH_S_PER_COLLECT
 from .dag import ReducedDag, reduced_dag, to_networkx
-from .lagrangian import RELAXATIONS, fill_gaps, lagrangian, repair
+from .lagrangian import (
+    RELAXATIONS,
+    LagrangianTrace,
+    fill_gaps,
+    lagrangian,
+    relaxed_paths,
+    repair,
+)
 from .longest import DagArrays, available_memory, longest_path, longest_path_nx
 from .resources import fill_and_fly, plans_storage, resource_lagrangian
 
@@ -192,6 +200,13 @@ class GraphSolver(SolverBase):
             "plain (any chain, the paper's DAG) | auto (no-return with "
             "dp where its arrays fit in memory, else plain; plain with "
             "networkx)", choices=("auto", *RELAXATIONS)),
+        "dual": Option(
+            str, "subgradient", "Lagrangian: subgradient | colgen (then "
+            "column generation over the day's exact blocks in the time "
+            "left, pricing by the relaxation's path, dp only: the master "
+            "LP certifies how far the bound is from the relaxation's "
+            "least one, details['dual'])",
+            choices=("subgradient", "colgen")),
         "max_memory": Option(float, 2.0e9, "paper: bytes allowed for the "
                              "visited-target sets", check=_positive,
                              check_msg="must be > 0"),
@@ -313,7 +328,47 @@ def _lagrangian(
         keep["lam"] = trace.multipliers
     if not math.isfinite(ub):
         ub = trivial_bound(instance, o["weights"])
+    if o["dual"] == "colgen" and not timer.expired():
+        ub, termination = _column_generation(
+            instance, w, relaxation, trace, plan, ub, termination, timer,
+            details)
     return plan, ub, termination
+
+
+def _column_generation(
+    instance: Instance, w: np.ndarray, relaxation: str,
+    trace: LagrangianTrace, plan: np.ndarray, ub: float,
+    termination: Termination, timer: Timer, details: dict[str, object],
+) -> tuple[float, Termination]:
+    """Column generation from the subgradient's best multipliers
+    (:func:`~..paths.colgen.column_generation`): the lower bound of the
+    two, and the dual's certificate in ``details["dual"]``."""
+    if relaxation == "plain":
+        raise SolverError("graph: dual 'colgen' prices by the no-return or "
+                          "ng path (relaxation plain has no exact DP value "
+                          "here)")
+    tgt = instance.collects.target.astype(np.int64)
+    nt = instance.num_targets
+    lam0 = (trace.multipliers if trace.multipliers is not None
+            else target_best(tgt, w, nt))
+    price = relaxed_paths(instance, relaxation)
+    blocks = exact_blocks(instance)
+    cert = column_generation(
+        price, w, tgt, nt, blocks, lam0,
+        [np.asarray(plan, dtype=np.int64)], time_limit=timer.remaining)
+    details["dual"] = {
+        "method": "colgen", "blocks": int(blocks.max()) + 1 if blocks.size
+        else 0, "lp": round(cert.lp, 6), "bound": round(cert.bound, 6),
+        "converged": cert.converged, "iterations": cert.iterations,
+        "columns": cert.columns}
+    if cert.bound < ub:
+        details["bound_source"] = "column generation"
+        ub = cert.bound
+    if cert.converged and termination != Termination.GAP:
+        termination = Termination.CONVERGED
+    elif timer.expired():
+        termination = Termination.TIME_LIMIT
+    return ub, termination
 
 
 def _with_storage(

@@ -95,3 +95,27 @@ def test_no_return_relaxation_bounds_below_the_plain_path() -> None:
     assert opt.objective - 1e-9 <= full.bound < solve(
         inst, "graph", relaxation="plain", init="zero").bound
     assert is_feasible(full.plan, inst)
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("relaxation", ["no-return", "ng"])
+def test_column_generation_lowers_the_bound_to_the_dual(seed, relaxation):
+    """dual=colgen: the bound never above the subgradient's, never below
+    the brute-force optimum, the master LP at it once converged."""
+    inst = repeat_instance(seed)
+    best = brute_force(inst, collect_weights(inst, "expected"))
+    kw = {"solver": "graph", "relaxation": relaxation, "iterations": 20}
+    sub = solve(inst, **kw)
+    cg = solve(inst, dual="colgen", **kw)
+    assert cg.details["dual"]["converged"]
+    assert cg.bound <= sub.bound + 1e-9
+    assert cg.bound >= best - 1e-9
+    assert cg.details["dual"]["lp"] == pytest.approx(cg.bound, abs=1e-6)
+    assert is_feasible(cg.plan, inst).ok
+    assert cg.objective == pytest.approx(sub.objective)  # same plan
+
+
+def test_column_generation_needs_an_exact_path_value() -> None:
+    inst = random_instance(3, horizon=600.0, seed=0)[0]
+    with pytest.raises(SolverError, match="'colgen' prices"):
+        solve(inst, solver="graph", relaxation="plain", dual="colgen")
