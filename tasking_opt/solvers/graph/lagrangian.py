@@ -53,7 +53,7 @@ from .longest import DagArrays, longest_path
 PathSolver = Callable[[NDArray[np.float64]], tuple[float, list[int]]]
 
 __all__ = [
-    "RELAXATIONS", "LagrangianTrace", "fill_gaps", "lagrangian",
+    "RELAXATIONS", "LagrangianTrace", "PathSolver", "fill_gaps", "lagrangian",
     "no_return_paths", "relaxed_paths", "repair",
 ]
 

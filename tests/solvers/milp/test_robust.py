@@ -292,14 +292,16 @@ def test_split_start_share_leaves_the_capture_stage_what_fits():
 
     low, high = SPLIT_START_SHARES
     reserve = SPLIT_EXIT_RESERVE * EXIT_S
-    assert share([0] * 5) == high
+    assert share([0] * 5, limit=1000.0) == high
     # one component needing 20 s of a 100 s limit: the start gets the rest
     assert share([pairs_for(20.0), 0, 0, 0, 0]) == pytest.approx(
         0.8 - reserve / 100.0, abs=1e-3)
     # a short limit keeps the capture stage its exit reserve
     assert share([0] * 5, limit=2 * reserve) == low
     # one too big for the capture stage: it keeps its start, which gets all
-    assert share([pairs_for(80.0), 0, 0, 0, 0]) == high
+    assert share([pairs_for(800.0), 0, 0, 0, 0], limit=1000.0) == high
+    assert share([pairs_for(80.0), 0, 0, 0, 0]) == pytest.approx(
+        1.0 - reserve / 100.0, abs=1e-3)
     # many that fit: never below the least share
     assert share([pairs_for(20.0)] * 5) == low
     assert share([0] * 5, limit=float("inf")) == high

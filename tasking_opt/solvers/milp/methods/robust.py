@@ -65,7 +65,11 @@ SETUP_S_PER_NONZERO = {"highs": 5e-7, "cpsat": 1e-6, "pyomo": 2e-6,
                        "cvxpy": 2e-6}
 #: Least and most share of the limit for the expected-reward start where
 #: the capture MILPs are one per component (:func:`split_start_share`).
-SPLIT_START_SHARES = (0.5, 0.9)
+#: Where the big components get no capture MILP the start is all the
+#: scenario mean gets on them: on the study's 1200-target 1000 m day (60
+#: s) a start cut at 90 % ended 0.01 below the expected-reward run of the
+#: full minute, whose plan the start and its backups should only raise.
+SPLIT_START_SHARES = (0.5, 0.97)
 #: The component capture MILPs that fit get this many times their root's
 #: estimated need (their proofs take longer than the root).
 SPLIT_NEED_FACTOR = 3.0
@@ -185,8 +189,8 @@ def split_start_share(instance: Instance, split: Split,
     >>> from tasking_opt.solvers.milp.methods.components import (
     ...     target_components)
     >>> day = chain_instance(3)
-    >>> split_start_share(day, target_components(day), 60.0)
-    0.9
+    >>> round(split_start_share(day, target_components(day), 60.0), 3)
+    0.95
     """
     low, high = SPLIT_START_SHARES
     if not math.isfinite(time_limit) or time_limit <= 0:
