@@ -36,6 +36,7 @@ from ..base import (
 )
 from ..heuristics.backups import insert_backups
 from ..heuristics.warm_start import heuristic_plan
+from ..paths.chains import repair
 from .backends.cpsat import cpsat_available, cpsat_version
 from .backends.highs import (
     PRESOLVE_MAX_NONZEROS,
@@ -251,7 +252,13 @@ def _scenario_round(opts: MilpOptions, split: Split) -> DaySolver:
     def run(day: Instance, init: Plan,
             timer: Timer) -> tuple[Plan, HighsOutcome]:
         round_opts = replace(sub, time_limit=max(timer.remaining, 0.0))
-        start = _expected_start(day, round_opts, init, timer, {}, split)
+        # the expected-reward run plans one collect per target: it starts
+        # from each target's best collect of the plan (the backups come
+        # back by insertion after it)
+        primary = Plan(repair(init.collects,
+                              day.collects.target.astype("int64"),
+                              day.collect_reward * day.p))
+        start = _expected_start(day, round_opts, primary, timer, {}, split)
         return solve_robust_components(day, round_opts, start, timer, split)
 
     return run

@@ -21,6 +21,13 @@ end in a fleet's chain). A path of the day is then the concatenation of
 one path per block, so one pass prices every block at once, and the
 master mixes the blocks' columns freely, which speeds convergence.
 
+The certificate needs pricing that returns the relaxation's exact
+maximum by a path inside it, as the no-return chain does. The ng chain
+(:class:`~.ngchains.NgChains`) keeps a bound (its catch-all labels cover
+every chain they dropped), but a path read back through a catch-all can
+lie outside the relaxation, so there the master LP may end slightly
+above ``min L``: the bound still holds, the LP is an estimate.
+
 Pricing is at the stabilised point ``alpha center + (1 - alpha) lam_LP``
 (Wentges smoothing, ``center`` the multipliers of the best bound, warm
 started from the subgradient's); where that point's path prices out no

@@ -99,7 +99,13 @@ DAYS = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(DAYS))
+#: its brute force with backups takes a few seconds: with -m slow
+SLOW_DAYS = {"k4h1800s3"}
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=[pytest.mark.slow] if n in SLOW_DAYS else [])
+    for n in sorted(DAYS)])
 @pytest.mark.parametrize("objective,m", [("cvar", 2), ("mean-risk", 2),
                                          ("cvar", 1)])
 def test_risk_by_subsets_reaches_the_brute_force_optimum(name, objective, m):
@@ -136,3 +142,36 @@ def test_risk_bounds_stay_above_the_optimum_at_any_limit():
         assert res.objective == pytest.approx(robust_value(
             inst, res.plan, MilpOptions(objective="cvar", max_per_target=2)),
             abs=1e-9)
+
+
+def test_a_rounds_infeasible_plan_is_never_kept():
+    # solve_day is the caller's: a plan it returns that the shared scorer
+    # rejects (two collects in one window) is reported, not kept
+    from tasking_opt.solvers.base import Timer
+    from tasking_opt.solvers.milp.backends.highs import HighsOutcome
+    from tasking_opt.solvers.milp.methods.components import (
+        target_components,
+    )
+    from tasking_opt.solvers.milp.methods.risk import solve_risk_components
+
+    inst = instance("one_target_two_windows")
+    c = inst.collects
+    same = [(a, b) for a in range(inst.num_collects)
+            for b in range(a + 1, inst.num_collects)
+            if c.window[a] == c.window[b] and inst.may_follow(a, b)]
+    assert same, "the day needs two collects of one window in a chain"
+    bad = Plan(list(same[0]), max_collects_per_target=2)
+    assert not is_feasible(bad, inst).ok
+
+    def solve_day(day, init, timer):
+        return bad, HighsOutcome(res_term, res_status, None, None, 1e9,
+                                 0.0, {})
+
+    from tasking_opt.solvers.base import SolutionStatus, Termination
+    res_term, res_status = Termination.TIME_LIMIT, SolutionStatus.FEASIBLE
+    opts = MilpOptions(objective="cvar", max_per_target=2)
+    plan, out = solve_risk_components(inst, opts, None, Timer(5.0),
+                                      target_components(inst), solve_day)
+    assert is_feasible(plan, inst).ok
+    assert "infeasible" in str(out.details["rounds"][0]["value"])
+    assert out.bound >= brute_force_optimum(inst, "cvar", 2) - 1e-9

@@ -43,7 +43,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ....evaluate import realised_rewards
+from ....evaluate import is_feasible, realised_rewards
 from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
@@ -199,9 +199,11 @@ def solve_risk_components(
                                                 split)
         else:
             plan, out = solve_day(day, best, clock)
-        value = robust_value(instance, plan, opts)
+        feasible = is_feasible(plan, instance)
+        value = robust_value(instance, plan, opts) if feasible.ok else -math.inf
         rounds.append({"scenarios": int(history.shape[0]),
-                       "value": round(value, 6),
+                       "value": round(value, 6) if feasible.ok
+                       else f"infeasible ({feasible.reason}): not kept",
                        "bound": round(scale * out.bound, 6),
                        "termination": out.termination.value})
         if scale * out.bound < bound:
