@@ -122,15 +122,18 @@ def test_capture_model_that_cannot_run_in_the_time_left_is_not_started(
     # the capture model's build and HiGHS's set-up of it ran 7 s past a
     # 5-s limit: a stage whose estimate exceeds the time left is skipped
     inst = _robust_day()
-    full = solve(inst, solver="milp", threads=1, time_limit=30.0,
-                 objective="cvar", max_collects_per_target=2)
+    # the whole-day capture model (on a day that splits, cvar runs by
+    # scenario subsets first)
+    kw = {"solver": "milp", "threads": 1, "time_limit": 30.0,
+          "objective": "cvar", "max_collects_per_target": 2,
+          "components": False}
+    full = solve(inst, **kw)
     if constant == "CAPTURE_BUILD_S_PER_COLLECT":
         monkeypatch.setattr(robust, constant, 1e3)
     else:
         monkeypatch.setattr(robust, constant,
                             dict.fromkeys(robust.SETUP_S_PER_NONZERO, 1e3))
-    res = solve(inst, solver="milp", threads=1, time_limit=30.0,
-                objective="cvar", max_collects_per_target=2)
+    res = solve(inst, **kw)
     assert res.details["capture_model"].startswith(why)
     assert "capture_model" not in full.details
     assert is_feasible(res.plan, inst).ok and len(res.plan) > 0
