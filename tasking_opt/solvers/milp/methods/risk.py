@@ -61,10 +61,12 @@ __all__ = ["RISK_START_SHARE", "ROUND_SHARE", "DaySolver", "risk_day",
            "solve_risk_components", "worst_scenarios"]
 
 #: Share of the limit for the expected-reward start where the risk
-#: objectives run by scenario subsets: the rounds are where the plan
-#: hedges (on the 1200-target 5000 m day with K = 100 and 120 s, the
-#: scenario mean's share of 0.9 left the rounds 4 s and the start's CVaR).
-RISK_START_SHARE = 0.5
+#: objectives run by scenario subsets, as for the whole-day capture MILP:
+#: the rounds hedge the plan, the start is most of its value (on the
+#: study's 1200-target 1000 m day, 60 s, one thread: 1060.3 with half of
+#: the limit, 1067.2 with 70 %; at 5000 m 730.2 and 678.9, both far
+#: above the whole-day MILP's 626.1).
+RISK_START_SHARE = 0.7
 
 #: Share of the time left that each round of the scenario subsets gets
 #: (the rest goes on to the next round, then to the whole-day MILP).
