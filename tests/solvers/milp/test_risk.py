@@ -111,7 +111,7 @@ SLOW_DAYS = {"k4h1800s3"}
 def test_risk_by_subsets_reaches_the_brute_force_optimum(name, objective, m):
     inst = DAYS[name]()
     res = solve(inst, solver="milp", objective=objective,
-                max_collects_per_target=m, threads=1)
+                max_collects_per_target=m, threads=1, risk_rounds="on")
     assert "rounds" in res.details and res.details["rounds"]
     best = brute_force_optimum(inst, objective, m)
     assert is_feasible(res.plan, inst).ok
@@ -128,7 +128,7 @@ def test_risk_bounds_stay_above_the_optimum_at_any_limit():
 
     inst = random_instance(40, horizon=3 * 3600.0, seed=4)[0]
     kw = {"solver": "milp", "objective": "cvar", "threads": 1,
-          "max_collects_per_target": 2}
+          "max_collects_per_target": 2, "risk_rounds": "on"}
     best = solve(inst, components=False, **kw)
     assert best.termination.value == "optimal"
     assert "rounds" not in best.details
@@ -175,3 +175,29 @@ def test_a_rounds_infeasible_plan_is_never_kept():
     assert is_feasible(plan, inst).ok
     assert "infeasible" in str(out.details["rounds"][0]["value"])
     assert out.bound >= brute_force_optimum(inst, "cvar", 2) - 1e-9
+
+
+def test_auto_rounds_run_where_the_start_spreads():
+    from tasking_opt.solvers.milp.methods.risk import risk_rounds_pay
+
+    inst = instance("tiny_random_1")
+    plan = Plan(all_plans(inst)[-1], max_collects_per_target=2)
+    k = inst.num_scenarios
+    auto = MilpOptions(objective="cvar", max_per_target=2)
+    # every collect feasible everywhere: no spread, the whole-day MILP
+    flat = inst.replace(feasible=np.ones_like(inst.feasible))
+    assert not risk_rounds_pay(auto, flat, plan)
+    # the plan's collects lost in one scenario: its CVaR far below its mean
+    feas = np.ones_like(inst.feasible)
+    feas[plan.collects, k - 1] = False
+    spread = inst.replace(feasible=feas)
+    assert risk_rounds_pay(auto, spread, plan)
+    for setting, want in (("on", True), ("off", False)):
+        o = MilpOptions(objective="cvar", max_per_target=2,
+                        risk_rounds=setting)
+        assert risk_rounds_pay(o, flat, plan) is want
+        assert risk_rounds_pay(o, spread, plan) is want
+    # and the solve takes the rule's word
+    res = solve(flat, solver="milp", objective="cvar", threads=1,
+                max_collects_per_target=2)
+    assert "rounds" not in res.details

@@ -235,7 +235,7 @@ def test_the_risk_objectives_split_only_by_scenario_subsets(objective):
     for components in (True, False):
         res = solve(inst, solver="milp", objective=objective,
                     max_collects_per_target=2, threads=1,
-                    components=components)
+                    components=components, risk_rounds="on")
         assert ("rounds" in res.details) == components
         assert not _by_components(res)
         assert res.objective == pytest.approx(best, abs=1e-6)
