@@ -43,6 +43,9 @@ CONFIGS: dict[str, tuple[str, dict[str, Any], float]] = {
     "milp cvar10 + backups": (
         "milp", {"objective": "cvar", "cvar_alpha": 0.1,
                  "max_collects_per_target": 2}, 120.0),
+    "milp cvar10 + backups, rounds on": (
+        "milp", {"objective": "cvar", "cvar_alpha": 0.1,
+                 "max_collects_per_target": 2, "risk_rounds": "on"}, 120.0),
     "mdp d=3 scenario memory": (
         "mdp", {"depth": 3, "max_collects_per_target": 2}, 60.0),
     # the study's robust rows as `tasking-opt reproduce paper` runs them
