@@ -227,7 +227,7 @@ class MilpOptions:
     max_per_target: int = 1
     cvar_alpha: float = 0.1
     risk_weight: float = 1.0
-    risk_rounds: str = "auto"
+    risk_rounds: str = "on"
 
     @property
     def robust(self) -> bool:
@@ -252,8 +252,7 @@ class MilpOptions:
         (:mod:`.methods.risk`; the risk objectives couple the components
         only through the scenario totals)."""
         return (self.objective in ("cvar", "mean-risk")
-                and self.frontend in ("highs", "cpsat") and self.components
-                and self.risk_rounds != "off")
+                and self.frontend in ("highs", "cpsat") and self.components)
 
     def __post_init__(self) -> None:
         if self.max_per_target > 1 and self.objective == "nominal":
@@ -330,5 +329,5 @@ class MilpOptions:
             highs=highs,
             max_per_target=o.get("max_collects_per_target", 1),
             cvar_alpha=o.get("cvar_alpha", 0.1),
-            risk_rounds=o.get("risk_rounds", "auto"),
+            risk_rounds=o.get("risk_rounds", "on"),
             risk_weight=o.get("risk_weight", 1.0))

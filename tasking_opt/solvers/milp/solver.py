@@ -69,10 +69,8 @@ from .methods.onboard import (
     unplanned_reason,
 )
 from .methods.risk import (
-    RISK_ROUNDS_MIN_SPREAD,
     RISK_START_SHARE,
     DaySolver,
-    risk_rounds_pay,
     solve_risk_components,
 )
 from .methods.robust import (
@@ -226,14 +224,12 @@ def _run_method(
         if not opts.risk_split:
             plan, out = solve_robust_components(instance, opts, init, timer,
                                                 split)
-        elif risk_rounds_pay(opts, instance, init):
+        elif opts.risk_rounds == "on":
             plan, out = solve_risk_components(
                 instance, opts, init, timer, split,
                 _scenario_round(opts, split))
         else:
             plan, out = solve_robust(instance, opts, init, timer)
-            out.details["risk_rounds"] = (
-                "off: the start's scenario rewards barely spread")
         return plan, out.termination, out.status, out.bound, out.details
     if opts.robust:
         plan, out = solve_robust(instance, opts, init, timer)
@@ -438,12 +434,10 @@ class MilpSolver(SolverBase):
         "export": Option(
             str, "", "write the full model to this .lp or .mps path"),
         "risk_rounds": Option(
-            str, "auto", "cvar and mean-risk on a day that splits: on "
+            str, "on", "cvar and mean-risk on a day that splits: on "
             "(rounds of scenario subsets, one capture MILP per component "
             "each, then the whole-day capture MILP) | off (the whole-day "
-            "capture MILP) | auto (on where the start's scenario rewards "
-            f"spread: its CVaR at least {RISK_ROUNDS_MIN_SPREAD:.0%} below "
-            "its mean)", choices=("auto", "on", "off")),
+            "capture MILP)", choices=("on", "off")),
         "components": Option(
             bool, True, "direct, highs front end: one MILP per component "
             "of the conflict graph between targets (exact: no collect of "

@@ -25,7 +25,7 @@ from tasking_opt.solvers.milp.options import (
 TABLE = {
     "formulation": "clique", "objective": "expected", "presolve": "auto",
     "frontend": "", "engine": "auto", "method": "auto", "export": "",
-    "risk_rounds": "auto",
+    "risk_rounds": "on",
     "components": True,
     "warm_start": True, "polish_kicks": 200, "block": 5700.0,
     "lns_formulation": "", "lns_collects": 600, "lns_time": 0.0,

@@ -177,27 +177,11 @@ def test_a_rounds_infeasible_plan_is_never_kept():
     assert out.bound >= brute_force_optimum(inst, "cvar", 2) - 1e-9
 
 
-def test_auto_rounds_run_where_the_start_spreads():
-    from tasking_opt.solvers.milp.methods.risk import risk_rounds_pay
-
-    inst = instance("tiny_random_1")
-    plan = Plan(all_plans(inst)[-1], max_collects_per_target=2)
-    k = inst.num_scenarios
-    auto = MilpOptions(objective="cvar", max_per_target=2)
-    # every collect feasible everywhere: no spread, the whole-day MILP
-    flat = inst.replace(feasible=np.ones_like(inst.feasible))
-    assert not risk_rounds_pay(auto, flat, plan)
-    # the plan's collects lost in one scenario: its CVaR far below its mean
-    feas = np.ones_like(inst.feasible)
-    feas[plan.collects, k - 1] = False
-    spread = inst.replace(feasible=feas)
-    assert risk_rounds_pay(auto, spread, plan)
-    for setting, want in (("on", True), ("off", False)):
-        o = MilpOptions(objective="cvar", max_per_target=2,
-                        risk_rounds=setting)
-        assert risk_rounds_pay(o, flat, plan) is want
-        assert risk_rounds_pay(o, spread, plan) is want
-    # and the solve takes the rule's word
-    res = solve(flat, solver="milp", objective="cvar", threads=1,
-                max_collects_per_target=2)
-    assert "rounds" not in res.details
+def test_rounds_off_runs_the_whole_day_capture_milp():
+    inst = instance("one_target_two_windows")  # two components
+    best = brute_force_optimum(inst, "cvar", 2)
+    for setting in ("on", "off"):
+        res = solve(inst, solver="milp", objective="cvar", threads=1,
+                    max_collects_per_target=2, risk_rounds=setting)
+        assert ("rounds" in res.details) == (setting == "on")
+        assert res.objective == pytest.approx(best, abs=1e-6)

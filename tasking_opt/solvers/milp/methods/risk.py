@@ -47,7 +47,6 @@ from ....evaluate import is_feasible, realised_rewards
 from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
-from ...heuristics.backups import objective_values
 from ..backends.highs import HighsOutcome
 from ..options import MilpOptions
 from .components import Split
@@ -58,16 +57,9 @@ from .robust import (
     solve_robust_components,
 )
 
-__all__ = ["RISK_ROUNDS_MIN_SPREAD", "RISK_START_SHARE", "ROUND_SHARE",
-           "DaySolver", "risk_day", "risk_rounds_pay",
+__all__ = ["RISK_START_SHARE", "ROUND_SHARE", "DaySolver", "risk_day",
            "solve_risk_components", "worst_scenarios"]
 
-#: ``risk_rounds="auto"`` runs the rounds where the start's CVaR is at
-#: least this share below its mean: where the scenarios barely differ the
-#: weighted days are the whole day again, and the whole-day capture MILP
-#: does more with the time (the study's 1200-target 1000 m day, spread
-#: 0.5 %, 60 s: rounds 1061.2-1067.2, the whole-day MILP 1065.2).
-RISK_ROUNDS_MIN_SPREAD = 0.02
 
 #: Share of the limit for the expected-reward start where the risk
 #: objectives run by scenario subsets, as for the whole-day capture MILP:
@@ -145,32 +137,6 @@ def risk_day(instance: Instance, opts: MilpOptions,
     cols = np.concatenate([np.arange(feas.shape[1]), np.tile(h, repeat)])
     return (instance.replace(feasible=feas[:, cols], onboard=None),
             1.0 + rho)
-
-
-def risk_rounds_pay(opts: MilpOptions, instance: Instance,
-                    start: Plan | None) -> bool:
-    """Whether the risk objective runs by scenario subsets
-    (``opts.risk_rounds``: ``"on"``, ``"off"``, or ``"auto"``: where the
-    start's planning scenario rewards spread, its CVaR at least
-    :data:`RISK_ROUNDS_MIN_SPREAD` below its mean; without a start, on).
-
-    Examples
-    --------
-    >>> from tasking_opt.engine.synthetic import chain_instance
-    >>> day = chain_instance(3)
-    >>> o = MilpOptions(objective="cvar", risk_rounds="auto")
-    >>> risk_rounds_pay(o, day, None), risk_rounds_pay(
-    ...     MilpOptions(objective="cvar", risk_rounds="off"), day, None)
-    (True, False)
-    """
-    if opts.risk_rounds != "auto" or start is None:
-        return opts.risk_rounds != "off"
-    rewards = realised_rewards(_allowing(start, opts), instance)
-    mean = float(rewards.mean())
-    if mean <= 0:
-        return True
-    cvar = float(objective_values(rewards[None], "cvar", opts.cvar_alpha)[0])
-    return (mean - cvar) >= RISK_ROUNDS_MIN_SPREAD * mean
 
 
 #: solves a round's day under its scenario mean from a plan:
