@@ -144,6 +144,19 @@ class _Master:
             added += 1
         return added
 
+    def prices_out(self, path: NDArray[np.int64], lam: NDArray[np.float64],
+                   mu: NDArray[np.float64]) -> bool:
+        """Some block's part of ``path`` has a positive reduced cost at
+        the LP's duals ``(lam, mu)``."""
+        p = np.asarray(path, dtype=np.int64)
+        if p.size == 0:
+            return False
+        b = self.block[p]
+        per = np.bincount(b, weights=self.w[p] - lam[self.target[p]],
+                          minlength=mu.shape[0])
+        hit = np.unique(b)
+        return bool((per[hit] - mu[hit] > REDUCED_TOL).any())
+
     def solve(self) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         """LP value, target duals and block duals (both ``>= 0``)."""
         self.h.run()
@@ -223,7 +236,7 @@ def column_generation(
     lp, it = -math.inf, 1
     while it < max_iterations and not timer.expired():
         lp, lam_lp, mu = master.solve()
-        if best - lp <= GAP_TOL * max(1.0, abs(best)):
+        if _met(best, lp):
             break
         a, added = alpha, 0
         while True:
@@ -233,8 +246,8 @@ def column_generation(
             bound = float(lam.sum() + value)
             if bound < best:
                 best, center = bound, lam
-            added = master.add(path) if _prices_out(
-                path, w, target, block, lam_lp, mu) else 0
+            added = master.add(path) if master.prices_out(
+                path, lam_lp, mu) else 0
             if added or a == 0.0 or timer.expired():
                 break
             a = 0.0 if a < 0.05 else a / 2
@@ -243,19 +256,9 @@ def column_generation(
             # value, so best met lp (or the clock ran out)
             break
     return DualCertificate(best, center, lp, it, len(master.seen),
-                           best - lp <= GAP_TOL * max(1.0, abs(best)))
+                           _met(best, lp))
 
 
-def _prices_out(path: NDArray[np.int64], w: NDArray[np.float64],
-                target: NDArray[np.int64], block: NDArray[np.int64],
-                lam: NDArray[np.float64], mu: NDArray[np.float64]) -> bool:
-    """Some block's part of ``path`` has a positive reduced cost at the
-    LP's duals ``(lam, mu)``."""
-    p = np.asarray(path, dtype=np.int64)
-    if p.size == 0:
-        return False
-    red = w[p] - lam[target[p]]
-    b = block[p]
-    per = np.bincount(b, weights=red, minlength=mu.shape[0])
-    hit = np.unique(b)
-    return bool((per[hit] - mu[hit] > REDUCED_TOL).any())
+def _met(bound: float, lp: float) -> bool:
+    """The bound meets the master LP within :data:`GAP_TOL`."""
+    return bound - lp <= GAP_TOL * max(1.0, abs(bound))

@@ -17,6 +17,7 @@ from tasking_opt.solvers.milp.options import MilpOptions
 from ...helpers import instance
 from ..test_all_solvers import brute_force_optimum
 from .brute import all_plans
+from .test_robust import SPLIT_DAYS
 
 
 def _sub_options(opts: MilpOptions) -> MilpOptions:
@@ -83,20 +84,9 @@ def test_each_subset_day_bounds_the_brute_force_optimum(objective):
         assert scale * brute_force_optimum(day, "scenario", 2) >= best - 1e-9
 
 
-def _split_day(k: int, horizon: float, seed: int):
-    from tasking_opt.engine.synthetic import random_instance
-
-    return random_instance(k, horizon=horizon, seed=seed,
-                           window_duration=(30, 80), timing_sigma=(5, 30),
-                           collect_step=15.0)[0]
-
-
-DAYS = {
-    "one_target_two_windows": lambda: instance("one_target_two_windows"),
-    "tiny_random_1": lambda: instance("tiny_random_1"),
-    "rand4s0": lambda: instance("rand4s0"),
-    "k4h1800s3": lambda: _split_day(4, 1800.0, 3),
-}
+#: the split days of the scenario mean's tests
+DAYS = {n: SPLIT_DAYS[n] for n in ("one_target_two_windows", "tiny_random_1",
+                                   "rand4s0", "k4h1800s3")}
 
 
 #: its brute force with backups takes a few seconds: with -m slow

@@ -218,14 +218,12 @@ def solve_risk_components(
     details: dict[str, object] = {"rounds": rounds}
     term = Termination.TIME_LIMIT if timer.expired() else Termination.UNKNOWN
     if not _meets(best_v, bound) and timer.remaining > 0:
-        plan, whole = solve_robust(instance, opts, best, timer)
+        best, best_v, whole = _whole_day(instance, opts, best, best_v, timer)
         details["whole_day"] = {
             "termination": whole.termination.value,
             **{k: whole.details[k] for k in ("bound_source", "capture_model")
                if k in whole.details}}
         term = whole.termination
-        if plan is not None and robust_value(instance, plan, opts) > best_v:
-            best, best_v = plan, robust_value(instance, plan, opts)
         if whole.bound is not None and whole.bound < bound:
             bound = whole.bound
             source = str(whole.details.get("bound_source", "highs"))
@@ -236,6 +234,17 @@ def solve_risk_components(
               else SolutionStatus.FEASIBLE)
     return best, HighsOutcome(term, status, None, best_v, bound,
                               timer.elapsed, details)
+
+
+def _whole_day(instance: Instance, opts: MilpOptions, best: Plan,
+               best_v: float, timer: Timer
+               ) -> tuple[Plan, float, HighsOutcome]:
+    """The whole-day capture MILP from ``best`` in the time left: the
+    better plan, its value and the MILP's outcome."""
+    plan, whole = solve_robust(instance, opts, best, timer)
+    if plan is not None and robust_value(instance, plan, opts) > best_v:
+        best, best_v = plan, robust_value(instance, plan, opts)
+    return best, best_v, whole
 
 
 def _meets(value: float, bound: float) -> bool:
