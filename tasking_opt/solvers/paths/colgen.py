@@ -229,34 +229,55 @@ def column_generation(
     master = _Master(num_targets, nb, target, block, w)
     for p in paths0 or ():
         master.add(p)
-    center = np.asarray(lam0, dtype=np.float64).copy()
-    value, path = best_path(w - center[target])
-    best = float(center.sum() + value)
-    master.add(path)
-    lp, it = -math.inf, 1
-    while it < max_iterations and not timer.expired():
+    dual = _Dual(best_path, w, target, lam0)
+    master.add(dual.price(dual.center))
+    lp = -math.inf
+    while dual.passes < max_iterations and not timer.expired():
         lp, lam_lp, mu = master.solve()
-        if _met(best, lp):
-            break
-        a, added = alpha, 0
-        while True:
-            lam = a * center + (1.0 - a) * lam_lp
-            value, path = best_path(w - lam[target])
-            it += 1
-            bound = float(lam.sum() + value)
-            if bound < best:
-                best, center = bound, lam
-            added = master.add(path) if master.prices_out(
-                path, lam_lp, mu) else 0
-            if added or a == 0.0 or timer.expired():
-                break
-            a = 0.0 if a < 0.05 else a / 2
-        if not added:
+        if _met(dual.best, lp) or not _smoothed_column(
+                master, dual, lam_lp, mu, alpha, timer):
             # no column at the LP's own duals: L there is the LP's dual
-            # value, so best met lp (or the clock ran out)
+            # value, so the bound met lp (or the clock ran out)
             break
-    return DualCertificate(best, center, lp, it, len(master.seen),
-                           _met(best, lp))
+    return DualCertificate(dual.best, dual.center, lp, dual.passes,
+                           len(master.seen), _met(dual.best, lp))
+
+
+class _Dual:
+    """The pricing passes: the least ``L`` seen and its multipliers."""
+
+    def __init__(self, best_path: PathFn, w: NDArray[np.float64],
+                 target: NDArray[np.int64], lam0: NDArray[np.float64]
+                 ) -> None:
+        self.best_path, self.w, self.target = best_path, w, target
+        self.center = np.asarray(lam0, dtype=np.float64).copy()
+        self.best, self.passes = math.inf, 0
+
+    def price(self, lam: NDArray[np.float64]) -> ArrayLike:
+        """The relaxation's best path at ``lam``, keeping ``L(lam)`` where
+        it is the least so far."""
+        value, path = self.best_path(self.w - lam[self.target])
+        self.passes += 1
+        bound = float(lam.sum() + value)
+        if bound < self.best:
+            self.best, self.center = bound, lam
+        return path
+
+
+def _smoothed_column(master: _Master, dual: _Dual,
+                     lam_lp: NDArray[np.float64], mu: NDArray[np.float64],
+                     alpha: float, timer: Timer) -> int:
+    """Price at ``alpha center + (1 - alpha) lam_LP``, halving ``alpha``
+    (to 0: the LP's own duals) until a path prices out; the columns it
+    added (0: none at the LP's duals, or the clock ran out)."""
+    a = alpha
+    while True:
+        path = dual.price(a * dual.center + (1.0 - a) * lam_lp)
+        added = master.add(path) if master.prices_out(path, lam_lp,
+                                                      mu) else 0
+        if added or a == 0.0 or timer.expired():
+            return added
+        a = 0.0 if a < 0.05 else a / 2
 
 
 def _met(bound: float, lp: float) -> bool:
