@@ -49,15 +49,13 @@ from ..base import (
 )
 from ..downlinks import schedule_downlinks
 from ..heuristics.greedy import at_least_greedy, greedy_plan
-from ..paths.colgen import column_generation, exact_blocks
-from ..paths.lagrangian import subgradient
+from ..paths.colgen import exact_blocks, seeded_column_generation
 from ..paths.paper import paper_longest_path, paper_path_in_time
 from ..paths.values import PATH_S_PER_COLLECT
 from .dag import ReducedDag, reduced_dag, to_networkx
 from .lagrangian import (
     RELAXATIONS,
     LagrangianTrace,
-    PathSolver,
     fill_gaps,
     lagrangian,
     relaxed_paths,
@@ -337,25 +335,6 @@ def _lagrangian(
     return plan, ub, termination
 
 
-#: Share of the time left for the subgradient steps that seed column
-#: generation's master with their paths.
-COLGEN_SEED_SHARE = 0.2
-
-
-class _Recording:
-    """A relaxation's path solver that keeps every path it returns."""
-
-    def __init__(self, paths: PathSolver) -> None:
-        self._paths = paths
-        self.paths: list[np.ndarray] = []
-
-    def best_path(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        value, path = self._paths(x)
-        out = np.asarray(path, dtype=np.int64)
-        self.paths.append(out)
-        return value, out
-
-
 def _column_generation(
     instance: Instance, w: np.ndarray, relaxation: str,
     trace: LagrangianTrace, plan: np.ndarray, ub: float,
@@ -372,26 +351,16 @@ def _column_generation(
     nt = instance.num_targets
     lam0 = (trace.multipliers if trace.multipliers is not None
             else target_best(tgt, w, nt))
-    price = _Recording(relaxed_paths(instance, relaxation))
     start = ub
-    # the master's first columns: the paths of subgradient steps from the
-    # best multipliers (a master of one column prices far from min L)
-    seed = subgradient(
-        price, w, tgt, nt, float(w[plan].sum()) if len(plan) else 0.0,
-        iterations=100_000, lam0=lam0, theta=0.5, patience=10,
-        time_limit=COLGEN_SEED_SHARE * timer.remaining)
-    if seed.bound < ub:
-        ub, lam0 = seed.bound, seed.lam
     blocks = exact_blocks(instance)
-    cert = column_generation(
-        price.best_path, w, tgt, nt, blocks, lam0,
-        [np.asarray(plan, dtype=np.int64), *price.paths],
-        time_limit=timer.remaining)
+    cert, seeded = seeded_column_generation(
+        relaxed_paths(instance, relaxation), w, tgt, nt, blocks, lam0,
+        np.asarray(plan, dtype=np.int64), timer.remaining)
     details["dual"] = {
         "method": "colgen", "blocks": int(blocks.max()) + 1 if blocks.size
         else 0, "lp": round(cert.lp, 6), "bound": round(cert.bound, 6),
         "converged": cert.converged, "iterations": cert.iterations,
-        "seed_iterations": seed.iterations, "columns": cert.columns}
+        "seed_iterations": seeded, "columns": cert.columns}
     ub = min(ub, cert.bound)
     if ub < start:
         details["bound_source"] = "column generation"

@@ -38,7 +38,7 @@ own duals (then the LP is optimal: ``lp = min L``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import highspy
 import numpy as np
@@ -46,14 +46,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...instance import Instance
 from ..base import Timer
-from .lagrangian import PathFn
+from .lagrangian import PathFn, subgradient
 
-__all__ = ["DualCertificate", "column_generation", "exact_blocks"]
+__all__ = ["DualCertificate", "PathRecorder", "column_generation",
+           "exact_blocks", "seeded_column_generation"]
 
 #: Relative tolerance of the stopping test ``bound - lp``.
 GAP_TOL = 1e-7
 #: A column enters when its reduced cost is above this.
 REDUCED_TOL = 1e-9
+#: Share of the time limit :func:`seeded_column_generation` gives the
+#: subgradient steps whose paths are the master's first columns.
+SEED_SHARE = 0.2
 
 
 def exact_blocks(instance: Instance) -> NDArray[np.int64]:
@@ -94,6 +98,10 @@ class DualCertificate:
         Block paths in the master.
     converged
         ``bound - lp`` within :data:`GAP_TOL`: ``bound`` is ``min L``.
+    collects
+        The collects of the master's columns (sorted): a restricted MILP
+        over them (price-and-branch on collects) finds good plans, since
+        near ``min L`` the columns are near-optimal paths.
     """
 
     bound: float
@@ -102,6 +110,8 @@ class DualCertificate:
     iterations: int
     columns: int
     converged: bool
+    collects: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 class _Master:
@@ -121,6 +131,7 @@ class _Master:
                        np.ones(rows), 0, np.zeros(0, np.int32),
                        np.zeros(0, np.int32), np.zeros(0))
         self.seen: set[bytes] = set()
+        self.parts: list[NDArray[np.int64]] = []
 
     def add(self, path: ArrayLike) -> int:
         """Add each block's part of ``path`` not yet a column; returns how
@@ -141,6 +152,7 @@ class _Master:
             self.h.addCol(float(self.w[part].sum()), 0.0, highspy.kHighsInf,
                           idx.shape[0], idx.astype(np.int32),
                           np.concatenate([[1.0], count]).astype(np.float64))
+            self.parts.append(part)
             added += 1
         return added
 
@@ -208,8 +220,8 @@ def column_generation(
     Returns
     -------
     DualCertificate
-        Best bound, its multipliers, the last LP value and whether the
-        two met.
+        Best bound, its multipliers, the last LP value, whether the two
+        met, and the collects of the columns.
 
     Examples
     --------
@@ -239,8 +251,10 @@ def column_generation(
             # no column at the LP's own duals: L there is the LP's dual
             # value, so the bound met lp (or the clock ran out)
             break
+    used = (np.unique(np.concatenate(master.parts)) if master.parts
+            else np.zeros(0, dtype=np.int64))
     return DualCertificate(dual.best, dual.center, lp, dual.passes,
-                           len(master.seen), _met(dual.best, lp))
+                           len(master.seen), _met(dual.best, lp), used)
 
 
 class _Dual:
@@ -283,3 +297,83 @@ def _smoothed_column(master: _Master, dual: _Dual,
 def _met(bound: float, lp: float) -> bool:
     """The bound meets the master LP within :data:`GAP_TOL`."""
     return bound - lp <= GAP_TOL * max(1.0, abs(bound))
+
+
+class PathRecorder:
+    """A relaxation's path solver that keeps every path it returns."""
+
+    def __init__(self, paths: PathFn) -> None:
+        self._paths = paths
+        self.paths: list[NDArray[np.int64]] = []
+
+    def best_path(self, x: NDArray[np.float64]
+                  ) -> tuple[float, NDArray[np.int64]]:
+        value, path = self._paths(x)
+        out = np.asarray(path, dtype=np.int64)
+        self.paths.append(out)
+        return value, out
+
+
+def seeded_column_generation(
+    best_path: PathFn,
+    w: NDArray[np.float64],
+    target: NDArray[np.int64],
+    num_targets: int,
+    block: NDArray[np.int64],
+    lam0: NDArray[np.float64],
+    plan: ArrayLike,
+    time_limit: float,
+    seed_share: float = SEED_SHARE,
+) -> tuple[DualCertificate, int]:
+    """Subgradient steps from ``lam0`` whose paths seed the master, then
+    :func:`column_generation` from their best multipliers.
+
+    A master of one column prices far from ``min L``: the paths of a few
+    dozen Polyak steps (aimed at ``plan``'s value) and ``plan`` itself
+    give it a start near the optimum.
+
+    Parameters
+    ----------
+    best_path, w, target, num_targets, block, lam0
+        As for :func:`column_generation`.
+    plan
+        A feasible plan (collect indices): a first column and the steps'
+        target.
+    time_limit
+        Seconds for both stages (``seed_share`` of it for the steps).
+    seed_share
+        Share of ``time_limit`` for the steps.
+
+    Returns
+    -------
+    certificate, steps
+        The certificate (its bound at most the steps' best one) and how
+        many subgradient steps seeded it.
+
+    Examples
+    --------
+    >>> from tasking_opt.engine.synthetic import chain_instance
+    >>> from tasking_opt.solvers.paths.values import PathValues
+    >>> inst = chain_instance(3)
+    >>> tgt = inst.collects.target.astype(np.int64)
+    >>> cert, _ = seeded_column_generation(
+    ...     PathValues(inst).best_path, np.ones(3), tgt, inst.num_targets,
+    ...     exact_blocks(inst), np.ones(inst.num_targets), [0, 1, 2], 5.0)
+    >>> cert.bound, cert.converged
+    (3.0, True)
+    """
+    timer = Timer(time_limit)
+    w = np.asarray(w, dtype=np.float64)
+    p = np.asarray(plan, dtype=np.int64)
+    rec = PathRecorder(best_path)
+    seed = subgradient(
+        rec, w, target, num_targets, float(w[p].sum()) if p.size else 0.0,
+        iterations=100_000, lam0=lam0, theta=0.5, patience=10,
+        time_limit=seed_share * timer.remaining)
+    start = np.asarray(lam0, dtype=np.float64)
+    if math.isfinite(seed.bound):
+        start = seed.lam
+    cert = column_generation(rec.best_path, w, target, num_targets, block,
+                             start, [p, *rec.paths],
+                             time_limit=timer.remaining)
+    return cert, seed.iterations

@@ -350,6 +350,9 @@ class Multipliers:
     iterations: int
     #: of ``iterations``, the steps on the ng relaxation
     ng_iterations: int = 0
+    #: what found ``bound``: ``"lagrangian"`` (subgradient steps) or
+    #: ``"column generation"``
+    source: str = "lagrangian"
 
 
 def subgradient(
@@ -580,4 +583,4 @@ def merged(a: Multipliers, b: Multipliers) -> Multipliers:
     plan = a if a.plan_value >= b.plan_value else b
     return Multipliers(best.lam, best.bound, plan.plan, plan.plan_value,
                        a.iterations + b.iterations,
-                       a.ng_iterations + b.ng_iterations)
+                       a.ng_iterations + b.ng_iterations, best.source)

@@ -7,6 +7,7 @@ import pytest
 
 from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible
+from tasking_opt.plan import Plan
 from tasking_opt.solvers import solve
 from tasking_opt.solvers.base import SolutionStatus, Termination
 from tasking_opt.solvers.milp.backends import highs
@@ -115,3 +116,26 @@ def test_status_mapping():
     assert st(K.kInfeasible, has=False) == ("infeasible", "none")
     assert st(K.kUnboundedOrInfeasible, has=False)[0] == "infeasible"
     assert st(K.kNotset, has=False) == ("unknown", "none")
+
+
+def test_highs_stops_once_its_plan_reaches_a_known_bound():
+    # a day HiGHS proves in seconds: told that any plan worth 0 is
+    # proven, it stops at its first incumbent (the empty start), well
+    # below the optimum; told the optimum, it stops there with it; told
+    # more, it runs to its own proof
+    inst, _ = random_instance(300, horizon=8 * 3600.0, seed=3)
+    b = build(inst, "clique", "expected")
+    ref = solve_highs(b.model, threads=1, gap=0.0)
+    assert ref.termination is Termination.OPTIMAL
+    empty = b.warm_start(Plan(np.zeros(0, dtype=np.int64)))
+    low = solve_highs(b.model, threads=1, gap=0.0, warm_start=empty,
+                      stop_at=0.0)
+    assert low.termination is not Termination.OPTIMAL
+    assert low.objective is not None and low.objective >= 0.0
+    assert low.objective < ref.objective - 1.0
+    at = solve_highs(b.model, threads=1, gap=0.0, stop_at=ref.objective)
+    assert at.objective == pytest.approx(ref.objective, abs=1e-6)
+    above = solve_highs(b.model, threads=1, gap=0.0,
+                        stop_at=ref.objective + 1.0)
+    assert above.termination is Termination.OPTIMAL
+    assert above.objective == pytest.approx(ref.objective, abs=1e-6)

@@ -107,6 +107,7 @@ def test_kicks_that_meet_the_summed_bound_prove_the_plan(monkeypatch, by):
                            np.zeros(0, dtype=np.int64), 0.0, 0)
 
     monkeypatch.setattr(direct, "lagrangian_dual", no_proof)
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS", 0)  # nor its dual
     monkeypatch.setattr(direct, "ROOT_S_PER_NONZERO", 1e6)
     if by == "kicks":
         monkeypatch.setattr(direct, "TARGET_MOVE_REGIONS", ())

@@ -165,8 +165,12 @@ def test_solve_model_dispatches_to_cpsat():
 
 
 @pytest.mark.parametrize("engine", ["highs", "cpsat"])
-def test_component_engine(engine):
-    # three conflict components, one of them needing a MILP
+def test_component_engine(monkeypatch, engine):
+    # three conflict components, one of them needing a MILP (column
+    # generation would prove the day before it)
+    from tasking_opt.solvers.milp.methods import direct
+
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS", 0)
     inst, _ = random_instance(40, horizon=7200, seed=4)
     res = solve(inst, solver="milp", engine=engine, threads=1, gap=0.0,
                 method="direct", warm_start=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from tasking_opt.engine.synthetic import chain_instance, random_instance
@@ -15,6 +16,7 @@ from tasking_opt.solvers.base import (
 )
 from tasking_opt.solvers.heuristics.warm_start import heuristic_plan
 from tasking_opt.solvers.milp.methods import direct
+from tasking_opt.solvers.milp.options import MilpOptions
 from tasking_opt.solvers.paths.lagrangian import lagrangian_bound
 from tasking_opt.solvers.paths.values import PathValues
 
@@ -135,3 +137,61 @@ def test_lagrangian_dual_bounds_the_optimum(tiny):
         assert lag.bound >= opt["expected"] - 1e-6
         assert lag.plan_value <= opt["expected"] + 1e-6
         assert is_feasible(Plan(lag.plan), inst)
+
+
+def _dense_day(seed: int):
+    # twelve targets in ten minutes: windows overlap, the subgradient's
+    # bound often stays above the optimum, brute force takes seconds
+    return random_instance(12, horizon=600.0, seed=seed, reward="random")[0]
+
+
+@pytest.mark.parametrize("seed", [4, 8, 10])
+def test_column_dual_bounds_the_optimum_and_its_columns_hold_plans(seed):
+    # 4 and 10 keep a duality gap (the LP's bound above the optimum), 8
+    # closes it
+    inst = _dense_day(seed)
+    w = collect_weights(inst, "expected")
+    opt = brute_force(inst, w)
+    lag = direct.lagrangian_dual(inst, w, 0.0, 0.2)
+    dual_lag, dual, used = direct.column_dual(inst, w, lag, None, 10.0)
+    assert dual_lag.bound >= opt - 1e-6
+    assert dual_lag.bound <= lag.bound + 1e-9
+    assert dual["converged"] is True
+    assert dual["lp"] <= dual_lag.bound + 1e-6
+    assert 0 < used.size <= inst.num_collects
+    assert np.all(np.diff(used) > 0)
+    opts = MilpOptions(time_limit=10.0)
+    got = direct.columns_milp(inst, opts, used, None, dual_lag.bound, 10.0)
+    assert got is not None and is_feasible(got, inst)
+    assert float(w[got.collects].sum()) <= opt + 1e-6
+    assert set(got.collects.tolist()) <= set(used.tolist())
+
+
+@pytest.mark.parametrize("seed", [4, 8, 10])
+def test_direct_claims_optimal_by_column_generation_only_at_the_optimum(
+        monkeypatch, seed):
+    # the subgradient gets no time: column generation is the bound, and
+    # where it meets the columns' plan the claim must be the brute-force
+    # optimum (elsewhere HiGHS proves it)
+    inst = _dense_day(seed)
+    opt = brute_force(inst, collect_weights(inst, "expected"))
+    monkeypatch.setattr(direct, "LAGRANGIAN_SHARE", 1e-6)
+    res = solve(inst, solver="milp", threads=1, time_limit=20)
+    assert res.bound >= opt - 1e-6
+    assert is_feasible(res.plan, inst)
+    assert "dual" in res.details
+    assert res.status is SolutionStatus.OPTIMAL
+    assert res.objective == pytest.approx(opt, abs=1e-6)
+    if seed == 8:
+        assert res.details["bound_source"] == "column generation"
+        assert "rows" not in res.details  # proven before the whole MILP
+
+
+def test_direct_runs_no_column_generation_on_big_days(monkeypatch):
+    inst = _dense_day(8)
+    monkeypatch.setattr(direct, "LAGRANGIAN_SHARE", 1e-6)
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS",
+                        inst.num_collects - 1)
+    res = solve(inst, solver="milp", threads=1, time_limit=20)
+    assert "dual" not in res.details
+    assert res.status is SolutionStatus.OPTIMAL

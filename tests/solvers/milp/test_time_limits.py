@@ -33,7 +33,7 @@ from tasking_opt.solvers.milp.backends.highs import (
     stop_runs,
     valid_bound,
 )
-from tasking_opt.solvers.milp.methods import components, robust
+from tasking_opt.solvers.milp.methods import components, direct, robust
 from tasking_opt.solvers.milp.options import MilpOptions
 
 
@@ -158,6 +158,8 @@ def test_component_bound_below_its_plan_is_not_taken(monkeypatch):
                             None, None, 0.0, 0.01, {})
 
     monkeypatch.setattr(components, "solve_model", bad_run)
+    # column generation would prove the day before any component's run
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS", 0)
     inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
     res = solve(inst, solver="milp", method="direct", threads=1,
                 time_limit=5.0)
@@ -179,6 +181,7 @@ def test_component_run_ending_unknown_is_not_optimal(monkeypatch):
                             None, None, 0.01, {})
 
     monkeypatch.setattr(components, "solve_model", unknown)
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS", 0)
     inst, _ = random_instance(60, horizon=86400.0, seed=0, reward="random")
     res = solve(inst, solver="milp", method="direct", threads=1)
     assert res.termination != Termination.OPTIMAL

@@ -44,6 +44,7 @@ __all__ = [
     "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "Abandoned", "HighsOutcome",
     "guard_clock", "highs_version", "load_model", "new_highs", "run_by",
     "running_runs", "solve_highs", "solve_status", "stop_runs",
+    "stop_when_reached",
     "valid_bound", "write_model",
 ]
 
@@ -186,6 +187,16 @@ def guard_clock(h: Any, deadline: float,
 
     h.cbSimplexInterrupt += check
     h.cbIpmInterrupt += check
+    h.cbMipInterrupt += check
+
+
+def stop_when_reached(h: Any, value: float) -> None:
+    """Interrupt ``h``'s MIP once its incumbent (a maximisation's primal
+    bound) is worth at least ``value``."""
+    def check(event: Any) -> None:
+        if event.data_out.mip_primal_bound >= value:
+            event.interrupt()
+
     h.cbMipInterrupt += check
 
 
@@ -450,6 +461,7 @@ def solve_highs(
     relax: bool = False,
     lp_solver: str | None = None,
     presolve: str = "auto",
+    stop_at: float | None = None,
 ) -> HighsOutcome:
     """Solve ``model`` (maximise) with HiGHS.
 
@@ -473,6 +485,10 @@ def solve_highs(
         :data:`PRESOLVE_MAX_NONZEROS` nonzeros or more than
         :data:`PRESOLVE_MAX_NONZEROS_PER_COLUMN` per column, where HiGHS's
         presolve (probing, clique merging) takes minutes and finds little.
+    stop_at
+        Interrupt the MIP once its incumbent is worth at least this (a
+        bound known from elsewhere, less its tolerance: such a plan is
+        proven, and the search could only close HiGHS's own gap).
 
     Returns
     -------
@@ -492,6 +508,8 @@ def solve_highs(
         _set_options(h, gap, seed, threads, relax, lp_solver)
         if warm_start is not None and not relax:
             _set_start(h, warm_start)
+        if stop_at is not None and not relax:
+            stop_when_reached(h, stop_at)
         return h, used
 
     if math.isfinite(time_limit):
@@ -517,7 +535,7 @@ def solve_highs(
             model, time_limit=max(deadline - time.monotonic(), 0.5),
             gap=gap, threads=threads, seed=seed, verbose=verbose,
             warm_start=None, relax=relax, lp_solver=lp_solver,
-            presolve=presolve,
+            presolve=presolve, stop_at=stop_at,
         )
     return _outcome(h, model, ms, info, values, obj, relax, gap,
                     presolve_used)

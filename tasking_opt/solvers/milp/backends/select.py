@@ -60,18 +60,19 @@ def pick_engine(engine: str, collects: int, pairs: int | None) -> str:
 
 def solve_model(
     frontend: str, model: LinearModel, highs: HighsSettings,
-    time_limit: float, warm: Any = None,
+    time_limit: float, warm: Any = None, stop_at: float | None = None,
 ) -> HighsOutcome:
     """Solve ``model`` with ``frontend`` (``"highs"``, ``"cpsat"``,
     ``"pyomo"`` or ``"cvxpy"``) within ``time_limit`` s.
 
     The highspy and CP-SAT front ends take the warm start ``warm`` (CP-SAT
     as its solution hint); only highspy takes the presolve setting. The
-    others pass gap, threads, seed and verbosity.
+    others pass gap, threads, seed and verbosity. highspy also stops once
+    its incumbent is worth ``stop_at`` (a bound known from elsewhere).
     """
     if frontend == "highs":
         return solve_highs(model, time_limit=time_limit, warm_start=warm,
-                           **highs.kwargs())
+                           stop_at=stop_at, **highs.kwargs())
     if frontend == "cpsat":
         from .cpsat import solve_cpsat
 

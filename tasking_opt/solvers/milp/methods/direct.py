@@ -2,7 +2,10 @@
 
 1. The Lagrangian dual of the target rows (a share of the budget): a bound
    valid for every objective, and filled paths that may beat the warm
-   start. Where the warm start meets that bound it is proven: no MILP.
+   start. On small days (:data:`COLGEN_MAX_COLLECTS`) column generation
+   takes the dual on from the subgradient's multipliers, pricing by the
+   ng chain, to ``min L`` of that relaxation where it converges in time.
+   Where the warm start meets the bound it is proven: no MILP.
 2. Where the conflict graph splits the day (:mod:`.components`), one MILP
    per component; the time left after them goes to target moves
    (:mod:`.target_moves`) and ejection kicks on the unproven components.
@@ -15,6 +18,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,13 +35,15 @@ from ...base import (
     target_best,
     trivial_bound,
 )
+from ...paths.colgen import exact_blocks, seeded_column_generation
 from ...paths.lagrangian import (
     Multipliers,
     lagrangian_bound,
     merged,
     ng_subgradient,
 )
-from ...paths.values import PATH_S_PER_COLLECT, PathValues, meets
+from ...paths.ngchains import NgChains
+from ...paths.values import PATH_S_PER_COLLECT, VALUE_TOL, PathValues, meets
 from ..backends.highs import EXIT_S, FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
 from ..backends.select import pick_engine, solve_model
 from ..formulations.build import Built, build
@@ -52,9 +58,9 @@ from .day import Day
 from .target_moves import target_lns
 
 __all__ = [
-    "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE", "kicks_instead",
-    "lagrangian_dual", "one_model_engine", "polish_focus", "real_split",
-    "solve_direct",
+    "COLGEN_MAX_COLLECTS", "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE",
+    "column_dual", "columns_milp", "kicks_instead", "lagrangian_dual", "one_model_engine",
+    "polish_focus", "real_split", "solve_direct",
 ]
 
 #: Share of the budget (at most LAGRANGIAN_MAX_S) for the Lagrangian dual.
@@ -66,6 +72,21 @@ LAGRANGIAN_MAX_S = 30.0
 #: relaxation binds and its gap-filled paths are better starts.
 NG_DIRECT_GAP = 0.02
 NG_DIRECT_SHARE = 0.25
+#: Column generation follows the subgradient on days of at most this many
+#: collects (its master LP and ng pricing then take seconds: 2-5 s to
+#: converge on the dense 60-target, 1,400-collect days), for this share of
+#: the time left, at most COLGEN_MAX_S.
+COLGEN_MAX_COLLECTS = 5_000
+COLGEN_SHARE = 0.3
+COLGEN_MAX_S = 30.0
+#: Labels per collect of its ng pricing: with the ng chain's default 8 the
+#: catch-all labels' paths left the master at 312.56-312.6 on the dense
+#: seed-1 day, with 16 it meets the optimum 312.4 from every start tried.
+COLGEN_LABELS = 16
+#: Share of the time left for the MILP over the collects of the master's
+#: columns (price-and-branch on collects: about 300 of the 1,200-1,400 on
+#: the dense days, where it finds the optimum in 3-4 s).
+COLGEN_PLAN_SHARE = 0.3
 #: Seconds per nonzero one HiGHS thread needs to finish its root (LP and
 #: cuts, which call no interrupt callback): with less time left, ejection
 #: kicks improve the warm start instead.
@@ -146,6 +167,94 @@ def lagrangian_dual(
     return lag
 
 
+def column_dual(
+    instance: Instance, w: NDArray[np.float64], lag: Multipliers,
+    plan: Plan | None, time_limit: float,
+) -> tuple[Multipliers, dict[str, object], NDArray[np.int64]]:
+    """Column generation on the Lagrangian dual from ``lag``'s multipliers
+    (:func:`~...paths.colgen.seeded_column_generation`, ng pricing): the
+    better of the two bounds, the certificate's summary and the collects
+    of the master's columns.
+
+    Parameters
+    ----------
+    instance, w
+        The day and its collect weights.
+    lag
+        The subgradient's multipliers and bound.
+    plan
+        A feasible plan (the master's first column), or None.
+    time_limit
+        Seconds.
+
+    Returns
+    -------
+    lag, dual, collects
+        ``lag`` with column generation's bound where that is less
+        (``source`` then ``"column generation"``); ``dual``: the last
+        master LP, the bound, whether the two met, the pricing passes and
+        the master's columns; the collects those columns use.
+    """
+    tgt = instance.collects.target.astype(np.int64)
+    blocks = exact_blocks(instance)
+    start = (np.zeros(0, dtype=np.int64) if plan is None
+             else np.asarray(plan.collects, dtype=np.int64))
+    cert, seeded = seeded_column_generation(
+        NgChains.of_instance(instance, labels=COLGEN_LABELS).best_path,
+        w, tgt, instance.num_targets, blocks, lag.lam, start, time_limit)
+    dual: dict[str, object] = {
+        "method": "colgen", "blocks": int(blocks.max()) + 1 if blocks.size
+        else 0, "lp": round(cert.lp, 6), "bound": round(cert.bound, 6),
+        "converged": cert.converged, "iterations": cert.iterations,
+        "seed_iterations": seeded, "columns": cert.columns,
+        "column_collects": int(cert.collects.size)}
+    if cert.bound < lag.bound:
+        lag = replace(lag, lam=cert.lam, bound=cert.bound,
+                      source="column generation")
+    return replace(lag, iterations=lag.iterations + seeded), dual, \
+        cert.collects
+
+
+def columns_milp(
+    instance: Instance, opts: MilpOptions, collects: NDArray[np.int64],
+    init: Plan | None, bound: float, time_limit: float,
+) -> Plan | None:
+    """The MILP over ``collects`` (and ``init``'s) from ``init``: the
+    column generation master's collects hold near-optimal paths, and
+    HiGHS stops once its plan meets ``bound``. The engine is the
+    whole-day model's (:func:`one_model_engine`). The plan (None without
+    one, or where the scorer refuses it)."""
+    idx = np.asarray(collects, dtype=np.int64)
+    if init is not None:
+        idx = np.union1d(idx, np.asarray(init.collects, dtype=np.int64))
+    if idx.size == 0:
+        return None
+    b = build(instance, opts.formulation, opts.objective, idx)
+    out = solve_model(
+        one_model_engine(opts, int(idx.size), None), b.model, opts.highs,
+        max(time_limit, 0.5),
+        b.warm_start(init) if init is not None else None,
+        bound - VALUE_TOL * max(1.0, abs(bound)))
+    if out.values is None:
+        return None
+    got = b.plan(out.values)
+    return got if is_feasible(got, instance).ok else None
+
+
+def _colgen_pays(instance: Instance, opts: MilpOptions, lag: Multipliers,
+                 timer: Timer) -> bool:
+    """Whether column generation follows the subgradient: a small day
+    whose bound is finite, solved by HiGHS or CP-SAT (the columns' MILP
+    runs on that engine), with time for the dual's paths and a second
+    more."""
+    n = instance.num_collects
+    return (0 < n <= COLGEN_MAX_COLLECTS and math.isfinite(lag.bound)
+            and opts.frontend in ("highs", "cpsat")
+            and timer.remaining > 1.0 + (
+                PATH_S_PER_COLLECT * n if math.isfinite(timer.limit)
+                else 0.0))
+
+
 def _trivial_dual(instance: Instance, w: NDArray[np.float64]) -> Multipliers:
     """The multipliers of the trivial bound (every target at its best
     weight ``w``), no steps taken and no plan."""
@@ -184,7 +293,7 @@ def kicks_instead(
     return plan, HighsOutcome(
         Termination.TIME_LIMIT, SolutionStatus.FEASIBLE, None, val,
         lag.bound, left,
-        {"bound_source": "lagrangian", "highs_skipped": True,
+        {"bound_source": lag.source, "highs_skipped": True,
          **_lagrangian_details(lag)})
 
 
@@ -224,20 +333,39 @@ def solve_direct(
         lag = lagrangian_dual(instance, w, inc, min(
             LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S),
             NG_DIRECT_SHARE * timer.remaining, timer.deadline())
+    dual = None
+    if not (init is not None and meets(max(inc, lag.plan_value),
+                                       lag.bound)) and _colgen_pays(
+            instance, opts, lag, timer):
+        lag, dual, used = column_dual(instance, w, lag, init, min(
+            COLGEN_SHARE * timer.remaining, COLGEN_MAX_S))
+        got = columns_milp(instance, opts, used, init, lag.bound,
+                           COLGEN_PLAN_SHARE * timer.remaining)
+        value = float(w[got.collects].sum()) if got is not None else 0.0
+        dual["plan_value"] = round(value, 6)
+        if got is not None and value > lag.plan_value + 1e-9:
+            lag = replace(lag, plan=np.asarray(got.collects,
+                                               dtype=np.int64),
+                          plan_value=value)
     if lag.plan_value > inc + 1e-9:
-        # a filled Lagrangian path beats the heuristics: start there
+        # a filled Lagrangian path (or the columns' plan) beats the
+        # heuristics: start there
         init, inc = Plan(lag.plan), lag.plan_value
     if init is not None and meets(inc, lag.bound):
         # the warm start meets the Lagrangian bound: proven, no MILP
-        return init, HighsOutcome(
+        plan, out = init, HighsOutcome(
             Termination.OPTIMAL, SolutionStatus.OPTIMAL, None, inc, inc,
             timer.elapsed,
-            {"bound_source": "lagrangian", **_lagrangian_details(lag)})
-    if split is not None and split[0] > 1:
-        return _by_components(instance, opts, init, timer, w, lag, split,
-                              cold)
-    pairs = int(split.pairs.sum()) if split is not None else None
-    return _one_milp(instance, opts, init, timer, w, lag, pairs)
+            {"bound_source": lag.source, **_lagrangian_details(lag)})
+    elif split is not None and split[0] > 1:
+        plan, out = _by_components(instance, opts, init, timer, w, lag,
+                                   split, cold)
+    else:
+        pairs = int(split.pairs.sum()) if split is not None else None
+        plan, out = _one_milp(instance, opts, init, timer, w, lag, pairs)
+    if dual is not None:
+        out.details["dual"] = dual
+    return plan, out
 
 
 def one_model_engine(opts: MilpOptions, collects: int,
@@ -280,7 +408,10 @@ def _one_milp(
     warm = b.warm_start(init) if init is not None else None
     left = max(timer.remaining, 0.01)  # the warm start took time too
     frontend = one_model_engine(opts, instance.num_collects, pairs)
-    out = solve_model(frontend, b.model, opts.highs, left, warm)
+    # a plan that meets the Lagrangian bound is proven: HiGHS stops there
+    stop_at = (lag.bound - VALUE_TOL * max(1.0, abs(lag.bound))
+               if math.isfinite(lag.bound) else None)
+    out = solve_model(frontend, b.model, opts.highs, left, warm, stop_at)
     out.details["build_s"] = round(build_s, 3)
     out.details["engine"] = frontend
     out.details.update(_lagrangian_details(lag))
@@ -288,6 +419,13 @@ def _one_milp(
     _choose_bound(out, trivial_bound(instance, opts.objective), lag)
     if out.termination == Termination.INFEASIBLE:
         raise SolverError("MILP reported infeasible (model bug)")
+    if (plan is not None and out.termination != Termination.OPTIMAL
+            and out.bound is not None
+            and meets(float(w[plan.collects].sum()), out.bound)):
+        # the plan meets the bound (the Lagrangian one where HiGHS stopped
+        # on reaching it): proven
+        out.termination, out.status = (Termination.OPTIMAL,
+                                       SolutionStatus.OPTIMAL)
     return plan, out
 
 
@@ -337,7 +475,7 @@ def _choose_bound(out: HighsOutcome, trivial: float,
     if lag.bound < out.bound and out.termination != Termination.OPTIMAL:
         # valid for every plan (weak duality), tighter than HiGHS's
         out.bound = lag.bound
-        out.details["bound_source"] = "lagrangian"
+        out.details["bound_source"] = lag.source
 
 
 def _target_moves(
@@ -392,7 +530,7 @@ def _by_components(
     term, status = co.termination, co.status
     if lag.bound < bound and term != Termination.OPTIMAL:
         bound = lag.bound
-        details["bound_source"] = "lagrangian"
+        details["bound_source"] = lag.source
     details.update(_lagrangian_details(lag))
     value = float(w[plan.collects].sum())
     if term != Termination.OPTIMAL and meets(value, bound):
