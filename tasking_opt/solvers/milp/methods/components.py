@@ -38,6 +38,7 @@ from scipy.sparse.csgraph import connected_components
 from ....instance import Instance
 from ....plan import Plan
 from ...base import SolutionStatus, Termination, Timer
+from ...paths.capture import capture_dual
 from ..backends.highs import EXIT_S
 from ..backends.select import pick_engine, solve_model
 from ..formulations.build import Built, build
@@ -128,12 +129,19 @@ def unfit_targets(
     return big[label]
 
 
+#: Share of the time left for the relaxation bounds of the components no
+#: MILP root fits (:func:`_dual_bounds`).
+DUAL_SHARE = 0.15
+
+
 class PartValue:
     """What the collects of one component are worth: a plan's value, each
     collect's value alone, and a cap no plan of them exceeds."""
 
     #: collects a plan may hold of one target (one per window)
     max_per_target: int = 1
+    #: whether :meth:`dual_bound` has a relaxation to run
+    has_dual: bool = False
 
     def value(self, collects: NDArray[np.int64]) -> float:
         """The objective of the plan ``collects``."""
@@ -146,6 +154,12 @@ class PartValue:
     def cap(self, idx: NDArray[np.int64]) -> float:
         """No plan of the collects ``idx`` is worth more."""
         raise NotImplementedError
+
+    def dual_bound(self, idx: NDArray[np.int64], lower: float,
+                   time_limit: float) -> float:
+        """A relaxation's bound of the collects ``idx`` in ``time_limit``
+        s, aimed at ``lower`` (``inf``: none, the cap stands)."""
+        return math.inf
 
 
 class LinearValue(PartValue):
@@ -202,6 +216,15 @@ class CaptureValue(PartValue):
 
     def cap(self, idx: NDArray[np.int64]) -> float:
         return self._captured(idx)
+
+    has_dual = True
+
+    def dual_bound(self, idx: NDArray[np.int64], lower: float,
+                   time_limit: float) -> float:
+        """The capture model's Lagrangian bound
+        (:func:`~...paths.capture.capture_dual`); only for one collect per
+        window, as its no-return paths assume (always so for backups)."""
+        return capture_dual(self.instance, idx, lower, time_limit).bound
 
 
 @dataclass
@@ -571,9 +594,46 @@ def solve_components(
                  np.int64), instance.num_targets))
     parts, lone, count = _parts(instance, split, worth, init)
     from_warm = sum(p.optimal for p in parts)
+    duals = _dual_bounds(parts, worth, settings, timer)
     _Runner(instance, parts, worth, settings, timer,
             init is not None).run_all()
-    return _outcome(instance, parts, lone, worth, count, from_warm)
+    out = _outcome(instance, parts, lone, worth, count, from_warm)
+    if duals:
+        out.details["dual_bounds"] = duals
+    return out
+
+
+def _dual_bounds(parts: list[_Part], worth: PartValue,
+                 settings: ComponentSettings,
+                 timer: Timer) -> list[dict[str, Any]]:
+    """Relaxation bounds (:meth:`PartValue.dual_bound`) for the parts
+    whose MILP roots do not fit in the time left after the smaller
+    parts': :data:`DUAL_SHARE` of that time, shared by size, before any
+    MILP runs. Where a part's MILP never runs its cap is all it has
+    otherwise. One row per part bounded."""
+    left = timer.remaining - settings.reserve
+    if not math.isfinite(left) or left <= 0:
+        return []
+    open_ = [p for p in parts if not p.optimal]
+    size = np.array([NONZEROS_PER_PAIR * p.pairs + p.idx.shape[0]
+                     for p in open_], dtype=float)
+    unfit = [p for p, need in zip(
+        open_, np.cumsum(settings.root_s_per_nonzero * size), strict=True)
+        if need > left]
+    if not (unfit and worth.has_dual):
+        return []
+    budget = DUAL_SHARE * left
+    total = float(sum(p.idx.shape[0] for p in unfit))
+    rows = []
+    for p in unfit:
+        t0 = time.monotonic()
+        got = worth.dual_bound(p.idx, p.value,
+                               budget * p.idx.shape[0] / total)
+        rows.append({"targets": p.targets, "collects": int(p.idx.shape[0]),
+                     "cap": round(p.bound, 6), "bound": round(got, 6),
+                     "seconds": round(time.monotonic() - t0, 3)})
+        p.bound = min(p.bound, got)
+    return rows
 
 
 def _outcome(
