@@ -73,12 +73,18 @@ LAGRANGIAN_MAX_S = 30.0
 NG_DIRECT_GAP = 0.02
 NG_DIRECT_SHARE = 0.25
 #: Column generation follows the subgradient on days of at most this many
-#: collects (its master LP and ng pricing then take seconds: 2-5 s to
-#: converge on the dense 60-target, 1,400-collect days), for this share of
-#: the time left, at most COLGEN_MAX_S.
+#: collects that do not split into conflict components (its master LP and
+#: ng pricing then take seconds: 3-5 s to converge on the dense
+#: 60-target, 1,400-collect days), for this share of the time left, at
+#: most COLGEN_MAX_S (where it does not converge, HiGHS gets the rest).
 COLGEN_MAX_COLLECTS = 5_000
 COLGEN_SHARE = 0.3
-COLGEN_MAX_S = 30.0
+COLGEN_MAX_S = 10.0
+#: ... and at least this many conflict pairs per collect, where they are
+#: known (the dense 60-target days have 32-41; a 150-target, 4-hour
+#: synthetic day with 11 is proven by its component MILPs in 1.6 s, and
+#: column generation first made that 7.4 s).
+COLGEN_MIN_PAIRS_PER_COLLECT = 20.0
 #: Labels per collect of its ng pricing: with the ng chain's default 8 the
 #: catch-all labels' paths left the master at 312.56-312.6 on the dense
 #: seed-1 day, with 16 it meets the optimum 312.4 from every start tried.
@@ -242,13 +248,18 @@ def columns_milp(
 
 
 def _colgen_pays(instance: Instance, opts: MilpOptions, lag: Multipliers,
-                 timer: Timer) -> bool:
-    """Whether column generation follows the subgradient: a small day
-    whose bound is finite, solved by HiGHS or CP-SAT (the columns' MILP
-    runs on that engine), with time for the dual's paths and a second
-    more."""
+                 timer: Timer, split: Split | None) -> bool:
+    """Whether column generation follows the subgradient: a small dense
+    day that does not split for real (the component MILPs prove the
+    others fast) and whose bound is finite, solved by HiGHS or CP-SAT (the columns'
+    MILP runs on that engine), with time for the dual's paths and a
+    second more."""
     n = instance.num_collects
+    dense = split is None or (
+        not real_split(instance, split)
+        and float(split.pairs.sum()) >= COLGEN_MIN_PAIRS_PER_COLLECT * n)
     return (0 < n <= COLGEN_MAX_COLLECTS and math.isfinite(lag.bound)
+            and dense
             and opts.frontend in ("highs", "cpsat")
             and timer.remaining > 1.0 + (
                 PATH_S_PER_COLLECT * n if math.isfinite(timer.limit)
@@ -336,7 +347,7 @@ def solve_direct(
     dual = None
     if not (init is not None and meets(max(inc, lag.plan_value),
                                        lag.bound)) and _colgen_pays(
-            instance, opts, lag, timer):
+            instance, opts, lag, timer, split):
         lag, dual, used = column_dual(instance, w, lag, init, min(
             COLGEN_SHARE * timer.remaining, COLGEN_MAX_S))
         got = columns_milp(instance, opts, used, init, lag.bound,
