@@ -2,10 +2,12 @@
 
 1. The Lagrangian dual of the target rows (a share of the budget): a bound
    valid for every objective, and filled paths that may beat the warm
-   start. On small days (:data:`COLGEN_MAX_COLLECTS`) column generation
-   takes the dual on from the subgradient's multipliers, pricing by the
-   ng chain, to ``min L`` of that relaxation where it converges in time.
-   Where the warm start meets the bound it is proven: no MILP.
+   start. On small dense days that do not split (:func:`_colgen_pays`)
+   column generation takes the dual on from the subgradient's
+   multipliers, pricing by the ng chain, to ``min L`` of that relaxation
+   where it converges in time, and a MILP over its columns' collects
+   looks for a better start. Where the warm start meets the bound it is
+   proven: no MILP.
 2. Where the conflict graph splits the day (:mod:`.components`), one MILP
    per component; the time left after them goes to target moves
    (:mod:`.target_moves`) and ejection kicks on the unproven components.
@@ -59,8 +61,8 @@ from .target_moves import target_lns
 
 __all__ = [
     "COLGEN_MAX_COLLECTS", "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE",
-    "column_dual", "columns_milp", "kicks_instead", "lagrangian_dual", "one_model_engine",
-    "polish_focus", "real_split", "solve_direct",
+    "column_dual", "columns_milp", "kicks_instead", "lagrangian_dual",
+    "one_model_engine", "polish_focus", "real_split", "solve_direct",
 ]
 
 #: Share of the budget (at most LAGRANGIAN_MAX_S) for the Lagrangian dual.
