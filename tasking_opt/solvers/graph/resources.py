@@ -594,24 +594,36 @@ def resource_lagrangian(
         if since_gain >= 5 * patience:
             run.stopped = "converged"
             return run
-        # projected Polyak step on all multipliers at once
         g_lam = 1.0 - np.bincount(tgt[collects], minlength=nt)
-        g_lam[(lam <= 0) & (g_lam > 0)] = 0.0
-        norm = float(g_lam @ g_lam)
-        for (gm, gn), mu, nu in zip(g_rows, mus, nus, strict=True):
-            gm[(mu <= 0) & (gm > 0)] = 0.0
-            gn[(nu <= 0) & (gn > 0)] = 0.0
-            norm += float(gm @ gm) + float(gn @ gn)
-        if norm == 0.0:
+        if not _polyak_step(lam, mus, nus, g_lam, g_rows,
+                            theta * (value - run.plan_value)):
             run.stopped = "stationary"
             return run
-        t = theta * (value - run.plan_value) / norm
-        lam = np.maximum(0.0, lam - t * g_lam)
-        for i, (gm, gn) in enumerate(g_rows):
-            mus[i] = np.maximum(0.0, mus[i] - t * gm)
-            nus[i] = np.maximum(0.0, nus[i] - t * gn)
     run.stopped = "iterations"
     return run
+
+
+def _polyak_step(lam: NDArray[np.float64], mus: list[NDArray[np.float64]],
+                 nus: list[NDArray[np.float64]], g_lam: NDArray[np.float64],
+                 g_rows: list[tuple[NDArray, NDArray]], scale: float) -> bool:
+    """One projected Polyak step on all multipliers at once, in place:
+    each moves by ``scale / |g|^2`` times its subgradient, kept ``>= 0``
+    (components at 0 that would go below it do not count in ``|g|``).
+    False where the projected subgradient is 0 (no step: stationary)."""
+    g_lam[(lam <= 0) & (g_lam > 0)] = 0.0
+    norm = float(g_lam @ g_lam)
+    for (gm, gn), mu, nu in zip(g_rows, mus, nus, strict=True):
+        gm[(mu <= 0) & (gm > 0)] = 0.0
+        gn[(nu <= 0) & (gn > 0)] = 0.0
+        norm += float(gm @ gm) + float(gn @ gn)
+    if norm == 0.0:
+        return False
+    t = scale / norm
+    np.maximum(0.0, lam - t * g_lam, out=lam)
+    for (gm, gn), mu, nu in zip(g_rows, mus, nus, strict=True):
+        np.maximum(0.0, mu - t * gm, out=mu)
+        np.maximum(0.0, nu - t * gn, out=nu)
+    return True
 
 
 def _row_slacks(sat: _Satellite, pc: NDArray[np.int64], pd: NDArray[np.int64],

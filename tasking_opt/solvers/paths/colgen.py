@@ -38,6 +38,7 @@ own duals (then the LP is optimal: ``lp = min L``).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
 
 import highspy
@@ -171,7 +172,12 @@ class _Master:
 
     def solve(self) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         """LP value, target duals and block duals (both ``>= 0``)."""
-        self.h.run()
+        # on a thread of its own: HiGHS sizes one scheduler per thread by
+        # its first run's threads option, and a later run in the caller's
+        # thread asking for another count would fail
+        t = threading.Thread(target=self.h.run, daemon=True)
+        t.start()
+        t.join()
         dual = np.abs(np.asarray(self.h.getSolution().row_dual))
         value = float(self.h.getInfo().objective_function_value)
         return value, dual[:self.nt], dual[self.nt:]

@@ -139,3 +139,12 @@ def test_highs_stops_once_its_plan_reaches_a_known_bound():
                         stop_at=ref.objective + 1.0)
     assert above.termination is Termination.OPTIMAL
     assert above.objective == pytest.approx(ref.objective, abs=1e-6)
+
+
+def test_runs_with_no_limit_take_any_thread_count_in_turn():
+    # HiGHS sizes one task scheduler per thread by its first run: one
+    # count after another in the caller's thread would end in an error
+    b = build(tiny_instance(6, 2), "clique", "expected")
+    outs = [solve_highs(b.model, threads=t, gap=0.0) for t in (1, 2, 1, 2)]
+    assert all(o.termination is Termination.OPTIMAL for o in outs)
+    assert len({round(o.objective, 9) for o in outs}) == 1

@@ -189,7 +189,7 @@ def lp_multipliers(
     Weights are reward x p (``expected``; the ``scenario`` objective has
     the same weights).
     """
-    from ..backends.highs import load_model
+    from ..backends.highs import load_model, run_on_own_thread
 
     b = build(instance, "flow", "expected")
     h = load_model(b.model, relax=True)
@@ -198,7 +198,7 @@ def lp_multipliers(
     h.setOptionValue("time_limit", max(float(time_limit), 0.5))
     if threads is not None:
         h.setOptionValue("threads", int(threads))
-    h.run()
+    run_on_own_thread(h)
     import highspy
 
     if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
