@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -429,6 +430,20 @@ class Timer:
         out = Timer(self.limit - seconds)
         out.t0 = self.t0
         return out
+
+
+def run_on_own_thread(h: Any) -> None:
+    """``h.run()`` (a ``highspy.Highs``) on a thread of its own, waiting
+    for it.
+
+    HiGHS keeps one task scheduler per thread, sized by the ``threads``
+    option of the first run in that thread: a later run there asking for
+    another count fails at once (``kError``, model status not set). A run
+    on a fresh thread works whatever ran before in the caller's.
+    """
+    t = threading.Thread(target=h.run, daemon=True, name="tasking-opt-run")
+    t.start()
+    t.join()
 
 
 def collect_weights(instance: Instance, kind: str) -> NDArray[np.float64]:

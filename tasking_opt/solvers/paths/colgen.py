@@ -38,7 +38,6 @@ own duals (then the LP is optimal: ``lp = min L``).
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass, field
 
 import highspy
@@ -46,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...instance import Instance
-from ..base import Timer
+from ..base import Timer, run_on_own_thread
 from .lagrangian import PathFn, subgradient
 
 __all__ = ["DualCertificate", "PathRecorder", "column_generation",
@@ -172,12 +171,7 @@ class _Master:
 
     def solve(self) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         """LP value, target duals and block duals (both ``>= 0``)."""
-        # on a thread of its own: HiGHS sizes one scheduler per thread by
-        # its first run's threads option, and a later run in the caller's
-        # thread asking for another count would fail
-        t = threading.Thread(target=self.h.run, daemon=True)
-        t.start()
-        t.join()
+        run_on_own_thread(self.h)
         dual = np.abs(np.asarray(self.h.getSolution().row_dual))
         value = float(self.h.getInfo().objective_function_value)
         return value, dual[:self.nt], dual[self.nt:]

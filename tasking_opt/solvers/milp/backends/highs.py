@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ....exceptions import SolverError
-from ...base import SolutionStatus, Termination
+from ...base import SolutionStatus, Termination, run_on_own_thread
 from ..formulations.model import LinearModel
 
 T = TypeVar("T")
@@ -43,8 +43,8 @@ __all__ = [
     "EXIT_S", "FEASIBILITY_JUMP_S_PER_NONZERO", "PRESOLVE_MAX_NONZEROS",
     "PRESOLVE_MAX_NONZEROS_PER_COLUMN", "Abandoned", "HighsOutcome",
     "guard_clock", "highs_version", "load_model", "new_highs", "run_by",
-    "run_on_own_thread", "running_runs", "solve_highs", "solve_status",
-    "stop_runs", "stop_when_reached",
+    "running_runs", "solve_highs", "solve_status", "stop_runs",
+    "stop_when_reached",
     "valid_bound", "write_model",
 ]
 
@@ -188,21 +188,6 @@ def guard_clock(h: Any, deadline: float,
     h.cbSimplexInterrupt += check
     h.cbIpmInterrupt += check
     h.cbMipInterrupt += check
-
-
-def run_on_own_thread(h: Any) -> None:
-    """``h.run()`` on a thread of its own, waiting for it.
-
-    HiGHS keeps one task scheduler per thread, sized by the ``threads``
-    option of the first run in that thread: a later run there asking for
-    another count fails at once (``kError``, model status not set). So a
-    run with no limit (the caller's thread otherwise) gets a fresh thread,
-    as runs with a limit do (:func:`run_by`), and any thread count works
-    whatever ran before.
-    """
-    t = threading.Thread(target=h.run, daemon=True, name="tasking-opt-run")
-    t.start()
-    t.join()
 
 
 def stop_when_reached(h: Any, value: float) -> None:

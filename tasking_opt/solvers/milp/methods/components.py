@@ -130,7 +130,7 @@ def unfit_targets(
 
 
 #: Share of the time left for the relaxation bounds of the components no
-#: MILP root fits (:func:`_dual_bounds`).
+#: MILP root fits (:meth:`_Runner.dual_bounds`).
 DUAL_SHARE = 0.15
 
 
@@ -484,6 +484,34 @@ class _Runner:
     def remaining(self) -> float:
         return self.timer.remaining - self.settings.reserve
 
+    def dual_bounds(self) -> list[dict[str, Any]]:
+        """Relaxation bounds (:meth:`PartValue.dual_bound`) for the parts
+        whose MILP roots do not fit in the time left after the smaller
+        parts': :data:`DUAL_SHARE` of that time, shared by size, before
+        any MILP runs. Where a part's MILP never runs its cap is all it
+        has otherwise. One row per part bounded."""
+        left = self.remaining()
+        if not (self.worth.has_dual and math.isfinite(left) and left > 0):
+            return []
+        open_ = [j for j, p in enumerate(self.parts) if not p.optimal]
+        unfit = [self.parts[j] for j, need in zip(
+            open_, np.cumsum(self.need[open_]), strict=True) if need > left]
+        if not unfit:
+            return []
+        budget = DUAL_SHARE * left
+        total = float(sum(p.idx.shape[0] for p in unfit))
+        rows = []
+        for p in unfit:
+            t0 = time.monotonic()
+            got = self.worth.dual_bound(p.idx, p.value,
+                                        budget * p.idx.shape[0] / total)
+            rows.append({"targets": p.targets,
+                         "collects": int(p.idx.shape[0]),
+                         "cap": round(p.bound, 6), "bound": round(got, 6),
+                         "seconds": round(time.monotonic() - t0, 3)})
+            p.bound = min(p.bound, got)
+        return rows
+
     def run(self, j: int, budget: float, threads: int | None) -> bool:
         """One HiGHS run of part ``j``; whether it ran (not skipped)."""
         p = self.parts[j]
@@ -594,46 +622,14 @@ def solve_components(
                  np.int64), instance.num_targets))
     parts, lone, count = _parts(instance, split, worth, init)
     from_warm = sum(p.optimal for p in parts)
-    duals = _dual_bounds(parts, worth, settings, timer)
-    _Runner(instance, parts, worth, settings, timer,
-            init is not None).run_all()
+    runner = _Runner(instance, parts, worth, settings, timer,
+                     init is not None)
+    duals = runner.dual_bounds()
+    runner.run_all()
     out = _outcome(instance, parts, lone, worth, count, from_warm)
     if duals:
         out.details["dual_bounds"] = duals
     return out
-
-
-def _dual_bounds(parts: list[_Part], worth: PartValue,
-                 settings: ComponentSettings,
-                 timer: Timer) -> list[dict[str, Any]]:
-    """Relaxation bounds (:meth:`PartValue.dual_bound`) for the parts
-    whose MILP roots do not fit in the time left after the smaller
-    parts': :data:`DUAL_SHARE` of that time, shared by size, before any
-    MILP runs. Where a part's MILP never runs its cap is all it has
-    otherwise. One row per part bounded."""
-    left = timer.remaining - settings.reserve
-    if not math.isfinite(left) or left <= 0:
-        return []
-    open_ = [p for p in parts if not p.optimal]
-    size = np.array([NONZEROS_PER_PAIR * p.pairs + p.idx.shape[0]
-                     for p in open_], dtype=float)
-    unfit = [p for p, need in zip(
-        open_, np.cumsum(settings.root_s_per_nonzero * size), strict=True)
-        if need > left]
-    if not (unfit and worth.has_dual):
-        return []
-    budget = DUAL_SHARE * left
-    total = float(sum(p.idx.shape[0] for p in unfit))
-    rows = []
-    for p in unfit:
-        t0 = time.monotonic()
-        got = worth.dual_bound(p.idx, p.value,
-                               budget * p.idx.shape[0] / total)
-        rows.append({"targets": p.targets, "collects": int(p.idx.shape[0]),
-                     "cap": round(p.bound, 6), "bound": round(got, 6),
-                     "seconds": round(time.monotonic() - t0, 3)})
-        p.bound = min(p.bound, got)
-    return rows
 
 
 def _outcome(

@@ -51,7 +51,13 @@ from numpy.typing import NDArray
 
 from ....instance import Instance
 from ....plan import Plan
-from ...base import SolutionStatus, Termination, Timer, collect_weights
+from ...base import (
+    SolutionStatus,
+    Termination,
+    Timer,
+    collect_weights,
+    run_on_own_thread,
+)
 from ...paths.lagrangian import ng_subgradient, subgradient
 from ...paths.values import VALUE_TOL, PathValues, meets
 from ..backends.highs import HighsOutcome, solve_highs
@@ -189,7 +195,7 @@ def lp_multipliers(
     Weights are reward x p (``expected``; the ``scenario`` objective has
     the same weights).
     """
-    from ..backends.highs import load_model, run_on_own_thread
+    from ..backends.highs import load_model
 
     b = build(instance, "flow", "expected")
     h = load_model(b.model, relax=True)
