@@ -198,6 +198,7 @@ def test_unknown_engine_is_one_clear_error():
         make_params("milp", engine="gurobi")
 
 
+@pytest.mark.slow  # about 35 s: a fresh process waits for CP-SAT's search
 def test_ctrl_c_stops_a_cpsat_solve(tmp_path):
     """Ctrl-C during a CP-SAT search without a time limit: the command
     stops within seconds with the usual message, writes no plan, and no
