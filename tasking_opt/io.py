@@ -39,13 +39,13 @@ import numba
 import numpy as np
 
 from ._version import __version__
+from .ephemeris import Ephemeris
 from .exceptions import (
     InvalidFileError,
     InvalidInstanceError,
     InvalidPlanError,
     TaskingError,
 )
-from .ephemeris import Ephemeris
 from .instance import (
     FORMAT_VERSION,
     ONBOARD_FORMAT_VERSION,

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..exceptions import TaskingError
 from ..instance import EvaluationSet, Instance
-from ..onboard import Resources
 from ..io import read
+from ..onboard import Resources
 from ..plan import Plan
 from ._table import table
 

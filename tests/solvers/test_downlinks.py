@@ -231,8 +231,7 @@ def test_the_scorer_accepts_every_scheduled_plan(seed):
     scheduled plan is feasible by the shared scorer, and the scheduler
     never drops a collect the limits do not force (without limits the
     collects are kept)."""
-    from tasking_opt.engine.synthetic import random_fleet_instance, \
-        random_instance
+    from tasking_opt.engine.synthetic import random_fleet_instance, random_instance
 
     from ..helpers import ONBOARD_RESOURCES, onboard_instance
 

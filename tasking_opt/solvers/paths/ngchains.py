@@ -394,6 +394,22 @@ class NgChains:
         (two int64), a mask and ``memory`` int32 windows."""
         return 3 * num_collects * labels * (32 + 4 * memory)
 
+    def _run(self, weights: NDArray[np.floating]) -> tuple[
+            NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+        w = np.ascontiguousarray(weights, dtype=np.float64)
+        cs = self.cs
+        return _backward_ng(
+            w, self.win, self.wtgt, self.wopen, self.start, cs.order,
+            cs.far, cs.ptr, cs.first, cs.same_next, self.labels, self.memory)
+
+    def values(self, weights: NDArray[np.floating]) -> NDArray[np.float64]:
+        """``(m,)`` for each collect the longest chain starting there
+        (its own weight included): an upper bound on every feasible
+        sequence of collects that starts there."""
+        if self.cs.size == 0:
+            return np.zeros(0)
+        return self._run(weights)[0]
+
     def best_path(
         self, weights: NDArray[np.floating],
     ) -> tuple[float, NDArray[np.int64]]:
@@ -401,12 +417,9 @@ class NgChains:
         order (weight-0 collects left out); the value is its exact weight.
         """
         w = np.ascontiguousarray(weights, dtype=np.float64)
-        cs = self.cs
-        if cs.size == 0:
+        if self.cs.size == 0:
             return 0.0, np.zeros(0, dtype=np.int64)
-        best, nxt, slot = _backward_ng(
-            w, self.win, self.wtgt, self.wopen, self.start, cs.order,
-            cs.far, cs.ptr, cs.first, cs.same_next, self.labels, self.memory)
+        best, nxt, slot = self._run(w)
         d = int(np.argmax(best))
         total = float(best[d])
         if total <= 0:

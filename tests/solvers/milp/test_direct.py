@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tasking_opt.engine.fleet import combine
 from tasking_opt.engine.synthetic import chain_instance, random_instance
 from tasking_opt.evaluate import is_feasible
 from tasking_opt.plan import Plan
@@ -185,6 +186,37 @@ def test_direct_claims_optimal_by_column_generation_only_at_the_optimum(
     if seed == 8:
         assert res.details["bound_source"] == "column generation"
         assert "rows" not in res.details  # proven before the whole MILP
+
+
+@pytest.mark.parametrize("seed", [4, 10, 12])
+def test_ng_fixing_keeps_every_plan_better_than_the_start(monkeypatch, seed):
+    # at column generation's multipliers: the brute-force optimum over the
+    # kept collects is the day's, and some collects go
+    inst = _dense_day(seed)
+    w = collect_weights(inst, "expected")
+    opt = brute_force(inst, w)
+    lag = direct.lagrangian_dual(inst, w, 0.0, 0.2)
+    dual_lag, _, _ = direct.column_dual(inst, w, lag, None, 10.0)
+    start = heuristic_plan(inst, "expected", kicks=0)
+    monkeypatch.setattr(direct, "FIX_MAX_KEPT", 1.0)
+    kept, details = direct.ng_fixing(inst, w, dual_lag, start)
+    assert kept is not None and details["kept"] == kept.size
+    assert set(start.collects.tolist()) <= set(kept.tolist())
+    inside = np.zeros(inst.num_collects, dtype=bool)
+    inside[kept] = True
+    assert brute_force(inst, np.where(inside, w, -1.0)) == pytest.approx(
+        opt, abs=1e-9)
+    assert kept.size < inst.num_collects
+    assert details["bound"] >= opt - 1e-9
+
+
+def test_ng_fixing_is_not_run_on_a_fleet():
+    inst = _dense_day(4)
+    fleet = combine([inst, inst], ["a", "b"])
+    w = collect_weights(fleet, "expected")
+    lag = direct.lagrangian_dual(fleet, w, 0.0, 0.2)
+    kept, details = direct.ng_fixing(fleet, w, lag, Plan(lag.plan))
+    assert kept is None and details["reason"] == "no reversed day"
 
 
 def test_direct_runs_no_column_generation_on_big_days(monkeypatch):

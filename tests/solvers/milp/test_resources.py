@@ -17,7 +17,6 @@ import pytest
 
 from tasking_opt.engine.synthetic import random_instance
 from tasking_opt.evaluate import is_feasible
-from tasking_opt.exceptions import SolverError
 from tasking_opt.onboard import (
     Downlinks,
     Eclipses,

@@ -265,11 +265,11 @@ def test_capture_value_is_the_scorers_expected_reward():
 
 
 def test_split_start_share_leaves_the_capture_stage_what_fits():
+    from tasking_opt.solvers.milp.backends.highs import EXIT_S
     from tasking_opt.solvers.milp.methods.components import (
         NONZEROS_PER_PAIR,
         Split,
     )
-    from tasking_opt.solvers.milp.backends.highs import EXIT_S
     from tasking_opt.solvers.milp.methods.robust import (
         _ROOT_S,
         SPLIT_EXIT_RESERVE,

@@ -7,7 +7,9 @@
    multipliers, pricing by the ng chain, to ``min L`` of that relaxation
    where it converges in time, and a MILP over its columns' collects
    looks for a better start. Where the warm start meets the bound it is
-   proven: no MILP.
+   proven: no MILP. Where it does not, reduced-cost fixing with ng
+   bounds through each collect (:func:`ng_fixing`) leaves the MILP of
+   step 3 only the collects a better plan can use.
 2. Where the conflict graph splits the day (:mod:`.components`), one MILP
    per component; the time left after them goes to target moves
    (:mod:`.target_moves`) and ejection kicks on the unproven components.
@@ -20,6 +22,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -45,6 +48,7 @@ from ...paths.lagrangian import (
     ng_subgradient,
 )
 from ...paths.ngchains import NgChains
+from ...paths.ngvalues import NgPathValues
 from ...paths.values import PATH_S_PER_COLLECT, VALUE_TOL, PathValues, meets
 from ..backends.highs import EXIT_S, FEASIBILITY_JUMP_S_PER_NONZERO, HighsOutcome
 from ..backends.select import pick_engine, solve_model
@@ -62,7 +66,8 @@ from .target_moves import target_lns
 __all__ = [
     "COLGEN_MAX_COLLECTS", "ROOT_S_PER_NONZERO", "SPLIT_POLISH_SHARE",
     "column_dual", "columns_milp", "kicks_instead", "lagrangian_dual",
-    "one_model_engine", "polish_focus", "real_split", "solve_direct",
+    "ng_fixing", "one_model_engine", "polish_focus", "real_split",
+    "solve_direct",
 ]
 
 #: Share of the budget (at most LAGRANGIAN_MAX_S) for the Lagrangian dual.
@@ -95,6 +100,14 @@ COLGEN_LABELS = 16
 #: columns (price-and-branch on collects: about 300 of the 1,200-1,400 on
 #: the dense days, where it finds the optimum in 3-4 s).
 COLGEN_PLAN_SHARE = 0.3
+#: Reduced-cost fixing after column generation hands the MILP the kept
+#: collects where it keeps at most this share of the day.
+FIX_MAX_KEPT = 0.8
+#: Labels of its two ng DPs: twice the pricing's, since the chains that
+#: end at a collect (the DP on the reversed day) need more to reach the
+#: master's bound (dense seed 0: 339.0 with 16, 336.7 = the master's with
+#: 32, which keep 554 of 1,412 collects against 698; 0.2 s either way).
+FIX_LABELS = 32
 #: Seconds per nonzero one HiGHS thread needs to finish its root (LP and
 #: cuts, which call no interrupt callback): with less time left, ejection
 #: kicks improve the warm start instead.
@@ -375,10 +388,53 @@ def solve_direct(
                                    split, cold)
     else:
         pairs = int(split.pairs.sum()) if split is not None else None
-        plan, out = _one_milp(instance, opts, init, timer, w, lag, pairs)
+        kept = None
+        if dual is not None and init is not None:
+            kept, dual["fixing"] = ng_fixing(instance, w, lag, init)
+        plan, out = _one_milp(instance, opts, init, timer, w, lag, pairs,
+                              kept)
     if dual is not None:
         out.details["dual"] = dual
     return plan, out
+
+
+def ng_fixing(
+    instance: Instance, w: NDArray[np.float64], lag: Multipliers, plan: Plan,
+) -> tuple[NDArray[np.int64] | None, dict[str, object]]:
+    """Reduced-cost fixing at ``lag``'s multipliers with ng bounds on the
+    plans through each collect (:class:`~...paths.ngvalues.NgPathValues`).
+
+    Every plan better than ``plan`` uses only collects whose bound is
+    above ``plan``'s value, so the MILP over those (and ``plan``'s, its
+    warm start) decides the day: its optimum, and any bound of it, hold
+    for the whole day. At column generation's multipliers the plain
+    chains' bounds fix nothing on the dense days; the ng ones fix about
+    half of the collects (seed 0 of the dense days: 554 of 1,412 kept).
+
+    Returns
+    -------
+    kept, details
+        The collects to keep (sorted; None where fixing keeps more than
+        :data:`FIX_MAX_KEPT` of the day or the day cannot be reversed),
+        and the number kept, the bound ``L`` of the multipliers and the
+        seconds the two DP passes took.
+    """
+    t0 = time.monotonic()
+    pv = NgPathValues.of_instance(instance, labels=FIX_LABELS)
+    if pv is None:
+        return None, {"kept": None, "reason": "no reversed day"}
+    tgt = instance.collects.target.astype(np.int64)
+    ub, bound = pv.upper_bounds(w, tgt, lag.lam)
+    inc = float(w[plan.collects].sum())
+    keep = ub > inc - VALUE_TOL * max(1.0, abs(inc))
+    keep[np.asarray(plan.collects, dtype=np.int64)] = True
+    kept = np.flatnonzero(keep).astype(np.int64)
+    details: dict[str, object] = {
+        "kept": int(kept.size), "bound": round(bound, 6),
+        "seconds": round(time.monotonic() - t0, 3)}
+    if kept.size > FIX_MAX_KEPT * instance.num_collects:
+        return None, details
+    return kept, details
 
 
 def one_model_engine(opts: MilpOptions, collects: int,
@@ -394,12 +450,15 @@ def one_model_engine(opts: MilpOptions, collects: int,
 def _one_milp(
     instance: Instance, opts: MilpOptions, init: Plan | None, timer: Timer,
     w: NDArray[np.float64], lag: Multipliers, pairs: int | None = None,
+    kept: NDArray[np.int64] | None = None,
 ) -> tuple[Plan | None, HighsOutcome]:
     """One MILP over the whole day (or kicks, where its root cannot end).
 
     With the highs front end, ``opts.engine`` picks HiGHS or CP-SAT by
     the day's size and its ``pairs`` conflict pairs
-    (:func:`~..backends.select.pick_engine`).
+    (:func:`~..backends.select.pick_engine`). ``kept``: the collects
+    :func:`ng_fixing` kept (holding ``init``'s), over which the MILP
+    decides the day.
     """
     if init is not None and timer.remaining < max(
             BUILD_S_PER_COLLECT * instance.num_collects,
@@ -407,7 +466,7 @@ def _one_milp(
         # not even the model's build fits in the time left
         return kicks_instead(instance, w, init, opts.highs.seed,
                              max(timer.remaining, 0.0), lag)
-    b = build(instance, opts.formulation, opts.objective)
+    b = build(instance, opts.formulation, opts.objective, kept)
     build_s = timer.elapsed
     left = timer.remaining
     if left <= 0:
@@ -427,6 +486,8 @@ def _one_milp(
     out = solve_model(frontend, b.model, opts.highs, left, warm, stop_at)
     out.details["build_s"] = round(build_s, 3)
     out.details["engine"] = frontend
+    if kept is not None:
+        out.details["fixing_collects"] = int(kept.size)
     out.details.update(_lagrangian_details(lag))
     plan = _backend_plan(instance, b, out, w, init)
     _choose_bound(out, trivial_bound(instance, opts.objective), lag)

@@ -159,9 +159,9 @@ def searched_plan(instance: Instance, time_limit: float) -> Plan:
     The MILP takes it as its plan on days whose resource rows are too
     big for one model, where a plan of collects made flyable loses
     what the storage cannot hold."""
+    from ...heuristics.fleet_order import chain_ordered
     from ...mdp.resource_search import ResourceForward
     from ...mdp.resources import ResourceModel
-    from ...heuristics.fleet_order import chain_ordered
 
     rm = ResourceModel(instance, 120.0)
     root = ResourceForward(rm, 3, 0.95, False, 0).plan(
