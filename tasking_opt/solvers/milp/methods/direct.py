@@ -2,7 +2,7 @@
 
 1. The Lagrangian dual of the target rows (a share of the budget): a bound
    valid for every objective, and filled paths that may beat the warm
-   start. On small dense days that do not split (:func:`_colgen_pays`)
+   start. On small dense days that do not split (:func:`_colgen_day`)
    column generation takes the dual on from the subgradient's
    multipliers, pricing by the ng chain, to ``min L`` of that relaxation
    where it converges in time, and a MILP over its columns' collects
@@ -262,20 +262,25 @@ def columns_milp(
     return got if is_feasible(got, instance).ok else None
 
 
-def _colgen_pays(instance: Instance, opts: MilpOptions, lag: Multipliers,
-                 timer: Timer, split: Split | None) -> bool:
-    """Whether column generation follows the subgradient: a small dense
-    day that does not split for real (the component MILPs prove the
-    others fast) and whose bound is finite, solved by HiGHS or CP-SAT (the columns'
-    MILP runs on that engine), with time for the dual's paths and a
-    second more."""
+def _colgen_day(instance: Instance, opts: MilpOptions,
+                split: Split | None) -> bool:
+    """A day for column generation: small and dense, not split for real
+    (the component MILPs prove the others fast), solved by HiGHS or
+    CP-SAT (the columns' MILP runs on that engine)."""
     n = instance.num_collects
     dense = split is None or (
         not real_split(instance, split)
         and float(split.pairs.sum()) >= COLGEN_MIN_PAIRS_PER_COLLECT * n)
-    return (0 < n <= COLGEN_MAX_COLLECTS and math.isfinite(lag.bound)
-            and dense
-            and opts.frontend in ("highs", "cpsat")
+    return (0 < n <= COLGEN_MAX_COLLECTS and dense
+            and opts.frontend in ("highs", "cpsat"))
+
+
+def _colgen_pays(instance: Instance, lag: Multipliers, timer: Timer) -> bool:
+    """Whether column generation follows the subgradient on a
+    :func:`_colgen_day`: its bound is finite, and there is time for the
+    dual's paths and a second more."""
+    n = instance.num_collects
+    return (math.isfinite(lag.bound)
             and timer.remaining > 1.0 + (
                 PATH_S_PER_COLLECT * n if math.isfinite(timer.limit)
                 else 0.0))
@@ -351,18 +356,23 @@ def solve_direct(
     """
     w = collect_weights(instance, opts.objective)
     inc = float(w[init.collects].sum()) if init is not None else 0.0
+    colgen = _colgen_day(instance, opts, split)
     if math.isfinite(timer.limit) and (
             timer.remaining < PATH_S_PER_COLLECT * instance.num_collects):
         # no time for the dual's paths: the trivial bound
         lag = _trivial_dual(instance, w)
     else:
+        # column generation prices by the ng chain itself: its days skip
+        # the ng subgradient (a quarter of the time left for a bound
+        # the master passes in its first seconds)
         lag = lagrangian_dual(instance, w, inc, min(
             LAGRANGIAN_SHARE * timer.remaining, LAGRANGIAN_MAX_S),
-            NG_DIRECT_SHARE * timer.remaining, timer.deadline())
+            0.0 if colgen else NG_DIRECT_SHARE * timer.remaining,
+            timer.deadline())
     dual = None
-    if not (init is not None and meets(max(inc, lag.plan_value),
-                                       lag.bound)) and _colgen_pays(
-            instance, opts, lag, timer, split):
+    if colgen and not (init is not None and meets(
+            max(inc, lag.plan_value), lag.bound)) and _colgen_pays(
+            instance, lag, timer):
         lag, dual, used = column_dual(instance, w, lag, init, min(
             COLGEN_SHARE * timer.remaining, COLGEN_MAX_S))
         got = columns_milp(instance, opts, used, init, lag.bound,
