@@ -116,8 +116,12 @@ def main(argv: list[str] | None = None) -> int:
                 for p in args.window_instance]
         todo += [(label, inst, args.window_limit, WINDOW_CONFIGS)
                  for label, inst in big]
-    for solver in ("milp", "cpsat"):  # imports loaded before the clocks
+    # imports loaded and the compiled DPs built before the clocks: a
+    # dense 12-target day runs column generation and its fixing too
+    warm = random_instance(12, horizon=600.0, seed=4, reward="random")[0]
+    for solver in ("milp", "cpsat"):
         solve(chain_instance(3), solver=solver, threads=1)
+        solve(warm, solver=solver, threads=1, time_limit=10.0)
     rows = []
     for label, inst, limit, configs in todo:
         print(f"\n{label}: {inst.num_collects:,} collects, {limit:g} s",
