@@ -401,6 +401,11 @@ def solve_direct(
         kept = None
         if dual is not None and init is not None:
             kept, dual["fixing"] = ng_fixing(instance, w, lag, init)
+        if kept is not None:
+            # HiGHS under engine=auto: on the kept collects of dense seed
+            # 0 it proves the optimum at its root (25 s in all), where
+            # CP-SAT's eight workers did not in two runs of 30 s
+            pairs = None
         plan, out = _one_milp(instance, opts, init, timer, w, lag, pairs,
                               kept)
     if dual is not None:
