@@ -114,7 +114,9 @@ def test_direct_runs_the_ng_relaxation_only_where_it_binds(monkeypatch,
     # a busy day whose no-return bound is below the trivial one: with the
     # gate at 0 the ng steps run before the MILP, the MILP still proves
     # the same optimum; with the gate above the day's gaps they do not run
+    # (no column generation: it skips the ng steps, its pricing is ng)
     inst = random_instance(60, horizon=6 * 3600.0, seed=7)[0]
+    monkeypatch.setattr(direct, "COLGEN_MAX_COLLECTS", 0)
     monkeypatch.setattr(direct, "NG_DIRECT_GAP", 0.5)
     ref = solve(inst, solver="milp", method="direct", threads=1, gap=0.0,
                 components=False, warm_start=False)
@@ -183,6 +185,7 @@ def test_direct_claims_optimal_by_column_generation_only_at_the_optimum(
     assert "dual" in res.details
     assert res.status is SolutionStatus.OPTIMAL
     assert res.objective == pytest.approx(opt, abs=1e-6)
+    assert res.details["ng_iterations"] == 0  # column generation's day
     if seed == 8:
         assert res.details["bound_source"] == "column generation"
         assert "rows" not in res.details  # proven before the whole MILP

@@ -424,7 +424,8 @@ def ng_fixing(
     warm start) decides the day: its optimum, and any bound of it, hold
     for the whole day. At column generation's multipliers the plain
     chains' bounds fix nothing on the dense days; the ng ones fix about
-    half of the collects (seed 0 of the dense days: 554 of 1,412 kept).
+    half of the collects (seed 0 of the dense days: about 650 of 1,412
+    kept).
 
     Returns
     -------
