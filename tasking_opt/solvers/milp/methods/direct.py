@@ -61,6 +61,7 @@ from .components import (
     unfit_targets,
 )
 from .day import Day
+from .fixing import kept_at
 from .target_moves import target_lns
 
 __all__ = [
@@ -442,9 +443,9 @@ def ng_fixing(
     tgt = instance.collects.target.astype(np.int64)
     ub, bound = pv.upper_bounds(w, tgt, lag.lam)
     inc = float(w[plan.collects].sum())
-    keep = ub > inc - VALUE_TOL * max(1.0, abs(inc))
-    keep[np.asarray(plan.collects, dtype=np.int64)] = True
-    kept = np.flatnonzero(keep).astype(np.int64)
+    kept = np.flatnonzero(kept_at(
+        ub, inc, VALUE_TOL * max(1.0, abs(inc)),
+        np.asarray(plan.collects, dtype=np.int64))).astype(np.int64)
     details: dict[str, object] = {
         "kept": int(kept.size), "bound": round(bound, 6),
         "seconds": round(time.monotonic() - t0, 3)}

@@ -71,6 +71,7 @@ __all__ = [
     "Fixed",
     "collect_upper_bounds",
     "fixing_threshold",
+    "kept_at",
     "lp_multipliers",
     "solve_lagrangian_fixing",
     "subgradient",
@@ -248,7 +249,7 @@ class Fixed:
     details: dict[str, Any] = field(default_factory=dict)
 
 
-def _kept(ub: NDArray, inc: float, tol: float, plan: NDArray) -> NDArray:
+def kept_at(ub: NDArray, inc: float, tol: float, plan: NDArray) -> NDArray:
     """Exact fixing at the incumbent: survivors, incumbent included."""
     keep = ub > inc - tol
     keep[plan] = True  # a warm start for the reduced MILP, worth inc
@@ -364,7 +365,7 @@ class _Fixing:
         return bound
 
     def kept(self) -> NDArray[np.bool_]:
-        self.keep = _kept(self.ub, self.inc, self.tol, self.plan)
+        self.keep = kept_at(self.ub, self.inc, self.tol, self.plan)
         return self.keep
 
     def first_multipliers(self) -> None:
